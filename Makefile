@@ -1,0 +1,36 @@
+# The two commands a new user types:  `make demo`  and  `make test`.
+# Both install what is missing first (Python venv in .venv, npm packages in node_modules).
+PY := .venv/bin/python
+export ONNXRUNTIME_NODE_INSTALL := skip
+export HF_HUB_OFFLINE := 1
+export TRANSFORMERS_OFFLINE := 1
+
+.PHONY: demo test test-python test-web deps data
+
+deps: .venv/.stamp node_modules/.stamp
+
+.venv/.stamp: pyproject.toml
+	test -x $(PY) || python3.11 -m venv .venv
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $@
+
+node_modules/.stamp: package.json package-lock.json
+	npm ci --no-audit --no-fund
+	touch $@
+
+## Start the demo on the shipped model (public/models).
+demo: deps
+	./scripts/demo.sh
+
+## Run every test: Python (pytest), TypeScript (Vitest), browser (headless Chromium).
+test: deps test-python test-web
+
+test-python: .venv/.stamp
+	$(PY) -m pytest -q
+
+test-web: node_modules/.stamp
+	npm test
+
+## Build the training dataset from ../shared/data into cache/dataset.
+data: .venv/.stamp
+	.venv/bin/tricmotion data build

@@ -1,0 +1,5 @@
+import sys
+
+from tricmotion.cli import main
+
+sys.exit(main())
