@@ -1,0 +1,252 @@
+"""The T2M evaluation protocol on our data: resampled test sets, pools of 32 without two clips of one
+group, 20 repetitions, a GT row, mean and 95% interval of every metric.
+
+One repetition r (its own seeded generator):
+  1. the reference set: every test clip once, with a random caption and a random crop as the T2M
+     evaluation loader does (length min(T, 196) rounded down to a multiple of 4, one unit shorter
+     with probability 1/3, random start). Its motion embeddings give the real statistics for FID.
+  2. for each row (GT: a second, independent resampling of the test set; a model: its generated
+     motions), its motions and captions are embedded; the row's items are split into pools of 32
+     with 32 distinct groups (items that fit no full pool are left out of R-Precision and MM-Dist,
+     as T2M's drop_last does); R-Precision top-1/2/3 and MM-Dist over the pools, FID against the
+     reference, Diversity over 300 random pairs, MultiModality if the row has repeated generations.
+"""
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol, Union
+
+import numpy as np
+
+from tricmotion.data.dataset import FEATURE_DIM, MotionData
+from tricmotion.evaluator import metrics
+
+POOL_SIZE = 32
+REPETITIONS = 20
+DIVERSITY_PAIRS = 300
+MM_PAIRS = 10
+UNIT = 4
+MAX_FRAMES = 196
+
+
+@dataclass
+class MotionSet:
+    """Motions to score: normalised (T_i, 263) arrays, each with the caption it should match and the
+    group of the clip that caption came from."""
+    motions: list[np.ndarray]
+    captions: list[str]
+    groups: list[str]
+
+    def __post_init__(self):
+        if not (len(self.motions) == len(self.captions) == len(self.groups)) or not self.motions:
+            raise ValueError(f"a MotionSet needs as many motions, captions and groups (>0), got "
+                             f"{len(self.motions)}, {len(self.captions)}, {len(self.groups)}")
+        for i, m in enumerate(self.motions):
+            if m.ndim != 2 or m.shape[1] != FEATURE_DIM or m.shape[0] == 0:
+                raise ValueError(f"motion {i} must have shape (T>0, {FEATURE_DIM}), got {m.shape}")
+            if not np.isfinite(m).all():
+                raise ValueError(f"motion {i} holds non-finite values")
+
+    @classmethod
+    def from_padded(cls, motions: np.ndarray, lengths: Sequence[int], captions: Sequence[str],
+                    groups: Sequence[str]) -> "MotionSet":
+        """(N, T, 263) padded motions and their (N,) lengths -> a MotionSet."""
+        motions, lengths = np.asarray(motions, np.float32), np.asarray(lengths)
+        if motions.ndim != 3 or len(lengths) != len(motions):
+            raise ValueError(f"padded motions must be (N, T, {FEATURE_DIM}) with N lengths, got "
+                             f"{motions.shape} and {lengths.shape}")
+        if lengths.min() < 1 or lengths.max() > motions.shape[1]:
+            raise ValueError(f"lengths must lie in [1, {motions.shape[1]}], got [{lengths.min()}, {lengths.max()}]")
+        return cls([m[:n] for m, n in zip(motions, lengths)], list(captions), list(groups))
+
+
+class Embedder(Protocol):
+    """What the protocol needs from an evaluator (tricmotion.evaluator.embed.Evaluator is one)."""
+    def embed_motions(self, motions: list[np.ndarray]) -> np.ndarray: ...   # -> (N, E)
+    def embed_captions(self, captions: list[str]) -> np.ndarray: ...        # -> (N, E)
+
+
+# A row of the table: a fixed set (embedded once), or a function drawing a fresh set each repetition.
+Row = Union[MotionSet, Callable[[np.random.Generator], MotionSet]]
+
+
+def crop_length(length: int, rng: np.random.Generator, max_frames: int = MAX_FRAMES, unit: int = UNIT) -> int:
+    """T2M's evaluation crop: min(T, max) rounded down to a multiple of `unit`, one unit less with
+    probability 1/3 (never below one unit)."""
+    n = min(length, max_frames) // unit
+    if rng.integers(3) == 2:
+        n -= 1
+    return max(n, 1) * unit if length >= unit else length
+
+
+def resample(data: MotionData, rng: np.random.Generator) -> MotionSet:
+    """Every clip once: a random caption, a random crop (crop_length), normalised."""
+    motions, captions = [], []
+    for clip in data.clips:
+        n = crop_length(clip.length, rng)
+        start = int(rng.integers(0, clip.length - n + 1))
+        motions.append(data.normalize(clip.features[start:start + n]).astype(np.float32))
+        captions.append(clip.captions[int(rng.integers(len(clip.captions)))])
+    return MotionSet(motions, captions, [c.group for c in data.clips])
+
+
+def make_pools(groups: Sequence[str], rng: np.random.Generator, size: int = POOL_SIZE) -> np.ndarray:
+    """Split item indices into pools of `size` items of `size` distinct groups -> (P, size).
+    Each pool takes one item from each of the `size` groups with the most items left (ties broken at
+    random), which makes as many full pools as the groups allow; which item of a group, the order in a
+    pool and the order of pools are random. Items left over are not in any pool."""
+    names, inverse = np.unique(np.asarray(groups), return_inverse=True)
+    if len(names) < size:
+        raise ValueError(f"pools of {size} need at least {size} distinct groups, got {len(names)}")
+    left = [list(rng.permutation(np.flatnonzero(inverse == g))) for g in range(len(names))]
+    counts = np.array([len(x) for x in left])
+    pools = []
+    while (counts > 0).sum() >= size:
+        order = np.lexsort((rng.random(len(counts)), -counts))[:size]   # most items left, random ties
+        pools.append(rng.permutation([left[g].pop() for g in order]))
+        counts[order] -= 1
+    return np.array(pools)[rng.permutation(len(pools))]
+
+
+def with_wrong_captions(motion_set: MotionSet, rng: np.random.Generator) -> MotionSet:
+    """Each motion paired with the caption of a random item of another group (a chance-level row)."""
+    groups = np.asarray(motion_set.groups)
+    wrong = []
+    for i in range(len(groups)):
+        others = np.flatnonzero(groups != groups[i])
+        if len(others) == 0:
+            raise ValueError("a wrong-text row needs at least two groups")
+        wrong.append(motion_set.captions[int(rng.choice(others))])
+    return MotionSet(motion_set.motions, wrong, motion_set.groups)
+
+
+def with_mean_pose(motion_set: MotionSet) -> MotionSet:
+    """Each motion replaced by the dataset's mean frame (zero in normalised space), same lengths."""
+    zeros = [np.zeros_like(m) for m in motion_set.motions]
+    return MotionSet(zeros, motion_set.captions, motion_set.groups)
+
+
+def score_set(motion_emb: np.ndarray, text_emb: np.ndarray, groups: Sequence[str], real_stats,
+              rng: np.random.Generator, mm_emb: np.ndarray | None = None) -> dict[str, float]:
+    """One repetition of one row: every metric from embeddings (N, E) and the real (mu, sigma)."""
+    pools = make_pools(groups, rng)
+    used = pools.reshape(-1)
+    top = metrics.r_precision(motion_emb, text_emb, pools, top_k=3)
+    scores = {"top1": top[0], "top2": top[1], "top3": top[2],
+              "fid": metrics.frechet_distance(*metrics.activation_statistics(motion_emb), *real_stats),
+              "mm_dist": metrics.mm_dist(motion_emb[used], text_emb[used]),
+              "diversity": metrics.diversity(motion_emb, rng, DIVERSITY_PAIRS)}
+    if mm_emb is not None:
+        scores["multimodality"] = metrics.multimodality(mm_emb, rng, MM_PAIRS)
+    return {k: float(v) for k, v in scores.items()}
+
+
+def evaluate_rows(evaluator: Embedder, test: MotionData, rows: dict[str, Row], repetitions: int = REPETITIONS,
+                  seed: int = 0, mm: dict[str, list[list[np.ndarray]]] | None = None,
+                  progress: bool = True) -> dict:
+    """Score every row over `repetitions` repetitions (see the module docstring). `mm` maps a row name
+    to its MultiModality generations: C captions x R motions (normalised (T, 263) arrays).
+    Returns {"rows": {name: {metric: {"mean", "ci95", "values"}}}, "protocol": {...}}."""
+    from tqdm import tqdm
+
+    if repetitions < 2:
+        raise ValueError(f"need at least 2 repetitions for an interval, got {repetitions}")
+    mm = mm or {}
+    if set(mm) - set(rows):
+        raise ValueError(f"MultiModality given for unknown rows {sorted(set(mm) - set(rows))}")
+    text_cache: dict[str, np.ndarray] = {}
+
+    def embed_captions(captions: list[str]) -> np.ndarray:
+        new = sorted(set(captions) - set(text_cache))
+        if new:
+            text_cache.update(zip(new, evaluator.embed_captions(new)))
+        return np.stack([text_cache[c] for c in captions])
+
+    fixed = {name: evaluator.embed_motions(row.motions) for name, row in rows.items() if isinstance(row, MotionSet)}
+    mm_emb = {name: np.stack([evaluator.embed_motions(list(reps)) for reps in sets]) for name, sets in mm.items()}
+    values: dict[str, dict[str, list[float]]] = {name: {} for name in rows}
+    for rep in tqdm(range(repetitions), desc="evaluation repetitions", disable=not progress):
+        rng = np.random.default_rng([seed, rep])
+        real_stats = metrics.activation_statistics(evaluator.embed_motions(resample(test, rng).motions))
+        for name, row in rows.items():
+            motion_set = row if isinstance(row, MotionSet) else row(rng)
+            motion_emb = fixed[name] if name in fixed else evaluator.embed_motions(motion_set.motions)
+            scores = score_set(motion_emb, embed_captions(motion_set.captions), motion_set.groups,
+                               real_stats, rng, mm_emb.get(name))
+            for k, v in scores.items():
+                values[name].setdefault(k, []).append(v)
+    table = {name: {k: dict(zip(("mean", "ci95"), metrics.mean_ci95(v)), values=v) for k, v in row.items()}
+             for name, row in values.items()}
+    protocol = {"repetitions": repetitions, "seed": seed, "pool_size": POOL_SIZE, "diversity_pairs": DIVERSITY_PAIRS,
+                "multimodality_pairs": MM_PAIRS, "crop_unit": UNIT, "max_frames": MAX_FRAMES,
+                "test_clips": len(test.clips), "test_groups": len({c.group for c in test.clips}),
+                "multimodality_sizes": {n: list(e.shape[:2]) for n, e in mm_emb.items()}}
+    return {"rows": table, "protocol": protocol}
+
+
+def gt_row(test: MotionData) -> Callable[[np.random.Generator], MotionSet]:
+    """The GT row: the test split resampled afresh each repetition."""
+    return lambda rng: resample(test, rng)
+
+
+def evaluate_motions(evaluator: Embedder, gen_motions, gen_lengths: Sequence[int], captions: Sequence[str],
+                     groups: Sequence[str], test: MotionData, name: str = "ours", out: str | Path | None = None,
+                     repetitions: int = REPETITIONS, seed: int = 0,
+                     mm_motions: list[list[np.ndarray]] | None = None, meta: dict | None = None,
+                     progress: bool = True) -> dict:
+    """Score generated motions (normalised, padded (N, T, 263) with lengths, or a list of (T_i, 263))
+    generated for `captions` (of clips of `groups`), with the GT row on top. The generated set is
+    fixed; each repetition draws new pools, pairs and reference. Writes <out>.json and <out>.md when
+    `out` is given (a path without suffix)."""
+    if isinstance(gen_motions, np.ndarray):
+        gen = MotionSet.from_padded(gen_motions, gen_lengths, captions, groups)
+    else:
+        gen = MotionSet([np.asarray(m, np.float32)[:n] for m, n in zip(gen_motions, gen_lengths)],
+                        list(captions), list(groups))
+    result = evaluate_rows(evaluator, test, {"GT": gt_row(test), name: gen}, repetitions, seed,
+                           mm={name: mm_motions} if mm_motions is not None else None, progress=progress)
+    result["meta"] = meta or {}
+    if out is not None:
+        write_report(result, out)
+    return result
+
+
+COLUMNS = (("top1", "Top 1"), ("top2", "Top 2"), ("top3", "Top 3"), ("fid", "FID ↓"),
+           ("mm_dist", "MM Dist ↓"), ("diversity", "Diversity →"), ("multimodality", "MModality ↑"))
+
+
+def _cell(stat: dict | None) -> str:
+    if stat is None:
+        return "-"
+    ci = f"{stat['ci95']:.3f}"
+    return f"{stat['mean']:.3f}±{ci[1:] if ci.startswith('0.') else ci}"
+
+
+def markdown_table(result: dict) -> str:
+    """The paper's layout: R-Precision top-1/2/3, FID, MM Dist, Diversity (and MModality if any)."""
+    rows = result["rows"]
+    cols = [c for c in COLUMNS if c[0] != "multimodality" or any("multimodality" in r for r in rows.values())]
+    head = "| Methods | R-Precision ↑ | | | " + " | ".join(label for _, label in cols[3:]) + " |"
+    lines = [head, "|" + "---|" * (len(cols) + 1),
+             "| | Top 1 | Top 2 | Top 3 |" + " |" * (len(cols) - 3)]
+    for name, row in rows.items():
+        lines.append(f"| {name} | " + " | ".join(_cell(row.get(k)) for k, _ in cols) + " |")
+    p = result["protocol"]
+    lines.append("")
+    lines.append(f"{p['repetitions']} repetitions, mean ± 95% interval; pools of {p['pool_size']} distinct "
+                 f"groups; Diversity over {p['diversity_pairs']} pairs; {p['test_clips']} test clips "
+                 f"in {p['test_groups']} groups.")
+    return "\n".join(lines) + "\n"
+
+
+def write_report(result: dict, out: str | Path) -> tuple[Path, Path]:
+    """<out>.json (every repetition's values) and <out>.md (the table)."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    json_path, md_path = out.with_suffix(".json"), out.with_suffix(".md")
+    json_path.write_text(json.dumps(result, indent=1))
+    md_path.write_text(markdown_table(result))
+    return json_path, md_path
