@@ -1,0 +1,69 @@
+import { describe, expect, it } from 'vitest';
+import {
+  DEFAULT_LIMITS, DEFAULT_SETTINGS, clampSettings, parseSettings, randomSeed, serializeSettings, type Settings,
+} from '../../web/src/core/settings';
+
+describe('URL-hash settings', () => {
+  it('round-trips every field through the hash', () => {
+    const s: Settings = { prompt: 'a man jumps & spins 180° — twice?', duration: 9.8, sampler: 'ddim', steps: 20, guidance: 2.5, seed: 4294967295, backend: 'wasm' };
+    const hash = '#' + serializeSettings(s);
+    const back = parseSettings(hash);
+    expect(back.notices).toEqual([]);
+    expect(back.settings).toEqual(s);
+  });
+
+  it('gives defaults and no notice for an empty hash', () => {
+    expect(parseSettings('')).toEqual({ settings: DEFAULT_SETTINGS, notices: [] });
+    expect(parseSettings('#')).toEqual({ settings: DEFAULT_SETTINGS, notices: [] });
+  });
+
+  it('keeps valid entries and replaces odd ones by defaults with a notice naming them', () => {
+    const { settings, notices } = parseSettings('#duration=12&sampler=euler&steps=7&guidance=abc&seed=-3&backend=webgpu&prompt=kick');
+    expect(settings).toEqual({ ...DEFAULT_SETTINGS, steps: 7, backend: 'webgpu', prompt: 'kick' });
+    expect(notices).toHaveLength(4);
+    expect(notices.join('\n')).toMatch(/duration="12".*outside 2-9.8/);
+    expect(notices.join('\n')).toMatch(/sampler="euler".*not one of ddpm, ddim, dpm/);
+    expect(notices.join('\n')).toMatch(/guidance="abc".*not a number/);
+    expect(notices.join('\n')).toMatch(/seed="-3".*not a whole number/);
+  });
+
+  it('refuses fractional or out-of-range steps and seeds, NaN and Infinity', () => {
+    for (const bad of ['steps=2.5', 'steps=0', 'steps=51', 'seed=4294967296', 'seed=1e3', 'duration=NaN', 'guidance=Infinity', 'duration=1.9']) {
+      const { settings, notices } = parseSettings(bad);
+      expect(settings, bad).toEqual(DEFAULT_SETTINGS);
+      expect(notices, bad).toHaveLength(1);
+    }
+  });
+
+  it('rounds the duration to 0.1 s and accepts the limits themselves', () => {
+    expect(parseSettings('duration=2').settings.duration).toBe(2);
+    expect(parseSettings('duration=9.8').settings.duration).toBe(9.8);
+    expect(parseSettings('duration=4.26').settings.duration).toBe(4.3);
+  });
+
+  it('reports unknown and repeated keys', () => {
+    const { settings, notices } = parseSettings('foo=1&seed=5&seed=6');
+    expect(settings.seed).toBe(5);
+    expect(notices).toHaveLength(2);
+    expect(notices[0]).toMatch(/unknown setting "foo"/);
+    expect(notices[1]).toMatch(/"seed" appears twice/);
+  });
+
+  it('keeps an empty prompt (the generate button refuses it, not the parser)', () => {
+    expect(parseSettings('prompt=').settings.prompt).toBe('');
+  });
+
+  it('re-checks settings against a model with a shorter chain', () => {
+    const s = { ...DEFAULT_SETTINGS, steps: 40 };
+    const { settings, notices } = clampSettings(s, { ...DEFAULT_LIMITS, maxSteps: 20 });
+    expect(settings.steps).toBe(DEFAULT_SETTINGS.steps);
+    expect(notices[0]).toMatch(/steps="40".*outside 1-20/);
+  });
+
+  it('draws random seeds in range', () => {
+    expect(randomSeed(() => 0)).toBe(0);
+    expect(randomSeed(() => 0.999999999999)).toBeLessThanOrEqual(4294967295);
+    const s = randomSeed();
+    expect(Number.isInteger(s) && s >= 0 && s <= 4294967295).toBe(true);
+  });
+});

@@ -1,0 +1,83 @@
+/** A motion clip: joint positions per frame on a named skeleton. */
+
+export interface Skeleton {
+  jointNames: string[];
+  /** parents[j] is the parent joint of j, -1 for the root (joint 0) */
+  parents: number[];
+}
+
+export interface Clip {
+  /** (frames, joints, 3) row-major, metres, Y up */
+  joints: Float32Array;
+  frames: number;
+  fps: number;
+  skeleton: Skeleton;
+  /** what the clip shows (a prompt or a caption) */
+  title: string;
+}
+
+/** Check a skeleton read from JSON: names and parents of equal length, one root first, parents before children. */
+export function parseSkeleton(raw: unknown): Skeleton {
+  const s = raw as { joint_names?: unknown; parents?: unknown };
+  if (!s || !Array.isArray(s.joint_names) || !Array.isArray(s.parents))
+    throw new Error('skeleton: expected {joint_names: string[], parents: number[]}');
+  const jointNames = s.joint_names.map(String);
+  const parents = s.parents.map(Number);
+  if (jointNames.length !== parents.length || parents.length === 0)
+    throw new Error(`skeleton: ${jointNames.length} joint names but ${parents.length} parents`);
+  parents.forEach((p, j) => {
+    if (j === 0 ? p !== -1 : !(Number.isInteger(p) && p >= 0 && p < j))
+      throw new Error(`skeleton: joint ${j} (${jointNames[j]}) has parent ${p}; the root must be joint 0 and parents must come first`);
+  });
+  return { jointNames, parents };
+}
+
+/** children[j]: the joints whose parent is j */
+export function childrenOf(skeleton: Skeleton): number[][] {
+  const children: number[][] = skeleton.parents.map(() => []);
+  skeleton.parents.forEach((p, j) => { if (p >= 0) children[p].push(j); });
+  return children;
+}
+
+/** Build a clip from the fixture JSON layout {fps, skeleton, joints: number[T][J][3], caption?}. */
+export function clipFromJson(raw: unknown, title?: string): Clip {
+  const r = raw as { fps?: unknown; skeleton?: unknown; joints?: unknown; caption?: unknown };
+  const skeleton = parseSkeleton(r?.skeleton);
+  const fps = Number(r?.fps);
+  if (!(fps > 0)) throw new Error(`clip: fps must be positive, got ${String(r?.fps)}`);
+  if (!Array.isArray(r.joints) || r.joints.length === 0) throw new Error('clip: joints must be a non-empty array');
+  const J = skeleton.parents.length;
+  const frames = r.joints.length;
+  const joints = new Float32Array(frames * J * 3);
+  r.joints.forEach((frame: unknown, t: number) => {
+    if (!Array.isArray(frame) || frame.length !== J) throw new Error(`clip: frame ${t} has ${Array.isArray(frame) ? frame.length : 'no'} joints, expected ${J}`);
+    frame.forEach((p: unknown, j: number) => {
+      if (!Array.isArray(p) || p.length !== 3 || !p.every(Number.isFinite))
+        throw new Error(`clip: frame ${t} joint ${j} is not 3 finite numbers`);
+      joints.set(p as number[], (t * J + j) * 3);
+    });
+  });
+  return { joints, frames, fps, skeleton, title: title ?? String(r.caption ?? '') };
+}
+
+/** The clip as plain JSON (the page's "JSON" export): joints rounded to 0.1 mm. */
+export function clipToJson(clip: Clip): string {
+  const J = clip.skeleton.parents.length;
+  const joints: number[][][] = [];
+  for (let t = 0; t < clip.frames; t++) {
+    const frame: number[][] = [];
+    for (let j = 0; j < J; j++) {
+      const o = (t * J + j) * 3;
+      frame.push([0, 1, 2].map((k) => Math.round(clip.joints[o + k] * 1e5) / 1e5));
+    }
+    joints.push(frame);
+  }
+  return JSON.stringify({
+    title: clip.title,
+    fps: clip.fps,
+    frames: clip.frames,
+    units: 'metres, Y up',
+    skeleton: { joint_names: clip.skeleton.jointNames, parents: clip.skeleton.parents },
+    joints,
+  });
+}

@@ -1,0 +1,165 @@
+/**
+ * Generation settings and their URL-hash form.
+ *
+ * Every control of the page lives in the hash (`#prompt=...&duration=6&sampler=dpm&...`) so a link
+ * reproduces a result. `parseSettings` never throws: an odd value falls back to its default and
+ * leaves a notice that names the key and the value it refused.
+ */
+
+export const SAMPLERS = ['ddpm', 'ddim', 'dpm'] as const;
+export type SamplerName = (typeof SAMPLERS)[number];
+
+export const BACKENDS = ['auto', 'webgpu', 'wasm'] as const;
+export type BackendChoice = (typeof BACKENDS)[number];
+
+export interface Settings {
+  prompt: string;
+  /** clip length in seconds */
+  duration: number;
+  sampler: SamplerName;
+  /** denoising steps (DDIM / DPM-Solver++); DDPM always walks the full chain */
+  steps: number;
+  /** classifier-free guidance scale g in u + g (c - u) */
+  guidance: number;
+  /** seed of the Gaussian generator, an integer in [0, 2^32) */
+  seed: number;
+  backend: BackendChoice;
+}
+
+/** Ranges the page accepts. `maxSteps` is the model's chain length once meta.json is loaded. */
+export interface Limits {
+  minDuration: number;
+  maxDuration: number;
+  maxSteps: number;
+  maxGuidance: number;
+}
+
+export const DEFAULT_LIMITS: Limits = { minDuration: 2, maxDuration: 9.8, maxSteps: 50, maxGuidance: 20 };
+
+export const DEFAULT_SETTINGS: Settings = {
+  prompt: 'a person walks forward and waves with the right hand',
+  duration: 6,
+  sampler: 'dpm',
+  steps: 10,
+  guidance: 4,
+  seed: 42,
+  backend: 'auto',
+};
+
+export const MAX_SEED = 2 ** 32 - 1;
+/** Longest prompt (characters) the hash keeps; the tokenizer limit is enforced later, in tokens. */
+export const MAX_PROMPT_CHARS = 2000;
+
+export interface ParsedSettings {
+  settings: Settings;
+  /** one human-readable line per refused or ignored entry */
+  notices: string[];
+}
+
+type Field = keyof Settings;
+const FIELDS: readonly Field[] = ['prompt', 'duration', 'sampler', 'steps', 'guidance', 'seed', 'backend'];
+
+function parseNumber(text: string): number | null {
+  if (!/^[+-]?(\d+(\.\d*)?|\.\d+)$/.test(text.trim())) return null;
+  return Number(text);
+}
+
+function parseInteger(text: string): number | null {
+  if (!/^\d+$/.test(text.trim())) return null;
+  return Number(text);
+}
+
+/** Validate one raw value; returns the value or an explanation of why it is refused. */
+function validateField(key: Field, raw: string, limits: Limits): { value: Settings[Field] } | { why: string } {
+  switch (key) {
+    case 'prompt':
+      if (raw.length > MAX_PROMPT_CHARS) return { why: `longer than ${MAX_PROMPT_CHARS} characters` };
+      return { value: raw };
+    case 'duration': {
+      const d = parseNumber(raw);
+      if (d === null) return { why: 'not a number' };
+      if (d < limits.minDuration || d > limits.maxDuration)
+        return { why: `outside ${limits.minDuration}-${limits.maxDuration} s` };
+      return { value: Math.round(d * 10) / 10 };
+    }
+    case 'sampler':
+      if (!(SAMPLERS as readonly string[]).includes(raw)) return { why: `not one of ${SAMPLERS.join(', ')}` };
+      return { value: raw as SamplerName };
+    case 'steps': {
+      const s = parseInteger(raw);
+      if (s === null) return { why: 'not a whole number' };
+      if (s < 1 || s > limits.maxSteps) return { why: `outside 1-${limits.maxSteps}` };
+      return { value: s };
+    }
+    case 'guidance': {
+      const g = parseNumber(raw);
+      if (g === null) return { why: 'not a number' };
+      if (g < 0 || g > limits.maxGuidance) return { why: `outside 0-${limits.maxGuidance}` };
+      return { value: g };
+    }
+    case 'seed': {
+      const s = parseInteger(raw);
+      if (s === null) return { why: 'not a whole number' };
+      if (s > MAX_SEED) return { why: `above ${MAX_SEED}` };
+      return { value: s };
+    }
+    case 'backend':
+      if (!(BACKENDS as readonly string[]).includes(raw)) return { why: `not one of ${BACKENDS.join(', ')}` };
+      return { value: raw as BackendChoice };
+  }
+}
+
+function shorten(text: string, n = 40): string {
+  return text.length > n ? `${text.slice(0, n)}…` : text;
+}
+
+/** Parse a location hash (with or without the leading '#'); odd entries -> defaults + notices. */
+export function parseSettings(hash: string, limits: Limits = DEFAULT_LIMITS, defaults: Settings = DEFAULT_SETTINGS): ParsedSettings {
+  const settings: Settings = { ...defaults };
+  const notices: string[] = [];
+  const body = hash.startsWith('#') ? hash.slice(1) : hash;
+  if (body.trim() === '') return { settings, notices };
+  let params: URLSearchParams;
+  try {
+    params = new URLSearchParams(body);
+  } catch {
+    return { settings, notices: ['The link settings could not be read; using defaults.'] };
+  }
+  const seen = new Set<string>();
+  for (const [key, raw] of params) {
+    if (!(FIELDS as readonly string[]).includes(key)) {
+      notices.push(`Ignored unknown setting "${shorten(key)}" in the link.`);
+      continue;
+    }
+    if (seen.has(key)) {
+      notices.push(`Setting "${key}" appears twice in the link; using the first.`);
+      continue;
+    }
+    seen.add(key);
+    const field = key as Field;
+    const result = validateField(field, raw, limits);
+    if ('why' in result) {
+      notices.push(`Setting ${field}="${shorten(raw)}" is ${result.why}; using the default ${String(defaults[field])}.`);
+    } else {
+      (settings as unknown as Record<Field, Settings[Field]>)[field] = result.value;
+    }
+  }
+  return { settings, notices };
+}
+
+/** Re-check settings against new limits (e.g. a model with a shorter chain). */
+export function clampSettings(settings: Settings, limits: Limits, defaults: Settings = DEFAULT_SETTINGS): ParsedSettings {
+  return parseSettings(serializeSettings(settings), limits, defaults);
+}
+
+/** The hash (without '#') that `parseSettings` reads back to the same settings. */
+export function serializeSettings(s: Settings): string {
+  const params = new URLSearchParams();
+  for (const key of FIELDS) params.set(key, String(s[key]));
+  return params.toString();
+}
+
+/** A fresh random seed in [0, 2^32) from a uniform source in [0, 1). */
+export function randomSeed(uniform: () => number = Math.random): number {
+  return Math.floor(uniform() * (MAX_SEED + 1)) % (MAX_SEED + 1);
+}

@@ -1,0 +1,108 @@
+/** The settings form: fills it from Settings, reads it back, and reports every change. */
+import { randomSeed, type BackendChoice, type Limits, type SamplerName, type Settings } from '../core/settings';
+
+function $(id: string): HTMLElement {
+  const el = document.getElementById(id);
+  if (!el) throw new Error(`page is missing #${id}`);
+  return el;
+}
+
+export class Controls {
+  readonly form = $('controls') as HTMLFormElement;
+  readonly prompt = $('prompt') as HTMLTextAreaElement;
+  private readonly duration = $('duration') as HTMLInputElement;
+  private readonly durationOut = $('duration-out') as HTMLOutputElement;
+  private readonly sampler = $('sampler') as HTMLSelectElement;
+  private readonly steps = $('steps') as HTMLInputElement;
+  private readonly guidance = $('guidance') as HTMLInputElement;
+  private readonly guidanceOut = $('guidance-out') as HTMLOutputElement;
+  private readonly seed = $('seed') as HTMLInputElement;
+  private readonly backend = $('backend') as HTMLSelectElement;
+  readonly generate = $('generate') as HTMLButtonElement;
+  readonly cancel = $('cancel') as HTMLButtonElement;
+  private readonly examples = $('examples') as HTMLDivElement;
+  private last: Settings;
+  /** frames per second of the loaded model (null before meta.json is read) */
+  private fps: number | null = null;
+
+  constructor(initial: Settings, private readonly onChange: (s: Settings) => void) {
+    this.last = initial;
+    this.set(initial);
+    this.form.addEventListener('input', () => this.changed());
+    this.form.addEventListener('change', () => this.changed());
+    ($('seed-random') as HTMLButtonElement).addEventListener('click', () => {
+      this.seed.value = String(randomSeed());
+      this.changed();
+    });
+  }
+
+  setLimits(limits: Limits): void {
+    this.duration.min = String(limits.minDuration);
+    this.duration.max = String(limits.maxDuration);
+    this.steps.max = String(limits.maxSteps);
+  }
+
+  setFps(fps: number): void {
+    this.fps = fps;
+    this.refresh();
+  }
+
+  setExamples(prompts: string[]): void {
+    this.examples.replaceChildren(...prompts.map((p) => {
+      const b = document.createElement('button');
+      b.type = 'button';
+      b.textContent = p;
+      b.addEventListener('click', () => { this.prompt.value = p; this.changed(); });
+      return b;
+    }));
+  }
+
+  set(s: Settings): void {
+    this.prompt.value = s.prompt;
+    this.duration.value = String(s.duration);
+    this.sampler.value = s.sampler;
+    this.steps.value = String(s.steps);
+    this.guidance.value = String(s.guidance);
+    this.seed.value = String(s.seed);
+    this.backend.value = s.backend;
+    this.last = s;
+    this.refresh();
+  }
+
+  /** The form's settings; a field the user left invalid keeps its last valid value. */
+  get(): Settings {
+    const num = (el: HTMLInputElement, fallback: number, integer: boolean) => {
+      const v = Number(el.value);
+      const ok = el.value.trim() !== '' && Number.isFinite(v) && (!integer || Number.isInteger(v)) && v >= Number(el.min) && v <= Number(el.max);
+      return ok ? v : fallback;
+    };
+    return {
+      prompt: this.prompt.value,
+      duration: num(this.duration, this.last.duration, false),
+      sampler: this.sampler.value as SamplerName,
+      steps: num(this.steps, this.last.steps, true),
+      guidance: num(this.guidance, this.last.guidance, false),
+      seed: num(this.seed, this.last.seed, true),
+      backend: this.backend.value as BackendChoice,
+    };
+  }
+
+  setBusy(busy: boolean): void {
+    this.generate.disabled = busy;
+    this.cancel.disabled = !busy;
+  }
+
+  private changed(): void {
+    this.last = this.get();
+    this.refresh();
+    this.onChange(this.last);
+  }
+
+  private refresh(): void {
+    const s = this.last;
+    this.durationOut.value = this.fps ? `${s.duration.toFixed(1)} s · ${Math.round(s.duration * this.fps)} frames` : `${s.duration.toFixed(1)} s`;
+    this.guidanceOut.value = s.guidance.toFixed(1);
+    // DDPM walks the whole chain: its step count is fixed by the model
+    this.steps.disabled = s.sampler === 'ddpm';
+  }
+}

@@ -1,0 +1,28 @@
+/** The notice list in the sidebar: info, warnings and errors, each dismissable, replaceable by key. */
+
+export type Level = 'info' | 'warn' | 'error';
+
+export class Notices {
+  constructor(private readonly list: HTMLUListElement) {}
+
+  /** Show a message; a message with the same key replaces the earlier one. */
+  show(level: Level, text: string, key?: string): void {
+    if (key) this.clear(key);
+    const li = document.createElement('li');
+    li.className = level;
+    li.dataset.level = level;
+    if (key) li.dataset.key = key;
+    li.textContent = text;
+    const close = document.createElement('button');
+    close.type = 'button';
+    close.textContent = '×';
+    close.title = 'Dismiss';
+    close.addEventListener('click', () => li.remove());
+    li.append(close);
+    this.list.append(li);
+  }
+
+  clear(key: string): void {
+    for (const li of this.list.querySelectorAll<HTMLLIElement>('li')) if (li.dataset.key === key) li.remove();
+  }
+}
