@@ -1,0 +1,289 @@
+"""HumanML3D's motion representation: joints <-> 263-dim features, and the MoGenTS (22, 12) layout.
+
+`joints_to_features` follows HumanML3D's `process_file` (motion_representation.py) step by step,
+written anew and vectorised over frames and joints:
+  1. uniform skeleton: every bone rescaled to the target length along its own direction, the root
+     path scaled by the ratio of the (right) leg lengths, target = frame 0 of HumanML3D 000000;
+  2. floor at y = 0 (lowest joint of the whole clip), root of frame 0 at x = z = 0;
+  3. the whole clip turned about Y so that frame 0 faces +Z;
+  4. per frame: root yaw from the facing direction (Gaussian-smoothed over time), then
+     root angular velocity (1), root linear velocity in XZ (2), root height (1), root-relative
+     positions of joints 1..21 in the root's frame (63), local 6D rotations of joints 1..21 (126),
+     velocities of all 22 joints in the root's frame (66), foot contacts (4).
+A clip of T joint frames gives T-1 feature frames. Its quirks are kept on purpose (they are what
+every HumanML3D-trained model and evaluator expects):
+  - the per-frame facing uses (l_hip - r_hip) + (r_shoulder - l_shoulder), unlike step 3, which
+    uses (r_hip - l_hip) + (r_shoulder - l_shoulder); the root yaw of frame 0 is the identity;
+  - the root linear velocity between frames t and t+1 is expressed in the frame of t+1, the joint
+    velocities in the frame of t; the angular velocity is arcsin of the y part of the yaw delta
+    quaternion (half the yaw step, with a sign flip when the facing crosses 180 degrees).
+`features_to_joints` is HumanML3D's `recover_from_ric`.
+"""
+import functools
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from scipy.ndimage import gaussian_filter1d
+
+from .quaternion import qbetween, qinv, qmul, qrot, quat_to_cont6d
+from .skeleton import (FACE_JOINTS, FOOT_LEFT, FOOT_RIGHT, KINEMATIC_CHAIN, MIRROR_PERM, NUM_JOINTS,
+                       PARENTS, RAW_OFFSETS)
+
+FEATURE_DIM = 263
+TARGET_BONES_PATH = Path(__file__).with_name("t2m_target_bones.json")
+LEG_JOINTS = (5, 8)          # r_knee, r_ankle: their bones set the scale of the root path
+FACING_SMOOTH_SIGMA = 20.0   # frames, Gaussian smoothing of the per-frame facing direction
+
+# 263-vector slices
+ROOT = slice(0, 4)
+RIC = slice(4, 4 + 21 * 3)
+ROT = slice(RIC.stop, RIC.stop + 21 * 6)
+VEL = slice(ROT.stop, ROT.stop + 22 * 3)
+CONTACT = slice(VEL.stop, VEL.stop + 4)
+FEATURE_BLOCKS = {"root": ROOT, "ric": RIC, "rot": ROT, "vel": VEL, "contact": CONTACT}
+
+
+def _ancestor_matrix() -> np.ndarray:
+    """A[j, k] = 1 where bone k (ending at joint k) lies on the path root -> j. (22, 22)"""
+    a = np.zeros((NUM_JOINTS, NUM_JOINTS))
+    for j in range(1, NUM_JOINTS):
+        k = j
+        while k > 0:
+            a[j, k] = 1.0
+            k = PARENTS[k]
+    return a
+
+
+def _rotation_parent() -> np.ndarray:
+    """For each joint, whose global rotation its local rotation is taken against (0 = root yaw).
+
+    As in HumanML3D's IK, each chain restarts from the root yaw, so the collars (first bones of the
+    arm chains, hung on spine3) are relative to the root yaw, not to spine3's bone.
+    """
+    ref = np.zeros(NUM_JOINTS, dtype=np.int64)
+    for chain in KINEMATIC_CHAIN:
+        ref[chain[1]] = 0
+        for parent, child in zip(chain[1:-1], chain[2:]):
+            ref[child] = parent
+    return ref
+
+
+ANCESTORS = _ancestor_matrix()
+ROTATION_PARENT = _rotation_parent()
+
+
+# ---------------------------------------------------------------------------------- skeleton
+
+def bone_lengths(joints: np.ndarray) -> np.ndarray:
+    """Length of the bone ending at each joint (0 for the root). (..., 22, 3) -> (..., 22)"""
+    lengths = np.linalg.norm(joints[..., 1:, :] - joints[..., PARENTS[1:], :], axis=-1)
+    return np.concatenate([np.zeros_like(lengths[..., :1]), lengths], axis=-1)
+
+
+def write_target_bones(clip: Path | None = None, path: Path = TARGET_BONES_PATH) -> np.ndarray:
+    """Regenerate the committed target skeleton: bone lengths of frame 0 of HumanML3D's 000000.
+
+    HumanML3D normalises every clip to one subject's bones; its clip 000000 already has them.
+    Run once (`python -c "from tricmotion.motion import write_target_bones; write_target_bones()"`).
+    """
+    from .paths import FIXTURES
+    clip = clip or FIXTURES / "humanml3d" / "new_joints" / "000000.npy"
+    lengths = bone_lengths(np.load(clip)[0].astype(np.float64))
+    path.write_text(json.dumps({
+        "source": "HumanML3D new_joints/000000.npy, frame 0: length of the bone ending at each t2m joint",
+        "unit": "metre",
+        "bone_lengths": [round(float(x), 7) for x in lengths],
+    }, indent=1) + "\n")
+    return lengths
+
+
+@functools.cache
+def target_bone_lengths() -> np.ndarray:
+    """The target skeleton's bone lengths (22,), read once from the committed json."""
+    lengths = np.array(json.loads(TARGET_BONES_PATH.read_text())["bone_lengths"], dtype=np.float64)
+    lengths.setflags(write=False)
+    return lengths
+
+
+def _unit(v: np.ndarray, what: str) -> np.ndarray:
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    if (norm < 1e-9).any():
+        raise ValueError(f"degenerate pose: zero-length {what}")
+    return v / norm
+
+
+def uniform_skeleton(joints: np.ndarray) -> np.ndarray:
+    """Every bone keeps its direction and takes the target length; the root path is scaled by the
+    ratio of target to source leg length (frame 0). (T, 22, 3) -> (T, 22, 3)"""
+    directions = _unit(joints[:, 1:] - joints[:, PARENTS[1:]], "bone")            # (T, 21, 3)
+    target = target_bone_lengths()
+    scale = target[list(LEG_JOINTS)].sum() / bone_lengths(joints[0])[list(LEG_JOINTS)].sum()
+    bones = np.concatenate([np.zeros_like(directions[:, :1]), directions], axis=1) * target[:, None]
+    return scale * joints[:, :1] + ANCESTORS @ bones
+
+
+def _forward(across: np.ndarray) -> np.ndarray:
+    """Horizontal forward direction Y x across (not normalised). (..., 3) -> (..., 3)"""
+    return np.cross(np.array([0.0, 1.0, 0.0]), across)
+
+
+def _yaw_to_face_z(forward: np.ndarray) -> np.ndarray:
+    """Yaw quaternions that turn horizontal forward directions onto +Z. (..., 3) -> (..., 4)"""
+    forward = _unit(forward, "facing direction (hip/shoulder axis vertical?)")
+    return qbetween(forward, np.array([0.0, 0.0, 1.0]))
+
+
+def normalize_joints(joints: np.ndarray) -> np.ndarray:
+    """HumanML3D's normalisation: uniform skeleton, floor at 0, frame 0's root at x = z = 0 and
+    facing +Z. Metres, Y up. (T, 22, 3) -> (T, 22, 3) float64"""
+    joints = uniform_skeleton(_check_joints(joints))
+    joints = joints - np.array([0.0, joints[..., 1].min(), 0.0])
+    joints = joints - joints[0, 0] * np.array([1.0, 0.0, 1.0])
+    r_hip, l_hip, r_shoulder, l_shoulder = FACE_JOINTS
+    first = joints[0]
+    across = (first[r_hip] - first[l_hip]) + (first[r_shoulder] - first[l_shoulder])
+    return qrot(_yaw_to_face_z(_forward(across)), joints)
+
+
+def mirror_joints(joints: np.ndarray) -> np.ndarray:
+    """Mirror a clip as HumanML3D does: X negated, left and right joints swapped. (..., 22, 3)"""
+    joints = np.asarray(joints)
+    if joints.ndim < 2 or joints.shape[-2:] != (NUM_JOINTS, 3):
+        raise ValueError(f"joints must be (..., {NUM_JOINTS}, 3), got {joints.shape}")
+    return joints[..., MIRROR_PERM, :] * np.array([-1.0, 1.0, 1.0], dtype=joints.dtype)
+
+
+def _check_joints(joints: np.ndarray) -> np.ndarray:
+    joints = np.asarray(joints)
+    if joints.ndim != 3 or joints.shape[1:] != (NUM_JOINTS, 3):
+        raise ValueError(f"joints must be (T, {NUM_JOINTS}, 3), got {joints.shape}")
+    if len(joints) < 2:
+        raise ValueError(f"need at least 2 frames to take velocities, got {len(joints)}")
+    if not np.isfinite(joints).all():
+        raise ValueError("joints contain NaN or inf")
+    return joints.astype(np.float64)
+
+
+# ---------------------------------------------------------------------------------- features
+
+def joints_to_features(joints: np.ndarray, feet_threshold: float = 0.002) -> np.ndarray:
+    """HumanML3D's 263-dim features of a clip. Joints in metres, Y up, 20 fps.
+
+    (T, 22, 3) -> (T-1, 263) float32. `feet_threshold` bounds the squared per-frame displacement
+    (m^2) of a foot joint that counts as contact.
+    """
+    pos = normalize_joints(joints)                                                 # (T, 22, 3)
+    n = len(pos)
+
+    # Root yaw per frame from the smoothed facing direction (frame 0: identity).
+    r_hip, l_hip, r_shoulder, l_shoulder = FACE_JOINTS
+    across = _unit((pos[:, l_hip] - pos[:, r_hip]) + (pos[:, r_shoulder] - pos[:, l_shoulder]),
+                   "hip/shoulder axis")
+    forward = gaussian_filter1d(_forward(across), FACING_SMOOTH_SIGMA, axis=0, mode="nearest")
+    yaw = _yaw_to_face_z(forward)                                                  # (T, 4)
+    yaw[0] = (1.0, 0.0, 0.0, 0.0)
+
+    # Root: yaw velocity, XZ velocity (in the next frame's yaw), height.
+    yaw_step = qmul(yaw[1:], qinv(yaw[:-1]))                                       # (T-1, 4)
+    root_vel = qrot(yaw[1:], pos[1:, 0] - pos[:-1, 0])                             # (T-1, 3)
+    root = np.concatenate([np.arcsin(np.clip(yaw_step[:, 2:3], -1.0, 1.0)),
+                           root_vel[:, [0, 2]], pos[:-1, 0, 1:2]], axis=-1)        # (T-1, 4)
+
+    # Root-relative positions, turned into the root's yaw frame.
+    rel = pos - pos[:, :1] * np.array([1.0, 0.0, 1.0])
+    ric = qrot(yaw[:, None], rel)[:-1, 1:]                                         # (T-1, 21, 3)
+
+    # Local rotations: each bone's shortest arc from its rest direction, relative to its parent's.
+    bone_rot = qbetween(RAW_OFFSETS[1:], _unit(pos[:, 1:] - pos[:, PARENTS[1:]], "bone"))
+    glob = np.concatenate([yaw[:, None], bone_rot], axis=1)                        # (T, 22, 4)
+    local = qmul(qinv(glob[:, ROTATION_PARENT[1:]]), bone_rot)                     # (T, 21, 4)
+    rot = quat_to_cont6d(local)[:-1]                                               # (T-1, 21, 6)
+
+    # Joint velocities in the current frame's yaw, and foot contacts.
+    vel = qrot(yaw[:-1, None], pos[1:] - pos[:-1])                                 # (T-1, 22, 3)
+    feet = list(FOOT_LEFT + FOOT_RIGHT)
+    contact = ((pos[1:, feet] - pos[:-1, feet]) ** 2).sum(-1) < feet_threshold     # (T-1, 4)
+
+    features = np.concatenate([root, ric.reshape(n - 1, -1), rot.reshape(n - 1, -1),
+                               vel.reshape(n - 1, -1), contact], axis=-1)
+    if not np.isfinite(features).all():
+        raise ValueError("degenerate pose: features are not finite")
+    return features.astype(np.float32)
+
+
+def features_to_joints_torch(features: torch.Tensor) -> torch.Tensor:
+    """HumanML3D's recover_from_ric, differentiable. (..., T, 263) -> (..., T, 22, 3)
+
+    The root yaw integrates the angular velocity (frame 0: no yaw), the root XZ integrates the
+    linear velocity turned back by the yaw of the frame it arrives at, the height is read directly.
+    """
+    if features.ndim < 2 or features.shape[-1] != FEATURE_DIM:
+        raise ValueError(f"features must be (..., T, {FEATURE_DIM}), got {tuple(features.shape)}")
+    half_yaw = torch.cumsum(F.pad(features[..., :-1, 0], (1, 0)), dim=-1)          # (..., T)
+    cos, sin = torch.cos(2 * half_yaw)[..., None], torch.sin(2 * half_yaw)[..., None]
+
+    def unturn(x: torch.Tensor, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Rotate (x, z) by minus the yaw, about Y."""
+        return x * cos - z * sin, x * sin + z * cos
+
+    step = F.pad(features[..., :-1, 1:3], (0, 0, 1, 0))                            # (..., T, 2)
+    dx, dz = unturn(step[..., :1], step[..., 1:])
+    root_x, root_z = torch.cumsum(dx, dim=-2), torch.cumsum(dz, dim=-2)            # (..., T, 1)
+
+    ric = features[..., RIC].unflatten(-1, (NUM_JOINTS - 1, 3))                     # (..., T, 21, 3)
+    x, z = unturn(ric[..., 0], ric[..., 2])
+    joints = torch.stack([x + root_x, ric[..., 1], z + root_z], dim=-1)
+    root = torch.cat([root_x, features[..., 3:4], root_z], dim=-1)[..., None, :]
+    return torch.cat([root, joints], dim=-2)
+
+
+def features_to_joints(features: np.ndarray) -> np.ndarray:
+    """HumanML3D's recover_from_ric (numpy, float64 inside). (..., T, 263) -> (..., T, 22, 3) float32"""
+    features = np.asarray(features)
+    if features.ndim < 2 or features.shape[-1] != FEATURE_DIM:
+        raise ValueError(f"features must be (..., T, {FEATURE_DIM}), got {features.shape}")
+    if not np.isfinite(features).all():
+        raise ValueError("features contain NaN or inf")
+    joints = features_to_joints_torch(torch.from_numpy(features.astype(np.float64)))
+    return joints.numpy().astype(np.float32)
+
+
+# ---------------------------------------------------------------------------------- 2D layout
+
+def _layout_2d() -> np.ndarray:
+    """For each of the 22 x 12 slots, the 263-index it holds (-1: the one unused slot, [0, 8])."""
+    slot = np.full((NUM_JOINTS, 12), -1, dtype=np.int64)
+    slot[1:, 0:3] = np.arange(RIC.start, RIC.stop).reshape(21, 3)
+    slot[1:, 3:9] = np.arange(ROT.start, ROT.stop).reshape(21, 6)
+    slot[:, 9:12] = np.arange(VEL.start, VEL.stop).reshape(22, 3)
+    slot[0, 0:4] = np.arange(ROOT.start, ROOT.stop)
+    slot[0, 4:8] = np.arange(CONTACT.start, CONTACT.stop)
+    return slot.reshape(-1)
+
+
+SLOT_SOURCE = _layout_2d()                                   # (264,) 263-index per slot, -1 unused
+UNUSED_SLOTS = np.flatnonzero(SLOT_SOURCE < 0)               # (1,)
+FEATURE_SLOT = np.argsort(SLOT_SOURCE)[len(UNUSED_SLOTS):]   # (263,) slot of each 263-index
+
+
+def features_to_2d(features):
+    """263-vectors to the MoGenTS layout. (..., T, 263) -> (..., T, 22, 12); numpy or torch.
+
+    Joints 1..21: [0:3] root-relative position, [3:9] 6D rotation; all joints: [9:12] local
+    velocity; joint 0: [0:4] root values, [4:8] foot contacts, [8] zero.
+    """
+    if features.ndim < 1 or features.shape[-1] != FEATURE_DIM:
+        raise ValueError(f"features must be (..., {FEATURE_DIM}), got {tuple(features.shape)}")
+    x = features[..., np.maximum(SLOT_SOURCE, 0)]            # a copy: fancy indexing
+    x[..., UNUSED_SLOTS] = 0
+    return x.reshape(*features.shape[:-1], NUM_JOINTS, 12)
+
+
+def features_from_2d(x):
+    """The MoGenTS layout back to 263-vectors (slot [0, 8] is ignored). (..., 22, 12) -> (..., 263)"""
+    if x.ndim < 2 or tuple(x.shape[-2:]) != (NUM_JOINTS, 12):
+        raise ValueError(f"2D motion must be (..., {NUM_JOINTS}, 12), got {tuple(x.shape)}")
+    return x.reshape(*x.shape[:-2], NUM_JOINTS * 12)[..., FEATURE_SLOT]
