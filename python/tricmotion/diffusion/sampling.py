@@ -1,0 +1,261 @@
+"""Samplers for an x0-predicting model, k-diffusion style: small pure step functions plus one loop.
+
+Step functions take (schedule arrays, x_t, x0 estimate, integer timesteps, noise) and return x_{t_prev}.
+Every coefficient is a float64 Python scalar computed from the schedule; the arrays are combined only
+by `scalar * array + ...`, so numpy arrays and torch tensors go through the same code, and the
+TypeScript port (Float64Array loops) is a line-by-line copy. Timesteps are integer indices into the
+schedule (see schedule.py); t_prev = -1 means "the clean data" (alpha_bar = 1, sigma = 0).
+
+Noise order (the browser draws the same, from the same seed, with rng.GaussianRNG):
+    x_T = rng.normal(shape) is drawn by the caller; then the DDPM sampler draws rng.normal(shape) once
+    at every step with t > 0 (none at t = 0); DDIM draws once per step only when eta > 0 and
+    t_prev >= 0; DPM-Solver++ 2M draws nothing.
+Keep the sampler state in float64 for parity with the browser; the model sees float32.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+import numpy as np
+from tqdm.auto import trange
+
+
+# ---- timesteps -------------------------------------------------------------------------------------
+
+def timestep_subsequence(T: int, K: int) -> list[int]:
+    """K timesteps from T-1 down to 0, evenly spaced with both ends included ("linspace" spacing),
+    each rounded half up: t_i = round((T-1) (K-1-i) / (K-1)), i = 0..K-1 (K = 1 gives [T-1]).
+    Integer arithmetic only: t_i = (2 (T-1) (K-1-i) + (K-1)) // (2 (K-1)). K = T gives T-1, ..., 0."""
+    if isinstance(T, bool) or not isinstance(T, int) or T < 1:
+        raise ValueError(f"timestep_subsequence: T must be a positive integer, got {T!r}")
+    if isinstance(K, bool) or not isinstance(K, int) or not 1 <= K <= T:
+        raise ValueError(f"timestep_subsequence: steps K must be an integer in [1, {T}], got {K!r}")
+    if K == 1:
+        return [T - 1]
+    return [(2 * (T - 1) * (K - 1 - i) + (K - 1)) // (2 * (K - 1)) for i in range(K)]
+
+
+# ---- step functions --------------------------------------------------------------------------------
+
+def guided_x0(x0_cond, x0_uncond, g: float):
+    """Classifier-free guidance on the x0 estimate: u + g (c - u)."""
+    return x0_uncond + g * (x0_cond - x0_uncond)
+
+
+def ddpm_step(schedule: dict, x, x0, t: int, noise=None):
+    """Ancestral DDPM step t -> t-1: the posterior q(x_{t-1} | x_t, x0) with the "fixed small"
+    variance, x_{t-1} = coef1[t] x0 + coef2[t] x_t + exp(0.5 logvar_clipped[t]) noise; no noise at t = 0
+    (where coef1 = 1 and coef2 = 0, so the result is x0)."""
+    c1 = float(schedule["posterior_mean_coef1"][t])
+    c2 = float(schedule["posterior_mean_coef2"][t])
+    mean = c1 * x0 + c2 * x
+    if t == 0:
+        return mean
+    if noise is None:
+        raise ValueError(f"ddpm_step: noise is required at t = {t} > 0")
+    std = math.exp(0.5 * float(schedule["posterior_log_variance_clipped"][t]))
+    return mean + std * noise
+
+
+def ddim_step(schedule: dict, x, x0, t: int, t_prev: int, noise=None, eta: float = 0.0):
+    """DDIM step t -> t_prev (any t_prev < t; -1 = clean), Song et al. 2021 eq. 12:
+    eps = (x_t - sqrt(ab) x0) / sqrt(1 - ab),
+    sigma = eta sqrt((1 - ab_prev) / (1 - ab)) sqrt(1 - ab / ab_prev),
+    x_prev = sqrt(ab_prev) x0 + sqrt(max(0, 1 - ab_prev - sigma^2)) eps + sigma noise,
+    written as c_x0 x0 + c_x x_t + sigma noise. eta = 0 is deterministic; eta = 1 with t_prev = t-1 is
+    the DDPM posterior."""
+    if not t_prev < t:
+        raise ValueError(f"ddim_step: t_prev must be < t, got t = {t}, t_prev = {t_prev}")
+    ab = float(schedule["alpha_bar"][t])
+    ab_prev = 1.0 if t_prev < 0 else float(schedule["alpha_bar"][t_prev])
+    sigma = eta * math.sqrt((1.0 - ab_prev) / (1.0 - ab)) * math.sqrt(1.0 - ab / ab_prev)
+    c_eps = math.sqrt(max(0.0, 1.0 - ab_prev - sigma * sigma))
+    c_x = c_eps / math.sqrt(1.0 - ab)
+    c_x0 = math.sqrt(ab_prev) - c_x * math.sqrt(ab)
+    out = c_x0 * x0 + c_x * x
+    if sigma > 0.0:
+        if noise is None:
+            raise ValueError(f"ddim_step: noise is required when eta > 0 (t = {t}, t_prev = {t_prev})")
+        out = out + sigma * noise
+    return out
+
+
+def dpmpp_2m_step(schedule: dict, x, x0, t: int, t_prev: int, x0_last=None, t_last: int | None = None):
+    """DPM-Solver++(2M) step t -> t_prev for data (x0) prediction, discrete-time VP (Lu et al. 2022,
+    Alg. 2; as diffusers' DPMSolverMultistepScheduler with algorithm_type="dpmsolver++",
+    solver_order=2, solver_type="midpoint", final_sigmas_type="zero"):
+    alpha_t = sqrt(ab[t]), sigma_t = sqrt(1 - ab[t]), lambda_t = log(alpha_t / sigma_t),
+    h = lambda_prev - lambda_t,
+    first order (no history, x0_last None):  D = x0,
+    second order (x0_last was predicted at t_last > t):  r = (lambda_t - lambda_last) / h,
+        D = (1 + 1 / (2 r)) x0 - (1 / (2 r)) x0_last,
+    x_prev = (sigma_prev / sigma_t) x_t + alpha_prev (1 - exp(-h)) D,   1 - exp(-h) = -expm1(-h).
+    The last step to the clean data (t_prev = -1: sigma = 0, lambda = inf) is first order and returns
+    x0 itself (its limit)."""
+    if not t_prev < t:
+        raise ValueError(f"dpmpp_2m_step: t_prev must be < t, got t = {t}, t_prev = {t_prev}")
+    if t_prev < 0:
+        return x0
+    lam = schedule["lambda"]
+    h = float(lam[t_prev]) - float(lam[t])
+    c_x = float(schedule["sqrt_one_minus_alpha_bar"][t_prev]) / float(schedule["sqrt_one_minus_alpha_bar"][t])
+    c_d = float(schedule["sqrt_alpha_bar"][t_prev]) * -math.expm1(-h)
+    if x0_last is None:
+        return c_x * x + c_d * x0
+    if t_last is None or not t_last > t:
+        raise ValueError(f"dpmpp_2m_step: t_last must be > t = {t} with x0_last, got {t_last}")
+    r = (float(lam[t]) - float(lam[t_last])) / h
+    return c_x * x + (c_d * (1.0 + 0.5 / r)) * x0 - (c_d * (0.5 / r)) * x0_last
+
+
+# ---- the sampling loop -----------------------------------------------------------------------------
+
+def _like(a, x):
+    """a as an array of x's kind (numpy or torch), dtype and device."""
+    if isinstance(x, np.ndarray):
+        return np.asarray(a, dtype=x.dtype)
+    import torch
+
+    return torch.as_tensor(a, dtype=x.dtype, device=x.device) if not torch.is_tensor(a) else a.to(x)
+
+
+def _t_batch(x, t: int):
+    """(B,) integer timesteps of x's kind: int64 numpy, or torch.long on x's device."""
+    if isinstance(x, np.ndarray):
+        return np.full((x.shape[0],), t, dtype=np.int64)
+    import torch
+
+    return torch.full((x.shape[0],), t, dtype=torch.long, device=x.device)
+
+
+def _frame_mask(frame_mask, x):
+    """(B, T) frame mask (True/1 = real frame) as (B, T, 1, ..., 1) of x's kind and dtype."""
+    if frame_mask is None:
+        return None
+    if tuple(frame_mask.shape) != tuple(x.shape[:2]):
+        raise ValueError(f"frame_mask must have shape (B, T) = {tuple(x.shape[:2])}, got {tuple(frame_mask.shape)}")
+    m = _like(frame_mask, x)
+    return m.reshape(*m.shape, *([1] * (x.ndim - 2)))
+
+
+def _sample(step: Callable, model_fn: Callable, x, timesteps: list[int], extra_args: dict | None,
+            callback: Callable | None, disable: bool | None, frame_mask):
+    """Runs the chain x_{timesteps[0]} -> clean. step(i, x, denoised, t, t_prev) -> x_{t_prev}."""
+    extra_args = {} if extra_args is None else extra_args
+    mask = _frame_mask(frame_mask, x)
+    x = x if mask is None else x * mask
+    t_prevs = timesteps[1:] + [-1]
+    for i in trange(len(timesteps), disable=disable, desc="sampling"):
+        t, t_prev = timesteps[i], t_prevs[i]
+        out = model_fn(x, _t_batch(x, t), **extra_args)
+        denoised, alpha = (out["x0"], out.get("alpha")) if isinstance(out, dict) else (out, None)
+        if tuple(denoised.shape) != tuple(x.shape):
+            raise ValueError(f"model_fn returned x0 of shape {tuple(denoised.shape)} for x of shape {tuple(x.shape)}")
+        denoised = _like(denoised, x) if mask is None else _like(denoised, x) * mask
+        if callback is not None:
+            info = {"i": i, "t": t, "x": x, "denoised": denoised}
+            if alpha is not None:
+                info["alpha"] = alpha
+            callback(info)
+        x = step(i, x, denoised, t, t_prev)
+        x = x if mask is None else x * mask
+    return x
+
+
+def _noise(noise_fn: Callable | None, x, name: str):
+    if noise_fn is None:
+        raise ValueError(f"{name}: this sampler draws noise: pass noise_fn(shape) (e.g. GaussianRNG(seed).normal)")
+    n = noise_fn(tuple(x.shape))
+    if tuple(n.shape) != tuple(x.shape):
+        raise ValueError(f"{name}: noise_fn returned shape {tuple(n.shape)}, expected {tuple(x.shape)}")
+    return _like(n, x)
+
+
+def sample_ddpm(model_fn: Callable, x, schedule: dict, extra_args: dict | None = None,
+                callback: Callable | None = None, disable: bool | None = None,
+                noise_fn: Callable | None = None, frame_mask=None):
+    """Ancestral DDPM over all T steps. x: x_T (B, T_frames, ...); model_fn(x_t, t_batch, **extra_args)
+    returns the (guided) x0 estimate or a dict {"x0", "alpha"?}; frame_mask (B, T_frames): pads kept 0."""
+    T = len(schedule["alpha_bar"])
+
+    def step(i, x, denoised, t, t_prev):
+        noise = _noise(noise_fn, x, "sample_ddpm") if t > 0 else None
+        return ddpm_step(schedule, x, denoised, t, noise)
+
+    return _sample(step, model_fn, x, list(range(T - 1, -1, -1)), extra_args, callback, disable, frame_mask)
+
+
+def sample_ddim(model_fn: Callable, x, schedule: dict, extra_args: dict | None = None,
+                callback: Callable | None = None, disable: bool | None = None,
+                noise_fn: Callable | None = None, frame_mask=None, steps: int = 50, eta: float = 0.0):
+    """DDIM over timestep_subsequence(T, steps), eta = 0 (deterministic) by default."""
+    timesteps = timestep_subsequence(len(schedule["alpha_bar"]), steps)
+
+    def step(i, x, denoised, t, t_prev):
+        noise = _noise(noise_fn, x, "sample_ddim") if eta > 0 and t_prev >= 0 else None
+        return ddim_step(schedule, x, denoised, t, t_prev, noise, eta)
+
+    return _sample(step, model_fn, x, timesteps, extra_args, callback, disable, frame_mask)
+
+
+def sample_dpmpp_2m(model_fn: Callable, x, schedule: dict, extra_args: dict | None = None,
+                    callback: Callable | None = None, disable: bool | None = None,
+                    noise_fn: Callable | None = None, frame_mask=None, steps: int = 10):
+    """DPM-Solver++(2M) over timestep_subsequence(T, steps): first step first order, then second order,
+    last step (to the clean data) first order. Deterministic: noise_fn is not used."""
+    timesteps = timestep_subsequence(len(schedule["alpha_bar"]), steps)
+    last: dict[str, Any] = {"x0": None, "t": None}
+
+    def step(i, x, denoised, t, t_prev):
+        x_next = dpmpp_2m_step(schedule, x, denoised, t, t_prev, last["x0"], last["t"])
+        last["x0"], last["t"] = denoised, t
+        return x_next
+
+    return _sample(step, model_fn, x, timesteps, extra_args, callback, disable, frame_mask)
+
+
+SAMPLERS = {"ddpm": sample_ddpm, "ddim": sample_ddim, "dpm": sample_dpmpp_2m}
+
+
+# ---- classifier-free guidance through a TriC model -------------------------------------------------
+
+def _cond_half(a, B: int):
+    """The conditional half of a batch-first tensor, or of each tensor of a list/tuple."""
+    if isinstance(a, (list, tuple)):
+        return type(a)(_cond_half(v, B) for v in a)
+    return a[:B]
+
+
+def cfg_model_fn(model: Callable, guidance: float) -> Callable:
+    """A model_fn that runs the conditional and unconditional halves in one forward (batch 2B) and
+    returns {"x0": u + g (c - u), "alpha": alpha of the conditional half (if the model returns it)}.
+
+    model(x_t, t, words, word_mask, sentence, frame_mask) -> {"x0": (2B, ...), "alpha"?: batch-first}.
+    extra_args: words (B, L, C), word_mask (B, L), sentence (B, C), frame_mask (B, T_frames), and the
+    null text null_words, null_word_mask, null_sentence (batch 1 or B, same L and C; defined by the
+    text encoder). x_t is cast to the model's dtype (float32) and x0 back to x_t's dtype (float64).
+    """
+    import torch
+
+    def fn(x, t, *, words, word_mask, sentence, frame_mask, null_words, null_word_mask, null_sentence):
+        B = x.shape[0]
+        cond = (words, word_mask, sentence)
+        null = tuple(n.expand(B, *n.shape[1:]) if n.shape[0] == 1 else n
+                     for n in (null_words, null_word_mask, null_sentence))
+        for name, c, n in zip(("words", "word_mask", "sentence"), cond, null):
+            if tuple(c.shape) != tuple(n.shape):
+                raise ValueError(f"cfg_model_fn: null_{name} shape {tuple(n.shape)} does not match {name} {tuple(c.shape)}")
+        params = getattr(model, "parameters", None)
+        dtype = next(iter(params()), torch.empty(0)).dtype if params is not None else torch.float32
+        x_in = torch.as_tensor(x).to(dtype)
+        with torch.no_grad():
+            out = model(torch.cat([x_in, x_in]), torch.cat([t, t]),
+                        *(torch.cat([c, n]) for c, n in zip(cond, null)), torch.cat([frame_mask, frame_mask]))
+        x0_cond, x0_uncond = out["x0"].to(x.dtype).chunk(2)
+        res = {"x0": guided_x0(x0_cond, x0_uncond, guidance)}
+        if out.get("alpha") is not None:
+            res["alpha"] = _cond_half(out["alpha"], B)
+        return res
+
+    return fn
