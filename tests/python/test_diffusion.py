@@ -222,6 +222,8 @@ def test_stochastic_samplers_need_noise_and_deterministic_ones_do_not_draw():
         sample_ddpm(lambda x, t: x, x, SCHED, disable=True)
     with pytest.raises(ValueError, match="noise_fn"):
         sample_ddim(lambda x, t: x, x, SCHED, steps=5, eta=0.5, disable=True)
+    with pytest.raises(ValueError, match="all T = 50 steps"):
+        sample_ddpm(lambda x, t: x, x, SCHED, steps=10, noise_fn=GaussianRNG(0).normal, disable=True)
 
     def forbidden(shape):
         raise AssertionError("drew noise")

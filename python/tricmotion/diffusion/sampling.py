@@ -174,10 +174,16 @@ def _noise(noise_fn: Callable | None, x, name: str):
 
 def sample_ddpm(model_fn: Callable, x, schedule: dict, extra_args: dict | None = None,
                 callback: Callable | None = None, disable: bool | None = None,
-                noise_fn: Callable | None = None, frame_mask=None):
-    """Ancestral DDPM over all T steps. x: x_T (B, T_frames, ...); model_fn(x_t, t_batch, **extra_args)
-    returns the (guided) x0 estimate or a dict {"x0", "alpha"?}; frame_mask (B, T_frames): pads kept 0."""
+                noise_fn: Callable | None = None, frame_mask=None, steps: int | None = None):
+    """Ancestral DDPM over all T steps (steps, if given, must be T).
+
+    x: x_T (B, T_frames, ...); model_fn(x_t, t_batch, **extra_args) returns the (guided) x0 estimate or
+    a dict {"x0", "alpha"?}; frame_mask (B, T_frames), True = real frame: padded frames of x and of the
+    x0 estimate are kept at 0 (the model gets its own mask through extra_args); callback(dict(i, t, x,
+    denoised, alpha?)) once per step, x being the state entering the step. Returns the clean sample."""
     T = len(schedule["alpha_bar"])
+    if steps is not None and steps != T:
+        raise ValueError(f"sample_ddpm: DDPM runs all T = {T} steps, got steps = {steps} (use ddim or dpm)")
 
     def step(i, x, denoised, t, t_prev):
         noise = _noise(noise_fn, x, "sample_ddpm") if t > 0 else None
@@ -189,7 +195,8 @@ def sample_ddpm(model_fn: Callable, x, schedule: dict, extra_args: dict | None =
 def sample_ddim(model_fn: Callable, x, schedule: dict, extra_args: dict | None = None,
                 callback: Callable | None = None, disable: bool | None = None,
                 noise_fn: Callable | None = None, frame_mask=None, steps: int = 50, eta: float = 0.0):
-    """DDIM over timestep_subsequence(T, steps), eta = 0 (deterministic) by default."""
+    """DDIM over timestep_subsequence(T, steps), eta = 0 (deterministic) by default; arguments as
+    sample_ddpm."""
     timesteps = timestep_subsequence(len(schedule["alpha_bar"]), steps)
 
     def step(i, x, denoised, t, t_prev):
