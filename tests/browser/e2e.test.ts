@@ -58,6 +58,14 @@ async function openPage(hash = ''): Promise<{ page: Page; errors: string[] }> {
   return { page, errors };
 }
 
+async function downloadOf(page: Page, button: string, timeout = 30_000): Promise<{ name: string; body: Buffer }> {
+  const [download] = await Promise.all([page.waitForEvent('download', { timeout }), page.click(button)]);
+  const stream = await download.createReadStream();
+  const parts: Buffer[] = [];
+  for await (const chunk of stream) parts.push(chunk as Buffer);
+  return { name: download.suggestedFilename(), body: Buffer.concat(parts) };
+}
+
 describe('page with the fixture motion', () => {
   it('plays the fixture clip on a non-blank canvas', async () => {
     const { page, errors } = await openPage();
@@ -89,6 +97,24 @@ describe('page with the fixture motion', () => {
     const { page } = await openPage('#prompt=');
     await page.click('#generate');
     await expect.poll(() => page.locator('#notices li.error').allTextContents()).toEqual([expect.stringMatching(/prompt is empty/)]);
+    await page.close();
+  });
+
+  it('exports BVH, JSON, PNG and WebM of the shown clip', async () => {
+    const { page } = await openPage();
+    const bvh = await downloadOf(page, '#export-bvh');
+    expect(bvh.name).toMatch(/\.bvh$/);
+    expect(bvh.body.toString('utf8')).toMatch(/^HIERARCHY\nROOT pelvis\n[\s\S]*MOTION\nFrames: 116\n/);
+    const json = await downloadOf(page, '#export-json');
+    const parsed = JSON.parse(json.body.toString('utf8'));
+    expect(parsed.joints).toHaveLength(116);
+    expect(parsed.joints[0]).toHaveLength(22);
+    const png = await downloadOf(page, '#export-png');
+    expect(png.body.subarray(1, 4).toString('ascii')).toBe('PNG');
+    expect(png.body.length).toBeGreaterThan(10_000);
+    const webm = await downloadOf(page, '#export-webm', 60_000);
+    expect(webm.body.subarray(0, 4).toString('hex')).toBe('1a45dfa3'); // EBML header
+    expect(webm.body.length).toBeGreaterThan(10_000);
     await page.close();
   });
 });

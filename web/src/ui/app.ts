@@ -3,6 +3,7 @@ import { clipFromJson, type Clip } from '../core/clip';
 import { DEFAULT_LIMITS, parseSettings, serializeSettings, type Settings } from '../core/settings';
 import { MotionViewer } from '../viewer/motion-viewer';
 import { Controls } from './controls';
+import { Exports } from './exports';
 import { Notices } from './notices';
 import { PlayerBar } from './player-bar';
 
@@ -18,6 +19,7 @@ export class App {
   readonly viewer = new MotionViewer(document.getElementById('viewer') as HTMLCanvasElement);
   readonly player = new PlayerBar(this.viewer);
   readonly controls: Controls;
+  readonly exports = new Exports(this.viewer, this.notices);
   private readonly status = document.getElementById('status') as HTMLDivElement;
   private readonly title = document.getElementById('clip-title') as HTMLDivElement;
 

@@ -1,0 +1,97 @@
+/** The export buttons: BVH, JSON of joint positions, PNG of the canvas, WebM video of one loop. */
+import { toBvh } from '../core/bvh';
+import { clipToJson } from '../core/clip';
+import type { MotionViewer } from '../viewer/motion-viewer';
+import type { Notices } from './notices';
+
+function download(blob: Blob, name: string): void {
+  const url = URL.createObjectURL(blob);
+  const a = document.createElement('a');
+  a.href = url;
+  a.download = name;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 10_000);
+}
+
+function slug(title: string): string {
+  const s = title.toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 40);
+  return s || 'motion';
+}
+
+export class Exports {
+  private recording = false;
+
+  constructor(private readonly viewer: MotionViewer, private readonly notices: Notices) {
+    const on = (id: string, f: () => void | Promise<void>) =>
+      document.getElementById(id)!.addEventListener('click', () => {
+        Promise.resolve()
+          .then(f)
+          .catch((e: unknown) => notices.show('error', `Export failed: ${e instanceof Error ? e.message : String(e)}`, 'export'));
+      });
+    on('export-bvh', () => this.bvh());
+    on('export-json', () => this.json());
+    on('export-png', () => this.png());
+    on('export-webm', () => this.webm());
+  }
+
+  private clip() {
+    if (!this.viewer.clip) throw new Error('there is no motion to export yet');
+    return this.viewer.clip;
+  }
+
+  bvh(): void {
+    const clip = this.clip();
+    const { text, maxError } = toBvh(clip);
+    download(new Blob([text], { type: 'text/plain' }), `${slug(clip.title)}.bvh`);
+    const mm = maxError * 1000;
+    this.notices.show(mm > 1 ? 'warn' : 'info',
+      mm > 1
+        ? `BVH saved. Its bones keep the first frame's lengths, so joints move up to ${mm.toFixed(1)} mm from the generated positions.`
+        : `BVH saved (joints within ${mm.toFixed(3)} mm of the motion).`, 'export');
+  }
+
+  json(): void {
+    const clip = this.clip();
+    download(new Blob([clipToJson(clip)], { type: 'application/json' }), `${slug(clip.title)}.json`);
+  }
+
+  async png(): Promise<void> {
+    const clip = this.clip();
+    this.viewer.stage.render();
+    const blob = await new Promise<Blob | null>((resolve) => this.viewer.stage.canvas.toBlob(resolve, 'image/png'));
+    if (!blob) throw new Error('the canvas could not be read');
+    download(blob, `${slug(clip.title)}-frame${this.viewer.frame}.png`);
+  }
+
+  /** Record one pass of the clip from frame 0 at normal speed. */
+  async webm(): Promise<void> {
+    const clip = this.clip();
+    if (this.recording) throw new Error('a recording is already running');
+    if (typeof MediaRecorder === 'undefined') throw new Error('this browser has no MediaRecorder');
+    const type = ['video/webm;codecs=vp9', 'video/webm;codecs=vp8', 'video/webm'].find((t) => MediaRecorder.isTypeSupported(t));
+    if (!type) throw new Error('this browser cannot record WebM');
+    const stream = this.viewer.stage.canvas.captureStream(clip.fps * 2);
+    const recorder = new MediaRecorder(stream, { mimeType: type, videoBitsPerSecond: 6_000_000 });
+    const chunks: Blob[] = [];
+    recorder.ondataavailable = (e) => { if (e.data.size > 0) chunks.push(e.data); };
+    const stopped = new Promise<void>((resolve) => { recorder.onstop = () => resolve(); });
+    const saved = { ...this.viewer.playback };
+    this.recording = true;
+    this.notices.show('info', `Recording ${(clip.frames / clip.fps).toFixed(1)} s of video…`, 'export');
+    try {
+      this.viewer.playback = { ...saved, position: 0, playing: true, speed: 1, loop: false };
+      recorder.start(250);
+      await new Promise((r) => setTimeout(r, (clip.frames / clip.fps) * 1000 + 150));
+      recorder.stop();
+      await stopped;
+    } finally {
+      stream.getTracks().forEach((t) => t.stop());
+      this.viewer.playback = { ...saved, playing: saved.playing };
+      this.recording = false;
+    }
+    download(new Blob(chunks, { type: 'video/webm' }), `${slug(clip.title)}.webm`);
+    this.notices.show('info', 'WebM saved.', 'export');
+  }
+}
