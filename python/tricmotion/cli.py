@@ -7,6 +7,7 @@ import sys
 # (module path) -> each registers one or more sub-commands.
 COMMAND_MODULES = (
     "tricmotion.data.build",
+    "tricmotion.evaluator.train",
 )
 
 

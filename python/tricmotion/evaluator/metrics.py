@@ -121,3 +121,32 @@ def mean_ci95(values) -> tuple[float, float]:
     if v.ndim != 1 or len(v) == 0:
         raise ValueError(f"need a non-empty 1-D list of repetition values, got shape {v.shape}")
     return float(v.mean()), float(CI_Z * v.std() / np.sqrt(len(v)))
+
+
+def retrieval_recall(query_emb: np.ndarray, gallery_emb: np.ndarray, query_groups, gallery_groups,
+                     ks=(1, 5, 10)) -> dict[str, float]:
+    """Recall@k of retrieval over a whole gallery, at group level: a query scores a hit at k if one of
+    its k nearest gallery items has its group (another take of the same label is not a miss)."""
+    q, g = _check_2d("query embeddings", query_emb), _check_2d("gallery embeddings", gallery_emb)
+    qg, gg = np.asarray(query_groups), np.asarray(gallery_groups)
+    if len(qg) != len(q) or len(gg) != len(g):
+        raise ValueError(f"need one group per embedding, got {len(qg)} for {len(q)} and {len(gg)} for {len(g)}")
+    order = np.argsort(distance_matrix(q, g), axis=1, kind="stable")[:, :max(ks)]   # (Q, kmax)
+    match = gg[order] == qg[:, None]
+    first = np.where(match.any(1), match.argmax(1), max(ks))                        # rank of the first hit
+    return {f"R@{k}": float((first < k).mean()) for k in ks}
+
+
+def retrieval_chance(query_groups, gallery_groups, ks=(1, 5, 10)) -> dict[str, float]:
+    """The Recall@k a random ranking would get: 1 - P(none of k random gallery items has the group)."""
+    qg, gg = np.asarray(query_groups), np.asarray(gallery_groups)
+    names, counts = np.unique(gg, return_counts=True)
+    per_group = dict(zip(names, counts))
+    n_pos = np.array([per_group.get(x, 0) for x in qg], dtype=np.float64)
+    N, out = len(gg), {}
+    for k in ks:
+        miss = np.ones_like(n_pos)
+        for j in range(min(k, N)):
+            miss *= np.clip((N - n_pos - j) / (N - j), 0.0, 1.0)
+        out[f"R@{k}"] = float((1.0 - miss).mean())
+    return out
