@@ -1,0 +1,58 @@
+"""Write tests/golden/motion.json: HumanML3D recovery golden for the TypeScript port (web/src/core/motion.ts).
+
+    python scripts/dump_golden_motion.py
+
+Compact JSON, one line; float64 values in Python's shortest round-trip repr; arrays flat, row-major,
+shape given next to them.
+
+{"format": "tricmotion-golden-motion/1", "source": "...",
+ "cases": [{"name": "fixture" | "perturbed",
+            "frames": F,
+            "features": [F*263 floats]      (F, 263) HumanML3D feature vectors (not normalised)
+            "layout2d": [F*22*12 floats]    tricmotion.motion.features_to_2d(features), (F, 22, 12)
+            "joints": [F*22*3 floats]}],    tricmotion.motion.features_to_joints(features), (F, 22, 3) float32
+ "mean": [263 floats], "std": [263 floats]  HumanML3D's Mean/Std (tests/fixtures/humanml3d), to test
+                                            (x - mean) / std and back
+}
+"fixture": the first 12 frames of tests/fixtures/humanml3d/new_joint_vecs/000000.npy.
+"perturbed": the same frames plus 0.3 * std * N(0, 1) noise from GaussianRNG(7) (large root turns and
+steps, not a real motion: it exercises the yaw integration).
+"""
+import json
+
+import numpy as np
+
+from tricmotion.motion import features_to_2d, features_to_joints
+from tricmotion.paths import FIXTURES, REPO_ROOT
+from tricmotion.rng import GaussianRNG
+
+FRAMES = 12
+OUT = REPO_ROOT / "tests" / "golden" / "motion.json"
+
+
+def _floats(a) -> list[float]:
+    return [float(v) for v in np.asarray(a, dtype=np.float64).ravel()]
+
+
+def case(name: str, features: np.ndarray) -> dict:
+    return {"name": name, "frames": int(features.shape[0]), "features": _floats(features),
+            "layout2d": _floats(features_to_2d(features)), "joints": _floats(features_to_joints(features))}
+
+
+def main() -> None:
+    h = FIXTURES / "humanml3d"
+    features = np.load(h / "new_joint_vecs" / "000000.npy").astype(np.float64)[:FRAMES]
+    mean = np.load(h / "Mean.npy").astype(np.float64)
+    std = np.load(h / "Std.npy").astype(np.float64)
+    noise = GaussianRNG(7).normal(features.shape).astype(np.float64)
+    golden = {"format": "tricmotion-golden-motion/1",
+              "source": "tests/fixtures/humanml3d/new_joint_vecs/000000.npy (research use only)",
+              "cases": [case("fixture", features), case("perturbed", features + 0.3 * std * noise)],
+              "mean": _floats(mean), "std": _floats(std)}
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    OUT.write_text(json.dumps(golden, separators=(",", ":"), allow_nan=False) + "\n")
+    print(f"wrote {OUT.relative_to(REPO_ROOT)} ({OUT.stat().st_size / 1024:.0f} KiB)")
+
+
+if __name__ == "__main__":
+    main()

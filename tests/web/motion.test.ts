@@ -1,0 +1,50 @@
+import { describe, expect, it } from 'vitest';
+import { featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, layoutSlots, normalise, recoverJoints } from '../../web/src/core/motion';
+import { readJson } from './fixtures';
+
+const golden = readJson('golden/motion.json');
+const J = 22;
+
+function relErr(a: ArrayLike<number>, b: ArrayLike<number>): number {
+  expect(a.length).toBe(b.length);
+  let m = 0;
+  for (let i = 0; i < a.length; i++) m = Math.max(m, Math.abs(a[i] - b[i]) / (1 + Math.abs(b[i])));
+  return m;
+}
+
+describe('HumanML3D features on the web side against tests/golden/motion.json', () => {
+  it('has 263 features for 22 joints and one unused 2D slot', () => {
+    expect(golden.format).toBe('tricmotion-golden-motion/1');
+    expect(featureBlocks(J).dim).toBe(263);
+    const slots = Array.from(layoutSlots(J));
+    expect(slots.filter((s) => s < 0)).toHaveLength(1);
+    expect(slots[8]).toBe(-1);
+    expect(new Set(slots.filter((s) => s >= 0)).size).toBe(263);
+  });
+
+  for (const c of golden.cases) {
+    it(`${c.name}: features -> 2D layout exactly, and back`, () => {
+      const x = featuresTo2d(c.features, c.frames, J);
+      expect(relErr(x, c.layout2d)).toBe(0);
+      expect(relErr(featuresFrom2d(x, c.frames, J), c.features)).toBe(0);
+    });
+
+    it(`${c.name}: features -> joints (recover_from_ric) to 1e-5 relative`, () => {
+      const joints = featuresToJoints(c.features, c.frames, J);
+      expect(relErr(joints, c.joints)).toBeLessThan(1e-5);
+    });
+  }
+
+  it('normalises and denormalises with Mean/Std, and recovers joints from the normalised 2D layout', () => {
+    const c = golden.cases[0];
+    const n = normalise(c.features, golden.mean, golden.std);
+    expect(relErr(denormalise(n, golden.mean, golden.std), c.features)).toBeLessThan(1e-12);
+    const x2d = featuresTo2d(n, c.frames, J);
+    expect(relErr(recoverJoints(x2d, c.frames, J, golden.mean, golden.std), c.joints)).toBeLessThan(1e-5);
+  });
+
+  it('refuses wrong sizes', () => {
+    expect(() => featuresToJoints(new Float64Array(262), 1, J)).toThrow(/expected 1 x 263/);
+    expect(() => featuresFrom2d(new Float64Array(22 * 12 + 1), 1, J)).toThrow(/expected 1 x 22 x 12/);
+  });
+});
