@@ -1,0 +1,47 @@
+/**
+ * Text conditioning on the web side (python/tricmotion/text.py is the reference):
+ * token ids with truncation, the sentence embedding (mean of the token states, L2-normalised), and
+ * the unconditional "null" text for classifier-free guidance (all-zero words and sentence, mask true
+ * at slot 0 only).
+ */
+
+/** The part of @huggingface/tokenizers' Tokenizer this module uses. */
+export interface TokenizerLike {
+  encode(text: string): { ids: number[] };
+}
+
+export interface Tokens {
+  /** at most maxTokens ids, [CLS] first and [SEP] last */
+  ids: number[];
+  /** length before truncation ([CLS] and [SEP] included) */
+  numTokens: number;
+  truncated: boolean;
+}
+
+/** Token ids as the Python side's tokenizer(truncation=True, max_length=maxTokens) gives them. */
+export function tokenize(tokenizer: TokenizerLike, prompt: string, maxTokens: number): Tokens {
+  if (!Number.isInteger(maxTokens) || maxTokens < 2) throw new Error(`tokenize: maxTokens must be an integer >= 2, got ${maxTokens}`);
+  const ids = Array.from(tokenizer.encode(prompt).ids);
+  if (ids.length < 2) throw new Error(`tokenize: expected [CLS] ... [SEP], got ${ids.length} ids`);
+  if (ids.length <= maxTokens) return { ids, numTokens: ids.length, truncated: false };
+  // keep [CLS] and the first maxTokens - 2 word pieces, then [SEP]
+  return { ids: [...ids.slice(0, maxTokens - 1), ids[ids.length - 1]], numTokens: ids.length, truncated: true };
+}
+
+/** Mean of the L token states (L, dim), L2-normalised: the sentence embedding. */
+export function sentenceEmbedding(words: ArrayLike<number>, L: number, dim: number): Float32Array {
+  if (words.length !== L * dim) throw new Error(`sentenceEmbedding: expected ${L} x ${dim} values, got ${words.length}`);
+  const mean = new Float64Array(dim);
+  for (let l = 0; l < L; l++) for (let c = 0; c < dim; c++) mean[c] += words[l * dim + c];
+  let n = 0;
+  for (let c = 0; c < dim; c++) { mean[c] /= L; n += mean[c] * mean[c]; }
+  n = Math.max(Math.sqrt(n), 1e-12); // torch.nn.functional.normalize's eps
+  return Float32Array.from(mean, (v) => v / n);
+}
+
+/** The unconditional input of length L: zero words (L, dim), mask [1, 0, 0, ...], zero sentence (dim). */
+export function nullText(L: number, dim: number): { words: Float32Array; mask: Uint8Array; sentence: Float32Array } {
+  const mask = new Uint8Array(L);
+  mask[0] = 1;
+  return { words: new Float32Array(L * dim), mask, sentence: new Float32Array(dim) };
+}
