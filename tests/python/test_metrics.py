@@ -172,3 +172,26 @@ def test_markdown_table_has_the_papers_layout():
     assert lines[0] == "| Methods | R-Precision ↑ | | | FID ↓ | MM Dist ↓ | Diversity → |"
     assert lines[2] == "| | Top 1 | Top 2 | Top 3 | | | |"
     assert lines[3] == "| GT | 0.511±.003 | 0.511±.003 | 0.511±.003 | 0.511±.003 | 0.511±.003 | 0.511±.003 |"
+    result["rows"]["GT"]["fid"] = {"mean": 1.234e-5, "ci95": 2.1e-6}
+    assert markdown_table(result).splitlines()[3].split(" | ")[4] == "1.23e-05±2.1e-06"
+
+
+def test_retrieval_recall_at_group_level():
+    g = np.array([[0.0], [1.0], [2.0], [10.0]])
+    q = np.array([[0.9], [10.2]])
+    # query 0 nearest: 1.0 (group b), 0.0 (a), 2.0; query 1 nearest: 10.0 (group a)
+    r = metrics.retrieval_recall(q, g, ["a", "a"], ["a", "b", "c", "a"], ks=(1, 2))
+    assert r == {"R@1": 0.5, "R@2": 1.0}
+    x = rng().normal(size=(50, 8))
+    assert metrics.retrieval_recall(x, x, np.arange(50), np.arange(50)) == {"R@1": 1.0, "R@5": 1.0, "R@10": 1.0}
+
+
+def test_retrieval_chance_matches_random_rankings():
+    groups = np.repeat(np.arange(20), rng().integers(1, 6, size=20))
+    chance = metrics.retrieval_chance(groups, groups)
+    hits = [metrics.retrieval_recall(rng(s).normal(size=(len(groups), 4)), rng(s + 100).normal(size=(len(groups), 4)),
+                                     groups, groups) for s in range(300)]
+    for k in ("R@1", "R@5", "R@10"):
+        assert np.mean([h[k] for h in hits]) == pytest.approx(chance[k], abs=0.02)
+    assert metrics.retrieval_chance(np.arange(10), np.arange(10), ks=(1, 5)) == {"R@1": pytest.approx(0.1),
+                                                                               "R@5": pytest.approx(0.5)}

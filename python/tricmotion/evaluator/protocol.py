@@ -219,10 +219,15 @@ COLUMNS = (("top1", "Top 1"), ("top2", "Top 2"), ("top3", "Top 3"), ("fid", "FID
 
 
 def _cell(stat: dict | None) -> str:
+    """0.511±.003 as in the paper; values below 0.01 (FID near 0 on unit-length embeddings) in
+    scientific notation so they do not all read 0.000."""
     if stat is None:
         return "-"
-    ci = f"{stat['ci95']:.3f}"
-    return f"{stat['mean']:.3f}±{ci[1:] if ci.startswith('0.') else ci}"
+    mean, ci = stat["mean"], stat["ci95"]
+    if mean != 0 and abs(mean) < 0.01:
+        return f"{mean:.2e}±{ci:.1e}"
+    ci = f"{ci:.3f}"
+    return f"{mean:.3f}±{ci[1:] if ci.startswith('0.') else ci}"
 
 
 def markdown_table(result: dict) -> str:
