@@ -195,13 +195,13 @@ def test_caption_features_are_cached_on_disk(tmp_path):
 def tiny_config(kind="transformer", epochs=4):
     return {"name": "percep" if kind == "conv" else "eval", "seed": 3, "model": {**TINY, "motion": TINY_MOTION[kind]},
             "train": {"batch_size": 8, "lr": 0.002, "weight_decay": 0.0, "warmup_steps": 0, "max_epochs": epochs,
-                      "patience": 10, "grad_clip": 1.0, "max_frames": 196, "threads": 1}}
+                      "patience": 10, "grad_clip": 1.0, "max_frames": 196}}
 
 
 def test_training_learns_checkpoints_and_resumes(dataset, texts, tmp_path):
     out = tmp_path / "run"
     logs = []
-    report = train(tiny_config(epochs=4), dataset, out, texts, progress=False, log=logs.append)
+    report = train(tiny_config(epochs=4), dataset, out, texts, progress=False, log=logs.append, threads=1)
     assert {p.name for p in out.iterdir()} == {"best.pt", "last.pt", "test_retrieval.json"}
     history = load_checkpoint(out / "last.pt")["state"]["history"]
     assert history[-1]["loss"] < history[0]["loss"]
@@ -211,13 +211,13 @@ def test_training_learns_checkpoints_and_resumes(dataset, texts, tmp_path):
     assert report["val"]["t2m"]["R@1"] > report["val"]["chance"]["R@1"]
     assert any("test (" in line and "text->motion R@1" in line for line in logs)
     # resume: two more epochs continue from epoch 4
-    report2 = train(tiny_config(epochs=6), dataset, out, texts, progress=False, log=logs.append)
+    report2 = train(tiny_config(epochs=6), dataset, out, texts, progress=False, log=logs.append, threads=1)
     assert any("resumed after epoch 4" in line for line in logs)
     assert report2["epochs_run"] == 6
     bad = tiny_config(epochs=6)
     bad["seed"] = 4
     with pytest.raises(ValueError, match="another config"):
-        train(bad, dataset, out, texts, progress=False, log=logs.append)
+        train(bad, dataset, out, texts, progress=False, log=logs.append, threads=1)
 
 
 def test_evaluation_engine_end_to_end(dataset, texts, tmp_path):

@@ -37,7 +37,6 @@ class TrainSettings:
     patience: int = 6           # epochs without a better val score before stopping
     grad_clip: float = 1.0
     max_frames: int = 196
-    threads: int = 2
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainSettings":
@@ -45,7 +44,7 @@ class TrainSettings:
         if unknown:
             raise ValueError(f"unknown train settings {unknown}")
         s = cls(**d)
-        if s.batch_size < 2 or s.max_epochs < 1 or s.patience < 1 or s.max_frames < 1 or s.threads < 1:
+        if s.batch_size < 2 or s.max_epochs < 1 or s.patience < 1 or s.max_frames < 1:
             raise ValueError(f"train settings out of range: {s}")
         if not (s.lr > 0 and math.isfinite(s.lr)):
             raise ValueError(f"lr must be a positive number, got {s.lr}")
@@ -98,12 +97,12 @@ def lr_at(step: int, total: int, s: TrainSettings) -> float:
 
 
 def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionFeatures | None = None,
-          progress: bool = True, log=print) -> dict:
+          progress: bool = True, log=print, threads: int = 2) -> dict:
     """Train (or resume) one evaluator; returns the test-retrieval report (also written to JSON)."""
     from tqdm import tqdm
 
     s = TrainSettings.from_dict(cfg["train"])
-    torch.set_num_threads(s.threads)
+    torch.set_num_threads(threads)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     splits = {k: load_split(data_root, k) for k in ("train", "val", "test")}
@@ -117,7 +116,7 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
     torch.manual_seed(cfg["seed"])
     model = TextMotionModel(cfg["model"])
     opt = torch.optim.AdamW(model.parameters(), lr=s.lr, weight_decay=s.weight_decay)
-    state = {"epoch": 0, "step": 0, "best": -1.0, "best_epoch": 0, "bad_epochs": 0, "history": [], "train_s": 0.0}
+    state = {"epoch": 0, "step": 0, "best": -1.0, "best_epoch": 0, "bad_epochs": 0, "history": [], "train_s": 0.0, "wall_s": 0.0}
     last = out_dir / "last.pt"
     if last.is_file():
         ckpt = load_checkpoint(last)
@@ -167,6 +166,7 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
         state["train_s"] += seconds
         val = retrieval_scores(evaluator, splits["val"], s.max_frames)
         state["epoch"] = epoch + 1
+        state["wall_s"] += time.time() - t0          # training + validation of this epoch
         improved = val["rsum"] > state["best"]
         if improved:
             state.update(best=val["rsum"], best_epoch=epoch + 1, bad_epochs=0)
@@ -190,7 +190,8 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
     model.load_state_dict(best["model"])
     report = {"name": cfg["name"], "checkpoint": str(out_dir / "best.pt"), "best_epoch": best["epoch"],
               "epochs_run": state["epoch"], "early_stopped": stopped, "data_version": data_version,
-              "train_wall_s": round(state["train_s"], 1), "threads": s.threads,
+              "train_s": round(state["train_s"], 1),
+              "wall_s": round(state["wall_s"], 1), "threads": threads,
               "note": "R@k at group level: a hit if one of the k nearest has the query's group",
               "val": retrieval_scores(evaluator, splits["val"], s.max_frames),
               "test": retrieval_scores(evaluator, splits["test"], s.max_frames)}
@@ -211,7 +212,9 @@ def run(args) -> int:
         cfg["train"] = {**cfg["train"], "max_epochs": args.max_epochs}
     data = Path(args.data) if args.data else cache_dir() / "dataset"
     out = Path(args.out) if args.out else cache_dir() / "evaluators" / args.name
-    train(cfg, data, out, progress=not args.quiet, log=lambda msg: print(msg, flush=True))
+    if args.threads < 1:
+        raise ValueError(f"--threads must be >= 1, got {args.threads}")
+    train(cfg, data, out, progress=not args.quiet, log=lambda msg: print(msg, flush=True), threads=args.threads)
     return 0
 
 
@@ -224,5 +227,6 @@ def register(sub) -> None:
     t.add_argument("--data", help="dataset in HumanML3D layout (default cache/dataset)")
     t.add_argument("--out", help="output folder (default cache/evaluators/<name>)")
     t.add_argument("--max-epochs", type=int, help="override the config's max_epochs")
+    t.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
     t.add_argument("--quiet", action="store_true", help="no progress bars")
     t.set_defaults(func=run)
