@@ -253,3 +253,15 @@ def test_motion_set_rejects_bad_input():
         protocol.MotionSet([np.full((4, 263), np.nan)], ["a"], ["g"])
     with pytest.raises(ValueError, match="lengths"):
         protocol.MotionSet.from_padded(np.zeros((2, 5, 263)), [3, 9], ["a", "b"], ["g", "h"])
+
+
+def test_cli_registers_evaluator_train():
+    import argparse
+
+    from tricmotion.evaluator import train as train_module
+    parser = argparse.ArgumentParser()
+    train_module.register(parser.add_subparsers())
+    args = parser.parse_args(["evaluator", "train", "--name", "percep", "--threads", "1"])
+    assert args.func is train_module.run and args.name == "percep" and args.threads == 1
+    with pytest.raises(SystemExit):
+        parser.parse_args(["evaluator", "train", "--name", "both"])
