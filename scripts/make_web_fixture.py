@@ -1,8 +1,12 @@
-"""Write tests/fixtures/web/motion-000000.json: a real HumanML3D clip for the web viewer and its tests.
+"""Write the web fixtures: a real HumanML3D clip and a model meta.json for tests without a model.
 
-The page shows it before a model is exported; Vitest and the browser test use it as a known motion.
-Joint positions come from tests/fixtures/humanml3d/new_joints/000000.npy, the skeleton (names,
-parents) from tricmotion.skeleton, so no number is typed twice.
+tests/fixtures/web/motion-000000.json: the page shows it before a model is exported; Vitest and the
+    browser test use it as a known motion. Joint positions from
+    tests/fixtures/humanml3d/new_joints/000000.npy, the skeleton from tricmotion.skeleton.
+tests/fixtures/web/meta.json: a meta.json in the layout web/src/core/meta.ts defines (schedule from
+    tricmotion.diffusion, Mean/Std from the HumanML3D fixture), for Vitest's pipeline tests with a
+    stand-in denoiser. Its provenance says it is a fixture: no model belongs to it.
+No number is typed twice: everything comes from the Python package.
 
     python scripts/make_web_fixture.py
 """
@@ -11,6 +15,7 @@ import json
 import numpy as np
 
 from tricmotion import skeleton
+from tricmotion.diffusion import cosine_schedule
 from tricmotion.paths import FIXTURES
 
 CLIP = "000000"
@@ -37,6 +42,33 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(fixture, separators=(",", ":")) + "\n")
     print(f"wrote {out} ({joints.shape[0]} frames)")
+    write_meta(out.parent / "meta.json")
+
+
+def write_meta(out) -> None:
+    h = FIXTURES / "humanml3d"
+    T = 50
+    meta = {
+        "format": "tricmotion-web-model/1",
+        "model": {"name": "fixture", "D": 32, "blocks": 2, "s": 7, "max_frames": 196,
+                  "domains": ["temp", "spa", "freq"]},
+        "fps": skeleton.FPS,
+        "skeleton": {"joint_names": list(skeleton.JOINT_NAMES), "parents": [int(p) for p in skeleton.PARENTS]},
+        "diffusion": {"steps": T, "schedule": "cosine", "prediction": "x0", "guidance": 4.0,
+                      "alpha_bar": [float(v) for v in cosine_schedule(T)["alpha_bar"]]},
+        "normalisation": {"mean": [float(v) for v in np.load(h / "Mean.npy")],
+                          "std": [float(v) for v in np.load(h / "Std.npy")]},
+        "text": {"max_tokens": 77, "dim": 384, "null": "zeros-first-token"},
+        "onnx": {"denoiser": {"inputs": {k: k for k in ("x_t", "t", "words", "word_mask", "sentence", "frame_mask")},
+                              "outputs": {"x0": "x0", "alpha": "alpha"}},
+                 "text_encoder": {"inputs": {"input_ids": "input_ids", "attention_mask": "attention_mask"},
+                                  "outputs": {"words": "last_hidden_state"}}},
+        "examples": ["a person walks forward"],
+        "provenance": {"checkpoint": "none (test fixture)", "data_version": "none", "train_steps": 0,
+                       "licences": ["HumanML3D Mean/Std: research use only"]},
+    }
+    out.write_text(json.dumps(meta, indent=1) + "\n")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

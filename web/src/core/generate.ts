@@ -1,0 +1,144 @@
+/**
+ * Text -> motion, independent of the runtime: the worker plugs in onnxruntime-web sessions, the tests
+ * a stand-in model (and onnxruntime-node for parity).
+ *
+ * Classifier-free guidance runs as one batch of 2: row 0 the prompt, row 1 the null text. The
+ * initial noise x_T (1, T, J, 12) and every later noise come from GaussianRNG(seed), so a seed and a
+ * setting reproduce a result.
+ */
+import { clipFrames, type LoadedMeta } from './meta';
+import { CHANNELS_2D, recoverJoints } from './motion';
+import { GaussianRNG } from './rng';
+import { guidedX0, sample, samplerTimesteps, type SamplerKind } from './samplers';
+import { motionAlpha, type StepAlpha } from './sfus';
+import { nullText, sentenceEmbedding } from './text';
+
+/** One denoiser call: B = 2 rows (prompt, null text). */
+export interface DenoiserBatch {
+  B: number;
+  /** padded frames */
+  T: number;
+  /** tokens */
+  L: number;
+  x_t: Float32Array;        // (B, T, J, 12)
+  t: number[];              // (B,)
+  words: Float32Array;      // (B, L, C)
+  word_mask: Uint8Array;    // (B, L) 1 = real token
+  sentence: Float32Array;   // (B, C)
+  frame_mask: Uint8Array;   // (B, T) 1 = real frame
+}
+
+export interface DenoiserOutput {
+  x0: Float32Array;         // (B, T, J, 12)
+  alpha: Float32Array;      // (B, K, R, J, 3)
+  alphaDims: number[];
+}
+
+export interface Model {
+  /** token ids -> token states (L, C) */
+  encodeText(ids: number[]): Promise<Float32Array>;
+  denoise(batch: DenoiserBatch): Promise<DenoiserOutput>;
+}
+
+export interface GenerateRequest {
+  ids: number[];
+  duration: number;
+  sampler: SamplerKind;
+  steps: number;
+  guidance: number;
+  seed: number;
+}
+
+export interface GenerateStep {
+  /** step index, 0-based, and how many there are */
+  i: number;
+  total: number;
+  t: number;
+  /** the current x0 estimate as joints (frames, J, 3) */
+  joints: Float32Array;
+  alpha: StepAlpha;
+}
+
+export interface GenerateResult {
+  joints: Float32Array;     // (frames, J, 3)
+  frames: number;
+  /** the clean sample, normalised 2D layout (frames, J, 12) */
+  x2d: Float64Array;
+  timings: { textMs: number; stepMs: number[] };
+}
+
+const now = () => (typeof performance !== 'undefined' ? performance.now() : Date.now());
+
+export async function generate(
+  meta: LoadedMeta,
+  model: Model,
+  req: GenerateRequest,
+  hooks: { onStep?: (s: GenerateStep) => void | Promise<void>; checkpoint?: () => void | Promise<void> } = {},
+): Promise<GenerateResult> {
+  const J = meta.joints;
+  const C = meta.meta.text.dim;
+  const { mean, std } = meta.meta.normalisation;
+  const { frames, padded: T } = clipFrames(meta, req.duration);
+  const perFrame = J * CHANNELS_2D;
+
+  const t0 = now();
+  const L = req.ids.length;
+  const words = await model.encodeText(req.ids);
+  if (words.length !== L * C) throw new Error(`the text encoder returned ${words.length} values for ${L} tokens x ${C}`);
+  const textMs = now() - t0;
+  const sentence = sentenceEmbedding(words, L, C);
+  const nul = nullText(L, C);
+
+  const batchWords = new Float32Array(2 * L * C);
+  batchWords.set(words, 0);
+  batchWords.set(nul.words, L * C);
+  const wordMask = new Uint8Array(2 * L);
+  wordMask.fill(1, 0, L);
+  wordMask.set(nul.mask, L);
+  const batchSentence = new Float32Array(2 * C);
+  batchSentence.set(sentence, 0);
+  batchSentence.set(nul.sentence, C);
+  const frameMask1 = new Uint8Array(T).fill(1, 0, frames);
+  const frameMask = new Uint8Array(2 * T);
+  frameMask.set(frameMask1, 0);
+  frameMask.set(frameMask1, T);
+
+  const rng = new GaussianRNG(req.seed);
+  const xT = rng.normal(T * perFrame);
+  const total = samplerTimesteps(req.sampler, meta.schedule.T, req.steps).length;
+  const stepMs: number[] = [];
+  let last = now();
+
+  const x = await sample<StepAlpha>({
+    kind: req.sampler,
+    schedule: meta.schedule,
+    steps: req.steps,
+    x: xT,
+    frameMask: frameMask1,
+    framesTotal: T,
+    noise: (n) => rng.normal(n),
+    checkpoint: hooks.checkpoint,
+    model: async (xt, t) => {
+      const n = xt.length;
+      const x2 = new Float32Array(2 * n);
+      x2.set(xt, 0);
+      x2.set(xt, n);
+      const out = await model.denoise({ B: 2, T, L, x_t: x2, t: [t, t], words: batchWords, word_mask: wordMask, sentence: batchSentence, frame_mask: frameMask });
+      if (out.x0.length !== 2 * n) throw new Error(`the denoiser returned ${out.x0.length} values of x0, expected ${2 * n}`);
+      return { x0: guidedX0(out.x0.subarray(0, n), out.x0.subarray(n), req.guidance), alpha: motionAlpha(out.alpha, out.alphaDims, 0) };
+    },
+    onStep: async (info) => {
+      const tNow = now();
+      stepMs.push(tNow - last);
+      last = tNow;
+      if (hooks.onStep) {
+        const joints = recoverJoints(info.denoised.subarray(0, frames * perFrame), frames, J, mean, std);
+        await hooks.onStep({ i: info.i, total, t: info.t, joints, alpha: info.alpha! });
+      }
+    },
+  });
+  const x2d = x.slice(0, frames * perFrame);
+  const joints = recoverJoints(x2d, frames, J, mean, std);
+  if (!joints.every(Number.isFinite)) throw new Error('the model produced non-finite joint positions');
+  return { joints, frames, x2d, timings: { textMs, stepMs } };
+}

@@ -1,0 +1,203 @@
+/**
+ * public/models/meta.json: what the page expects from `tricmotion export` (the contract).
+ *
+ * Files next to it (fixed names): denoiser.onnx, text_encoder.onnx, tokenizer.json,
+ * tokenizer_config.json. Numbers are plain JSON; arrays are flat lists.
+ *
+ * denoiser.onnx (the inference path of TriCMotion, opset 17, dynamic B and T):
+ *   inputs   x_t        float32 (B, T, J, 12)  noisy motion, normalised 2D layout (zero at padded frames)
+ *            t          int64   (B,)           timestep index 0..T_diff-1 (T_diff = diffusion.steps)
+ *            words      float32 (B, L, C)      token states of the prompt (C = text.dim)
+ *            word_mask  bool    (B, L)         true = real token (at least one per row)
+ *            sentence   float32 (B, C)         sentence embedding
+ *            frame_mask bool    (B, T)         true = real frame
+ *   outputs  x0         float32 (B, T, J, 12)  clean-motion estimate (zero at padded frames)
+ *            alpha      float32 (B, K, R, J, 3) S-Fus weights of the K blocks; rows R = N + 2:
+ *                                              [time token, sentence token, N motion tokens],
+ *                                              N = T / s; last axis = model.domains (temp, spa, freq)
+ *   The page runs B = 2: row 0 conditional, row 1 the null text (see `text`), and guides
+ *   x0 = u + g (c - u). T is a multiple of 2 s (pad with frame_mask false).
+ *
+ * text_encoder.onnx (MiniLM, "w8": int8 weights + DequantizeLinear, fp32 compute):
+ *   inputs   input_ids      int64 (1, L)   from tokenizer.json, truncated to text.max_tokens
+ *            attention_mask int64 (1, L)   all ones (one prompt, no padding)
+ *            token_type_ids int64 (1, L)   zeros; only if onnx.text_encoder.inputs names it
+ *   outputs  words          float32 (1, L, C)  last hidden states ([CLS] and [SEP] included)
+ *   The page computes the sentence embedding itself (mean over L, L2-normalised; core/text.ts).
+ *
+ * Names of the graph inputs/outputs are given in `onnx` (role -> name in the graph).
+ */
+import { parseSkeleton, type Skeleton } from './clip';
+import { featureBlocks } from './motion';
+import { cosineSchedule, type Schedule } from './schedule';
+
+export const META_FORMAT = 'tricmotion-web-model/1';
+export const MODEL_FILES = ['meta.json', 'denoiser.onnx', 'text_encoder.onnx', 'tokenizer.json', 'tokenizer_config.json'] as const;
+
+export interface ModelMeta {
+  /** "tricmotion-web-model/1" */
+  format: string;
+  model: {
+    /** config name, e.g. "demo" or "base" */
+    name: string;
+    /** token width, number of TriC blocks (K above), temporal patch s */
+    D: number;
+    blocks: number;
+    s: number;
+    /** longest clip in frames (196 = 9.8 s at 20 fps) */
+    max_frames: number;
+    /** order of alpha's last axis, e.g. ["temp", "spa", "freq"] */
+    domains: string[];
+  };
+  /** frames per second of the motion (20) */
+  fps: number;
+  /** t2m skeleton: joint_names (J), parents (J, -1 for the root); offsets (J, 3) optional, metres */
+  skeleton: { joint_names: string[]; parents: number[]; offsets?: number[][] };
+  diffusion: {
+    /** chain length T_diff (50) */
+    steps: number;
+    /** "cosine" */
+    schedule: string;
+    /** "x0" */
+    prediction: string;
+    /** default guidance scale (4) */
+    guidance: number;
+    /** alpha_bar[t], t = 0..steps-1: checked against the page's own cosine schedule */
+    alpha_bar: number[];
+  };
+  /** Mean/Std of the 263-dim features (normalise in 263-space, then split to the 2D layout) */
+  normalisation: { mean: number[]; std: number[] };
+  text: {
+    /** token limit, [CLS] and [SEP] included (77) */
+    max_tokens: number;
+    /** token feature width C (384) */
+    dim: number;
+    /** the null text for guidance: "zeros-first-token" = zero words and sentence, word_mask true at slot 0 only */
+    null: string;
+  };
+  onnx: {
+    denoiser: {
+      inputs: { x_t: string; t: string; words: string; word_mask: string; sentence: string; frame_mask: string };
+      outputs: { x0: string; alpha: string };
+    };
+    text_encoder: {
+      inputs: { input_ids: string; attention_mask: string; token_type_ids?: string };
+      outputs: { words: string };
+    };
+  };
+  /** prompts the shipped training data can do (shown as chips) */
+  examples?: string[];
+  /** where the model came from: checkpoint, data version, training steps, licences, date */
+  provenance: { checkpoint: string; data_version: string; train_steps: number; licences: string[]; created?: string; [k: string]: unknown };
+}
+
+/** A checked meta.json plus what the page derives from it. */
+export interface LoadedMeta {
+  meta: ModelMeta;
+  skeleton: Skeleton;
+  schedule: Schedule;
+  joints: number;
+  /** T (frames) must be a multiple of this: 2 s */
+  frameMultiple: number;
+}
+
+class MetaError extends Error {
+  constructor(path: string, what: string) {
+    super(`meta.json: ${path} ${what}`);
+    this.name = 'MetaError';
+  }
+}
+
+function obj(v: unknown, path: string): Record<string, unknown> {
+  if (typeof v !== 'object' || v === null || Array.isArray(v)) throw new MetaError(path, 'must be an object');
+  return v as Record<string, unknown>;
+}
+
+function int(v: unknown, path: string, min = 1): number {
+  if (typeof v !== 'number' || !Number.isInteger(v) || v < min) throw new MetaError(path, `must be an integer >= ${min}, got ${JSON.stringify(v)}`);
+  return v;
+}
+
+function str(v: unknown, path: string): string {
+  if (typeof v !== 'string' || v === '') throw new MetaError(path, `must be a non-empty string, got ${JSON.stringify(v)}`);
+  return v;
+}
+
+function numbers(v: unknown, path: string, length: number, positive = false): number[] {
+  if (!Array.isArray(v) || v.length !== length) throw new MetaError(path, `must be a list of ${length} numbers, got ${Array.isArray(v) ? v.length : typeof v}`);
+  v.forEach((x, i) => {
+    if (typeof x !== 'number' || !Number.isFinite(x) || (positive && !(x > 0))) throw new MetaError(`${path}[${i}]`, `must be a finite${positive ? ' positive' : ''} number, got ${JSON.stringify(x)}`);
+  });
+  return v as number[];
+}
+
+function names<K extends string>(v: unknown, path: string, required: readonly K[], optional: readonly K[] = []): Record<K, string> {
+  const o = obj(v, path);
+  for (const k of required) str(o[k], `${path}.${k}`);
+  for (const k of optional) if (o[k] !== undefined) str(o[k], `${path}.${k}`);
+  return o as Record<K, string>;
+}
+
+/** Check a parsed meta.json; every problem names its field. */
+export function parseMeta(raw: unknown): LoadedMeta {
+  const m = obj(raw, '(top level)');
+  if (m.format !== META_FORMAT) throw new MetaError('format', `must be "${META_FORMAT}", got ${JSON.stringify(m.format)}`);
+  const model = obj(m.model, 'model');
+  str(model.name, 'model.name');
+  int(model.D, 'model.D');
+  int(model.blocks, 'model.blocks');
+  const s = int(model.s, 'model.s');
+  int(model.max_frames, 'model.max_frames');
+  if (!Array.isArray(model.domains) || model.domains.length !== 3 || !model.domains.every((d) => typeof d === 'string'))
+    throw new MetaError('model.domains', 'must list the 3 domains in the order of alpha\'s last axis');
+  const fps = m.fps;
+  if (typeof fps !== 'number' || !(fps > 0)) throw new MetaError('fps', `must be a positive number, got ${JSON.stringify(fps)}`);
+  let skeleton: Skeleton;
+  try {
+    skeleton = parseSkeleton(m.skeleton);
+  } catch (e) {
+    throw new MetaError('skeleton', `is invalid: ${(e as Error).message}`);
+  }
+  const J = skeleton.parents.length;
+  const d = obj(m.diffusion, 'diffusion');
+  const steps = int(d.steps, 'diffusion.steps', 2);
+  if (d.schedule !== 'cosine') throw new MetaError('diffusion.schedule', `must be "cosine" (the only schedule the page has), got ${JSON.stringify(d.schedule)}`);
+  if (d.prediction !== 'x0') throw new MetaError('diffusion.prediction', `must be "x0", got ${JSON.stringify(d.prediction)}`);
+  if (typeof d.guidance !== 'number' || !Number.isFinite(d.guidance)) throw new MetaError('diffusion.guidance', 'must be a number');
+  const alphaBar = numbers(d.alpha_bar, 'diffusion.alpha_bar', steps, true);
+  const schedule = cosineSchedule(steps);
+  alphaBar.forEach((a, t) => {
+    if (Math.abs(a - schedule.alpha_bar[t]) > 1e-9 * Math.max(1, a))
+      throw new MetaError(`diffusion.alpha_bar[${t}]`, `= ${a} differs from the cosine schedule's ${schedule.alpha_bar[t]}`);
+  });
+  const { dim } = featureBlocks(J);
+  const norm = obj(m.normalisation, 'normalisation');
+  numbers(norm.mean, 'normalisation.mean', dim);
+  numbers(norm.std, 'normalisation.std', dim, true);
+  const text = obj(m.text, 'text');
+  int(text.max_tokens, 'text.max_tokens', 2);
+  int(text.dim, 'text.dim');
+  if (text.null !== 'zeros-first-token') throw new MetaError('text.null', `must be "zeros-first-token", got ${JSON.stringify(text.null)}`);
+  const onnx = obj(m.onnx, 'onnx');
+  const den = obj(onnx.denoiser, 'onnx.denoiser');
+  names(den.inputs, 'onnx.denoiser.inputs', ['x_t', 't', 'words', 'word_mask', 'sentence', 'frame_mask'] as const);
+  names(den.outputs, 'onnx.denoiser.outputs', ['x0', 'alpha'] as const);
+  const te = obj(onnx.text_encoder, 'onnx.text_encoder');
+  names(te.inputs, 'onnx.text_encoder.inputs', ['input_ids', 'attention_mask'] as const, ['token_type_ids'] as const);
+  names(te.outputs, 'onnx.text_encoder.outputs', ['words'] as const);
+  if (m.examples !== undefined && (!Array.isArray(m.examples) || !m.examples.every((e) => typeof e === 'string')))
+    throw new MetaError('examples', 'must be a list of strings');
+  const prov = obj(m.provenance, 'provenance');
+  str(prov.checkpoint, 'provenance.checkpoint');
+  str(prov.data_version, 'provenance.data_version');
+  int(prov.train_steps, 'provenance.train_steps', 0);
+  if (!Array.isArray(prov.licences) || !prov.licences.every((l) => typeof l === 'string')) throw new MetaError('provenance.licences', 'must be a list of strings');
+  return { meta: m as unknown as ModelMeta, skeleton, schedule, joints: J, frameMultiple: 2 * s };
+}
+
+/** Frames of a clip of `seconds` and the padded length the denoiser runs on. */
+export function clipFrames(meta: LoadedMeta, seconds: number): { frames: number; padded: number } {
+  const frames = Math.min(Math.round(seconds * meta.meta.fps), meta.meta.model.max_frames);
+  const k = meta.frameMultiple;
+  return { frames, padded: Math.ceil(frames / k) * k };
+}
