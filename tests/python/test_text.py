@@ -7,8 +7,17 @@ from tricmotion.text import TextEncoder
 PROMPTS = ["a person walks forward", "someone jumps up and down twice, then sits", ""]
 
 
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    """Small batches: a 2nd OpenMP thread only adds contention on a shared 2-core machine."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
 @pytest.fixture(scope="module")
-def enc():
+def enc(one_thread):
     return TextEncoder(max_tokens=77, batch_size=2)
 
 

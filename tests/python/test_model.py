@@ -1,0 +1,270 @@
+"""The TriC-Motion denoiser: config, shapes per ablation, alpha, padding, gradients, ONNX export."""
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from tricmotion.model import DOMAINS, ModelConfig, TriCMotion, count_parameters
+from tricmotion.paths import REPO_ROOT
+from tricmotion.text import TextEncoder
+
+TINY = ModelConfig.load(REPO_ROOT / "configs" / "tiny.json")
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """The tiny model gains nothing from a 2nd thread, and on a shared, busy 2-core machine OpenMP
+    contention made a step ~8x slower with 2 threads than with 1 (measured 0.52 s vs 0.066 s)."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def make_inputs(cfg, B=2, T=16, L=5, real=None, seed=0):
+    """Random inputs; `real` = number of real frames of the last sample (the rest padding)."""
+    g = torch.Generator().manual_seed(seed)
+    frame_mask = torch.ones(B, T, dtype=torch.bool)
+    if real is not None:
+        frame_mask[-1, real:] = False
+    word_mask = torch.ones(B, L, dtype=torch.bool)
+    word_mask[-1, L // 2 + 1:] = False
+    return dict(x_t=torch.randn(B, T, 22, 12, generator=g), t=torch.randint(0, 50, (B,), generator=g),
+                words=torch.randn(B, L, cfg.text_dim, generator=g), word_mask=word_mask,
+                sentence=torch.randn(B, cfg.text_dim, generator=g), frame_mask=frame_mask)
+
+
+def build(cfg=TINY, seed=0, **changes):
+    torch.manual_seed(seed)
+    return TriCMotion(dataclasses.replace(cfg, **changes))
+
+
+# --- config -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["tiny", "demo", "base", "large"])
+def test_config_files_roundtrip(name):
+    path = REPO_ROOT / "configs" / f"{name}.json"
+    cfg = ModelConfig.load(path)
+    assert ModelConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    assert cfg.to_dict() == json.loads(path.read_text())["model"]
+
+
+def test_paper_configs():
+    base, large = (ModelConfig.load(REPO_ROOT / "configs" / f"{n}.json") for n in ("base", "large"))
+    assert (base.D, base.J, base.heads, base.ff, base.s) == (256, 4, 4, 1024, 7)
+    assert dataclasses.replace(base, s=4) == large
+    assert base.pad_frames(196) == 196 and large.pad_frames(196) == 200 and large.max_tokens == 50
+
+
+@pytest.mark.parametrize("bad", [
+    {"D": 66}, {"D": 60, "heads": 8}, {"fusion": "sum"}, {"domains": []}, {"domains": ["time"]},
+    {"domains": ["temp"], "ccmd_domains": ["temp", "spa"]}, {"dropout": 1.0}, {"J": 0},
+    {"hfa_fft": 1}, {"unknown_key": 3}, {"domains": "temp"},
+])
+def test_bad_config_raises(bad):
+    with pytest.raises(ValueError):
+        ModelConfig.from_dict({**TINY.to_dict(), **bad})
+
+
+# --- shapes and alpha per ablation ---------------------------------------------------------
+
+ABLATIONS = {
+    "full": {},
+    "tme_only": {"domains": ("temp",), "ccmd_domains": ("temp",)},
+    "tme_stm": {"domains": ("temp", "spa"), "ccmd_domains": ("temp", "spa")},
+    "tme_hfa": {"domains": ("temp", "freq"), "ccmd_domains": ()},
+    "concat": {"fusion": "concat"},
+    "concat_tme_stm": {"domains": ("temp", "spa"), "fusion": "concat", "ccmd_domains": ()},
+    "no_fft": {"hfa_fft": False},
+    "no_joint": {"hfa_joint_branch": False},
+    "no_high": {"hfa_high_band": False},
+    "no_joint_no_fft": {"hfa_joint_branch": False, "hfa_fft": False},
+    "ccmd_off": {"ccmd_domains": ()},
+    "ccmd_temp": {"ccmd_domains": ("temp",)},
+    "ccmd_temp_spa": {"ccmd_domains": ("temp", "spa")},
+}
+
+
+@pytest.mark.parametrize("name", list(ABLATIONS))
+def test_forward_shapes_and_alpha(name):
+    model = build(**ABLATIONS[name])
+    cfg = model.cfg
+    B, T, N = 2, 24, 24 // cfg.s
+    inputs = make_inputs(cfg, B=B, T=T, real=13)
+    out = model(**inputs)                                     # train mode
+    assert out["x0"].shape == (B, T, 22, 12)
+    alpha = out["alpha"]
+    assert alpha.shape == (B, cfg.J, N + 2, 22, 3)
+    torch.testing.assert_close(alpha.sum(-1), torch.ones(alpha.shape[:-1]))
+    off = [i for i, d in enumerate(DOMAINS) if d not in cfg.domains]
+    assert torch.all(alpha[..., off] == 0)
+    on = [i for i, d in enumerate(DOMAINS) if d in cfg.domains]
+    if cfg.fusion == "concat" or len(on) == 1:
+        assert torch.all(alpha[..., on] == 1.0 / len(on))
+    else:
+        assert alpha[..., on].std() > 0                       # S-Fus weights vary per token
+    assert len(out["fcf"]) == cfg.J
+    for est in out["fcf"]:
+        if cfg.ccmd_domains:
+            assert est.shape == (B, T, 22, 12) and torch.isfinite(est).all()
+            assert torch.all(est[-1, 13:] == 0)               # padded frames zeroed
+        else:
+            assert est is None
+    assert torch.all(out["x0"][-1, 13:] == 0)
+    model.eval()
+    with torch.no_grad():
+        ev = model(**inputs)
+    assert set(ev) == {"x0", "alpha"}
+
+
+def test_eval_is_deterministic_with_dropout():
+    model = build(dropout=0.3).eval()
+    inputs = make_inputs(model.cfg)
+    with torch.no_grad():
+        torch.testing.assert_close(model(**inputs)["x0"], model(**inputs)["x0"], atol=0, rtol=0)
+
+
+# --- input checks ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("change", [
+    lambda d: d.update(x_t=d["x_t"][:, :12], frame_mask=d["frame_mask"][:, :12]),   # T/s = 3 odd
+    lambda d: d.update(x_t=d["x_t"][:, :14], frame_mask=d["frame_mask"][:, :14]),   # not a multiple of s
+    lambda d: d.update(x_t=torch.randn(2, 208, 22, 12), frame_mask=torch.ones(2, 208, dtype=torch.bool)),
+    lambda d: d.update(x_t=d["x_t"][..., :11]),
+    lambda d: d.update(t=d["t"].float()),
+    lambda d: d.update(t=-d["t"] - 1),
+    lambda d: d.update(words=d["words"][..., :100]),
+    lambda d: d.update(word_mask=torch.zeros_like(d["word_mask"])),
+    lambda d: d.update(word_mask=d["word_mask"].float()),
+    lambda d: d.update(sentence=d["sentence"][:1]),
+    lambda d: d.update(frame_mask=d["frame_mask"].float()),
+])
+def test_bad_inputs_raise(change):
+    model = build()
+    inputs = make_inputs(model.cfg)
+    change(inputs)
+    with pytest.raises(ValueError):
+        model(**inputs)
+
+
+# --- padding --------------------------------------------------------------------------------
+
+def _padded(inputs, T):
+    """Same sample, padded with garbage frames to length T."""
+    out = dict(inputs)
+    B, T0 = inputs["x_t"].shape[:2]
+    out["x_t"] = torch.cat([inputs["x_t"], 100 * torch.randn(B, T - T0, 22, 12)], dim=1)
+    out["frame_mask"] = torch.cat([inputs["frame_mask"], torch.zeros(B, T - T0, dtype=torch.bool)], dim=1)
+    return out
+
+
+@pytest.mark.parametrize("domains", [("temp",), ("temp", "spa")])
+def test_tme_stm_ignore_padding(domains):
+    """Without HFA the real frames do not depend on the padding: neither its content nor its length."""
+    model = build(domains=domains, ccmd_domains=()).eval()
+    inputs = make_inputs(model.cfg, B=1, T=16)
+    with torch.no_grad():
+        ref = model(**inputs)
+        pad = model(**_padded(inputs, 40))
+    torch.testing.assert_close(pad["x0"][:, :16], ref["x0"], atol=1e-5, rtol=0)
+    torch.testing.assert_close(pad["alpha"][:, :, :6], ref["alpha"], atol=1e-5, rtol=0)
+
+
+def test_padding_content_never_leaks():
+    """Full model: what the padded frames hold does not reach the real frames (they are zeroed)."""
+    model = build().eval()
+    inputs = make_inputs(model.cfg, B=2, T=32, real=13)
+    other = dict(inputs, x_t=inputs["x_t"].clone())
+    other["x_t"][-1, 13:] = 1e3 * torch.randn(19, 22, 12)
+    with torch.no_grad():
+        a, b = model(**inputs), model(**other)
+    torch.testing.assert_close(a["x0"], b["x0"], atol=0, rtol=0)
+    torch.testing.assert_close(a["alpha"], b["alpha"], atol=0, rtol=0)
+
+
+def test_hfa_depends_on_pad_length():
+    """The documented limitation (hfa.py): HFA's DWT/DFT/conv/GroupNorm span all rows, so the pad
+    length (not content) changes the real frames a little. If this starts failing, update the docs."""
+    model = build(domains=("temp", "freq"), ccmd_domains=()).eval()
+    inputs = make_inputs(model.cfg, B=1, T=16)
+    with torch.no_grad():
+        ref = model(**inputs)["x0"]
+        pad = model(**_padded(inputs, 40))["x0"][:, :16]
+    assert (pad - ref).abs().max() > 1e-4
+
+
+def test_null_text_ignores_length():
+    model = build().eval()
+    inputs = make_inputs(model.cfg, B=2)
+    outs = []
+    for L in (1, 7):
+        words, mask, sentence = TextEncoder.null(2, L)
+        if L == 7:
+            mask[:, :4] = True                               # any valid slots: same result
+        with torch.no_grad():
+            outs.append(model(**dict(inputs, words=words, word_mask=mask, sentence=sentence))["x0"])
+    torch.testing.assert_close(outs[0], outs[1], atol=1e-5, rtol=0)
+
+
+# --- training -----------------------------------------------------------------------------
+
+def test_gradients_reach_every_parameter():
+    model = build(dropout=0.1).train()
+    out = model(**make_inputs(model.cfg, B=2, T=16, real=11))
+    loss = out["x0"].square().mean() + sum(f.square().mean() for f in out["fcf"])
+    loss.backward()
+    missing = [n for n, p in model.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
+    assert missing == []
+
+
+def test_count_parameters():
+    model = build()
+    ccmd = sum(p.numel() for n, p in model.named_parameters() if ".ccmd." in n)
+    assert ccmd > 0
+    assert count_parameters(model, inference_only=False) == sum(p.numel() for p in model.parameters())
+    assert count_parameters(model) == count_parameters(model, inference_only=False) - ccmd
+    off = build(ccmd_domains=())
+    assert count_parameters(off) == count_parameters(off, inference_only=False) == count_parameters(model)
+
+
+def test_bf16_autocast_runs():
+    model = build().train()
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        out = model(**make_inputs(model.cfg, T=16, real=9))
+    assert torch.isfinite(out["x0"].float()).all()
+    ref = build().train()(**make_inputs(model.cfg, T=16, real=9))["x0"]
+    assert (out["x0"].float() - ref).abs().max() < 0.1 * ref.abs().max()
+
+
+# --- ONNX --------------------------------------------------------------------------------
+
+NAMES = ["x_t", "t", "words", "word_mask", "sentence", "frame_mask"]
+
+
+def test_onnx_export_matches_pytorch(tmp_path):
+    onnx = pytest.importorskip("onnx")
+    ort = pytest.importorskip("onnxruntime")
+    model = build(seed=1)
+    graph = model.inference_module()
+    path = tmp_path / "tiny.onnx"
+    dyn = {"x_t": {0: "B", 1: "T"}, "t": {0: "B"}, "words": {0: "B", 1: "L"}, "word_mask": {0: "B", 1: "L"},
+           "sentence": {0: "B"}, "frame_mask": {0: "B", 1: "T"}, "x0": {0: "B", 1: "T"}, "alpha": {0: "B", 2: "R"}}
+    example = make_inputs(model.cfg, B=2, T=16, L=6)
+    torch.onnx.export(graph, tuple(example[n] for n in NAMES), str(path), dynamo=False, opset_version=17,
+                      input_names=NAMES, output_names=["x0", "alpha"], dynamic_axes=dyn)
+    proto = onnx.load(str(path))
+    ops = {n.op_type for n in proto.graph.node}
+    assert not ops & {"DFT", "STFT", "RandomNormal", "RandomNormalLike", "RandomUniform", "Bernoulli",
+                      "Dropout", "Atan"}
+    assert not [i.name for i in proto.graph.initializer if "ccmd" in i.name]
+    sess = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    for B, T, L, real in [(3, 40, 9, 29), (1, 8, 2, None), (2, 200, 12, 187)]:
+        inputs = make_inputs(model.cfg, B=B, T=T, L=L, real=real, seed=T)
+        with torch.no_grad():
+            ref = graph(**inputs)
+        got = sess.run(None, {n: inputs[n].numpy() for n in NAMES})
+        for ours, theirs in zip(got, ref):
+            assert ours.shape == tuple(theirs.shape)
+            np.testing.assert_allclose(ours, theirs.numpy(), atol=1e-4, rtol=0)
