@@ -126,6 +126,12 @@ def test_info_nce_masks_negatives_of_the_same_group():
     expected = 0.5 * (ce(logits, same) + ce(logits.T, same.T))
     assert info_nce(t, m, groups, 0.1).item() == pytest.approx(expected, rel=1e-5)
     assert info_nce(t, m, torch.arange(5), 0.1).item() > info_nce(t, m, groups, 0.1).item()
+    # a second label column (caption ids): items 2 and 3 have one caption, so they are not negatives either
+    both = torch.stack([groups, torch.tensor([0, 1, 2, 2, 3])], 1)
+    same2 = same.copy()
+    same2[2, 3] = same2[3, 2] = True
+    expected2 = 0.5 * (ce(logits, same2) + ce(logits.T, same2.T))
+    assert info_nce(t, m, both, 0.1).item() == pytest.approx(expected2, rel=1e-5)
 
 
 def test_checkpoints_are_atomic_and_loaded_weights_only(tmp_path):

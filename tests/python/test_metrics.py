@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from tricmotion.evaluator import metrics
-from tricmotion.evaluator.protocol import (MotionSet, crop_length, make_pools, markdown_table, score_set,
-                                           with_wrong_captions)
+from tricmotion.evaluator.protocol import (MotionSet, crop_length, make_pools, markdown_table, same_label_keys,
+                                           score_set, with_wrong_captions)
 
 
 def rng(seed=0):
@@ -128,6 +128,20 @@ def test_pools_never_hold_two_of_one_group():
         make_pools(["a", "b"] * 40, r)
 
 
+def test_items_sharing_a_caption_across_groups_share_a_key():
+    groups = ["bandai/walk/normal", "bandai/walk/normal", "cmu/walk", "cmu/run", "hdm05/squat"]
+    captions = ["a person walks", "someone walks forward", "someone walks forward", "a person runs", "squats"]
+    keys = same_label_keys(groups, captions)
+    assert keys[0] == keys[1] == keys[2] and len({keys[2], keys[3], keys[4]}) == 3
+    # in pools built from these keys, no caption (and no group) appears twice
+    r = rng(7)
+    groups = [f"g{i % 80}" for i in range(800)]
+    captions = [f"c{(i % 80) // 2}" if i % 3 == 0 else f"own {i}" for i in range(800)]  # g0 and g1 share c0 ...
+    pools = make_pools(same_label_keys(groups, captions), r)
+    for pool in pools:
+        assert len({groups[i] for i in pool}) == 32 and len({captions[i] for i in pool}) == 32
+
+
 def test_pools_are_random():
     groups = [f"g{i % 40}" for i in range(400)]
     a, b = make_pools(groups, rng(1)), make_pools(groups, rng(2))
@@ -154,7 +168,7 @@ def synthetic_set(n_groups=40, per_group=10, dim=16, seed=0):
 def test_score_set_on_an_ideal_evaluator():
     motion, text, groups = synthetic_set()
     stats = metrics.activation_statistics(motion)
-    s = score_set(motion, text, groups, stats, rng(1))
+    s = score_set(motion, text, groups, [f"caption of {g}" for g in groups], stats, rng(1))
     assert s["top1"] == 1.0 and s["fid"] == pytest.approx(0.0, abs=1e-9)
     assert s["mm_dist"] < 0.3
     wrong = with_wrong_captions(MotionSet([np.zeros((4, 263))] * len(groups), [str(i) for i in range(len(groups))],

@@ -149,14 +149,17 @@ def build_motion_encoder(embed_dim: int, cfg: dict) -> nn.Module:
     return MOTION_ENCODERS[kind](embed_dim, **cfg)
 
 
-def info_nce(text_emb: torch.Tensor, motion_emb: torch.Tensor, groups: torch.Tensor,
+def info_nce(text_emb: torch.Tensor, motion_emb: torch.Tensor, labels: torch.Tensor,
              temperature: float) -> torch.Tensor:
-    """Symmetric InfoNCE over a batch of matching pairs (B, E) (L2-normalised). A negative that shares
-    the positive's group (B,) is masked out of both softmaxes: it is not wrong, only another take."""
+    """Symmetric InfoNCE over a batch of matching pairs (B, E) (L2-normalised). labels (B,) or (B, K)
+    ints (e.g. group id and caption id): a negative that shares any label with the positive is masked
+    out of both softmaxes (another take of the same label, or the same caption, is not wrong)."""
+    labels = labels[:, None] if labels.ndim == 1 else labels                       # (B, K)
     logits = text_emb @ motion_emb.T / temperature                                   # (B text, B motion)
-    same = (groups[:, None] == groups[None, :]) & ~torch.eye(len(groups), dtype=torch.bool, device=groups.device)
+    same = (labels[:, None, :] == labels[None, :, :]).any(-1)                        # (B, B)
+    same &= ~torch.eye(len(labels), dtype=torch.bool, device=labels.device)
     logits = logits.masked_fill(same, float("-inf"))
-    target = torch.arange(len(groups), device=logits.device)
+    target = torch.arange(len(labels), device=logits.device)
     return 0.5 * (F.cross_entropy(logits, target) + F.cross_entropy(logits.T, target))
 
 
@@ -182,8 +185,9 @@ class TextMotionModel(nn.Module):
         """(B, L, 384), (B, L) -> (B, E), unit length."""
         return F.normalize(self.text_encoder(words, mask.bool()), dim=-1)
 
-    def loss(self, motion, motion_mask, words, word_mask, groups) -> torch.Tensor:
-        return info_nce(self.encode_text(words, word_mask), self.encode_motion(motion, motion_mask), groups,
+    def loss(self, motion, motion_mask, words, word_mask, labels) -> torch.Tensor:
+        """InfoNCE of a batch; labels (B,) or (B, K) as in `info_nce`."""
+        return info_nce(self.encode_text(words, word_mask), self.encode_motion(motion, motion_mask), labels,
                         self.temperature)
 
 

@@ -7,7 +7,7 @@ One repetition r (its own seeded generator):
      with probability 1/3, random start). Its motion embeddings give the real statistics for FID.
   2. for each row (GT: a second, independent resampling of the test set; a model: its generated
      motions), its motions and captions are embedded; the row's items are split into pools of 32
-     with 32 distinct groups (items that fit no full pool are left out of R-Precision and MM-Dist,
+     with 32 distinct groups and captions (items that fit no full pool are left out of R-Precision and MM-Dist,
      as T2M's drop_last does); R-Precision top-1/2/3 and MM-Dist over the pools, FID against the
      reference, Diversity over 300 random pairs, MultiModality if the row has repeated generations.
 """
@@ -93,7 +93,27 @@ def resample(data: MotionData, rng: np.random.Generator) -> MotionSet:
     return MotionSet(motions, captions, [c.group for c in data.clips])
 
 
-def make_pools(groups: Sequence[str], rng: np.random.Generator, size: int = POOL_SIZE) -> np.ndarray:
+def same_label_keys(groups: Sequence[str], captions: Sequence[str]) -> np.ndarray:
+    """(N,) ints: items linked by a shared group or an identical caption (transitively) get one key.
+    Groups are per source, and a Bandai walk and a CMU walk may share "a person walks forward":
+    such items must not meet in a pool either."""
+    parent = list(range(len(groups)))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for values in (groups, captions):
+        first: dict[str, int] = {}
+        for i, v in enumerate(values):
+            j = first.setdefault(v, i)
+            parent[root(i)] = root(j)
+    return np.array([root(i) for i in range(len(groups))])
+
+
+def make_pools(groups: Sequence, rng: np.random.Generator, size: int = POOL_SIZE) -> np.ndarray:
     """Split item indices into pools of `size` items of `size` distinct groups -> (P, size).
     Each pool takes one item from each of the `size` groups with the most items left (ties broken at
     random), which makes as many full pools as the groups allow; which item of a group, the order in a
@@ -129,10 +149,11 @@ def with_mean_pose(motion_set: MotionSet) -> MotionSet:
     return MotionSet(zeros, motion_set.captions, motion_set.groups)
 
 
-def score_set(motion_emb: np.ndarray, text_emb: np.ndarray, groups: Sequence[str], real_stats,
-              rng: np.random.Generator, mm_emb: np.ndarray | None = None) -> dict[str, float]:
-    """One repetition of one row: every metric from embeddings (N, E) and the real (mu, sigma)."""
-    pools = make_pools(groups, rng)
+def score_set(motion_emb: np.ndarray, text_emb: np.ndarray, groups: Sequence[str], captions: Sequence[str],
+              real_stats, rng: np.random.Generator, mm_emb: np.ndarray | None = None) -> dict[str, float]:
+    """One repetition of one row: every metric from embeddings (N, E) and the real (mu, sigma). Pools
+    never hold two items of one group or with one caption (same_label_keys)."""
+    pools = make_pools(same_label_keys(groups, captions), rng)
     used = pools.reshape(-1)
     top = metrics.r_precision(motion_emb, text_emb, pools, top_k=3)
     scores = {"top1": top[0], "top2": top[1], "top3": top[2],
@@ -175,7 +196,7 @@ def evaluate_rows(evaluator: Embedder, test: MotionData, rows: dict[str, Row], r
             motion_set = row if isinstance(row, MotionSet) else row(rng)
             motion_emb = fixed[name] if name in fixed else evaluator.embed_motions(motion_set.motions)
             scores = score_set(motion_emb, embed_captions(motion_set.captions), motion_set.groups,
-                               real_stats, rng, mm_emb.get(name))
+                               motion_set.captions, real_stats, rng, mm_emb.get(name))
             for k, v in scores.items():
                 values[name].setdefault(k, []).append(v)
     table = {name: {k: dict(zip(("mean", "ci95"), metrics.mean_ci95(v)), values=v) for k, v in row.items()}

@@ -152,8 +152,10 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
             words, word_mask = texts.batch(batch["caption"])
             for group in opt.param_groups:
                 group["lr"] = lr_at(state["step"], total, s)
+            caption_id = {c: i for i, c in enumerate(dict.fromkeys(batch["caption"]))}
+            labels = torch.tensor([[group_id[g], caption_id[c]] for g, c in zip(batch["group"], batch["caption"])])
             loss = model.loss(torch.from_numpy(batch["motion"]), torch.from_numpy(batch["mask"]), words, word_mask,
-                              torch.tensor([group_id[g] for g in batch["group"]]))
+                              labels)                     # negatives: another group and another caption
             opt.zero_grad(set_to_none=True)
             loss.backward()
             if s.grad_clip > 0:
