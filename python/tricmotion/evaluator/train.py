@@ -21,6 +21,7 @@ from tricmotion.data.dataset import MotionData, MotionDataset, collate, load_spl
 from tricmotion.evaluator import metrics
 from tricmotion.evaluator.embed import Evaluator
 from tricmotion.evaluator.model import TextMotionModel, load_checkpoint, save_checkpoint
+from tricmotion.evaluator.protocol import same_label_keys
 from tricmotion.evaluator.text_features import CaptionFeatures
 from tricmotion.paths import REPO_ROOT, cache_dir
 
@@ -80,12 +81,14 @@ def eval_view(data: MotionData, max_frames: int) -> tuple[list[np.ndarray], list
 
 
 def retrieval_scores(evaluator: Evaluator, data: MotionData, max_frames: int) -> dict:
-    """Text->motion and motion->text R@1/5/10 at group level over a whole split, with chance levels."""
+    """Text->motion and motion->text R@1/5/10 at label level over a whole split, with chance levels."""
     motions, captions, groups = eval_view(data, max_frames)
+    keys = same_label_keys(groups, captions)            # a group, or groups linked by one caption
     m, t = evaluator.embed_motions(motions), evaluator.embed_captions(captions)
-    t2m, m2t = metrics.retrieval_recall(t, m, groups, groups), metrics.retrieval_recall(m, t, groups, groups)
-    return {"t2m": t2m, "m2t": m2t, "chance": metrics.retrieval_chance(groups, groups),
-            "rsum": sum(t2m.values()) + sum(m2t.values()), "clips": len(groups), "groups": len(set(groups))}
+    t2m, m2t = metrics.retrieval_recall(t, m, keys, keys), metrics.retrieval_recall(m, t, keys, keys)
+    return {"t2m": t2m, "m2t": m2t, "chance": metrics.retrieval_chance(keys, keys),
+            "rsum": sum(t2m.values()) + sum(m2t.values()), "clips": len(groups), "groups": len(set(groups)),
+            "labels": len(set(keys))}
 
 
 def lr_at(step: int, total: int, s: TrainSettings) -> float:
@@ -194,7 +197,8 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
               "epochs_run": state["epoch"], "early_stopped": stopped, "data_version": data_version,
               "train_s": round(state["train_s"], 1),
               "wall_s": round(state["wall_s"], 1), "threads": threads,
-              "note": "R@k at group level: a hit if one of the k nearest has the query's group",
+              "note": "R@k at label level: a hit if one of the k nearest has the query's group (or a group "
+                      "sharing its caption)",
               "val": retrieval_scores(evaluator, splits["val"], s.max_frames),
               "test": retrieval_scores(evaluator, splits["test"], s.max_frames)}
     (out_dir / "test_retrieval.json").write_text(json.dumps(report, indent=1))
