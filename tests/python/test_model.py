@@ -268,3 +268,19 @@ def test_onnx_export_matches_pytorch(tmp_path):
         for ours, theirs in zip(got, ref):
             assert ours.shape == tuple(theirs.shape)
             np.testing.assert_allclose(ours, theirs.numpy(), atol=1e-4, rtol=0)
+
+
+def test_ccmd_fused_form_equals_eq8():
+    """Disentangler's one-bmm form is the literal W_do E - W_do C of Eq. 8."""
+    from tricmotion.model.ccmd import Disentangler, masked_pool
+    torch.manual_seed(0)
+    d = Disentangler(16)
+    f = torch.randn(2, 22, 6, 16)
+    mask = torch.ones(2, 1, 6, 1)
+    mask[1, :, 4:] = 0
+    pooled = masked_pool(f, mask)
+    literal = d.w_do(d.factual(f, pooled)) - d.w_do(d.counterfactual(f, pooled))
+    torch.testing.assert_close(d(f, mask), literal, atol=1e-5, rtol=1e-5)
+    # the pooling ignores padded rows: average and max over the 4 real rows of sample 1
+    real = f[1, :, :4]
+    torch.testing.assert_close(pooled[1], real.mean((0, 1)) + real.amax((0, 1)))

@@ -1,11 +1,17 @@
-"""Multi-head attention on F.scaled_dot_product_attention (one fused kernel, exports to ONNX).
+"""Multi-head attention, used by TME (self-attention along rows) and TIJ (cross-attention to words).
 
-Used by TME (self-attention along rows) and TIJ (cross-attention to word features). No dropout on
-the attention probabilities: the blocks apply dropout to the residual branches only (fewer RNG calls
-on CPU, see RUNTIME-NOTES).
+On CUDA: F.scaled_dot_product_attention (fused flash/memory-efficient kernels). On the CPU (and in
+the exported ONNX graph, traced on the CPU): the explicit softmax(q k^T / sqrt(d)) v, because for our
+short sequences (N+2 = 30 rows, 4 heads, many sequences) PyTorch's CPU flash kernel was much slower,
+above all its backward in bf16. Forward+backward, 1 thread, min of 7 (load ~5 on the shared box):
+(352 seq, 4 heads, 30, 32) fp32: SDPA 29 ms, explicit 43 ms; bf16: SDPA 229 ms, explicit 43 ms;
+(704 seq, 4 heads, 30, 64) fp32: 229 vs 202 ms; bf16: 1017 vs 254 ms. Both give the same numbers.
+No dropout on the attention probabilities: the blocks apply dropout to the residual branches only
+(fewer RNG calls on CPU, see RUNTIME-NOTES).
 """
 from __future__ import annotations
 
+import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
@@ -17,7 +23,12 @@ def attend(q: Tensor, k: Tensor, v: Tensor, key_mask: Tensor, heads: int) -> Ten
     """
     b, n, dim = q.shape
     q, k, v = (t.reshape(t.shape[0], t.shape[1], heads, -1).transpose(1, 2) for t in (q, k, v))
-    out = F.scaled_dot_product_attention(q, k, v, attn_mask=key_mask[:, None, None, :])  # (b, h, n, D/h)
+    mask = key_mask[:, None, None, :]                                     # (b, 1, 1, m)
+    if q.is_cuda:
+        out = F.scaled_dot_product_attention(q, k, v, attn_mask=mask)
+    else:
+        scores = torch.matmul(q * q.shape[-1] ** -0.5, k.transpose(-1, -2))   # (b, h, n, m)
+        out = torch.matmul(scores.masked_fill(~mask, float("-inf")).softmax(dim=-1), v)
     return out.transpose(1, 2).reshape(b, n, dim)
 
 

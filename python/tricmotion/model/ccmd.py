@@ -24,14 +24,16 @@ from .patch import unpatchify
 
 def masked_pool(f: Tensor, motion_mask: Tensor) -> Tensor:
     """AvgPool + MaxPool over joints and real rows. f (B, M, N, D), motion_mask (B, 1, N, 1) -> (B, D)"""
-    count = (motion_mask.sum(dim=(1, 2)) * f.shape[1]).clamp_min(1.0)        # (B, 1)
-    avg = (f * motion_mask).sum(dim=(1, 2)) / count
+    B, M, N, D = f.shape
+    weights = motion_mask.view(B, 1, N).expand(B, M, N).reshape(B, 1, M * N).to(f.dtype)
+    count = weights.sum(dim=2).clamp_min(1.0)                                # (B, 1)
+    avg = torch.bmm(weights, f.reshape(B, M * N, D)).squeeze(1) / count        # masked mean as a matmul
     mx = f.masked_fill(motion_mask == 0, float("-inf")).amax(dim=(1, 2))
     return avg + torch.nan_to_num(mx, neginf=0.0)                           # no real token: 0
 
 
 class CausalModule(nn.Module):
-    """Factual or counterfactual module (same architecture, Eq. 8)."""
+    """Factual or counterfactual module (same architecture, Eq. 8): E = proj(w * F) * F."""
 
     def __init__(self, dim: int, reduction: int = 4):
         super().__init__()
@@ -40,12 +42,24 @@ class CausalModule(nn.Module):
                                   nn.Linear(dim // reduction, dim), nn.Sigmoid())
         self.proj = nn.Linear(dim, dim)
 
-    def forward(self, f: Tensor, motion_mask: Tensor) -> Tensor:
-        w = self.gate(self.pre(masked_pool(f, motion_mask)))[:, None, None]   # (B, 1, 1, D)
-        return self.proj(w * f) * f
+    def weight(self, pooled: Tensor) -> Tensor:
+        """w = Sigmoid(Linear(ReLU(Linear(Linear(Pool(F)))))): pooled (B, D) -> (B, D)"""
+        return self.gate(self.pre(pooled))
+
+    def forward(self, f: Tensor, pooled: Tensor) -> Tensor:
+        """The literal Eq. 8 (reference; Disentangler computes the same in fused form)."""
+        return self.proj(self.weight(pooled)[:, None, None] * f) * f
 
 
 class Disentangler(nn.Module):
+    """TDE = W_do E - W_do C for one domain.
+
+    Computed as W_do(((F * w_e) P_e^T + b_e - (F * w_c) P_c^T - b_c) * F)
+             = W_do((F (diag(w_e) P_e^T - diag(w_c) P_c^T) + b_e - b_c) * F):
+    one batched matmul with a per-sample (D, D) matrix instead of two projections and four
+    token-sized products (CCMD was the costliest part of a training step before this). Same map as
+    the literal form (tested); the pooling is shared by both modules (same F)."""
+
     def __init__(self, dim: int):
         super().__init__()
         self.factual = CausalModule(dim)
@@ -54,7 +68,13 @@ class Disentangler(nn.Module):
 
     def forward(self, f: Tensor, motion_mask: Tensor) -> Tensor:
         """f (B, M, N, D) -> TDE (B, M, N, D)"""
-        return self.w_do(self.factual(f, motion_mask) - self.counterfactual(f, motion_mask))
+        pooled = masked_pool(f, motion_mask)
+        fe, fc = self.factual, self.counterfactual
+        w = (fe.weight(pooled)[:, :, None] * fe.proj.weight.T
+             - fc.weight(pooled)[:, :, None] * fc.proj.weight.T)              # (B, D, D)
+        flat = f.flatten(1, 2)                                                 # (B, M*N, D)
+        g = torch.baddbmm((fe.proj.bias - fc.proj.bias).to(flat.dtype), flat, w.to(flat.dtype))
+        return self.w_do(g.view_as(f) * f)
 
 
 class CCMD(nn.Module):
