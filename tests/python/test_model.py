@@ -284,3 +284,15 @@ def test_ccmd_fused_form_equals_eq8():
     # the pooling ignores padded rows: average and max over the 4 real rows of sample 1
     real = f[1, :, :4]
     torch.testing.assert_close(pooled[1], real.mean((0, 1)) + real.amax((0, 1)))
+
+
+def test_explicit_attention_equals_sdpa():
+    """The CPU path of attend() (explicit softmax) gives what the CUDA path (SDPA) computes."""
+    from tricmotion.model.attention import attend
+    q, k, v = torch.randn(3, 5, 16), torch.randn(3, 7, 16), torch.randn(3, 7, 16)
+    mask = torch.ones(3, 7, dtype=torch.bool)
+    mask[1, 3:] = False
+    mask[2, 1:] = False
+    ref = torch.nn.functional.scaled_dot_product_attention(
+        *(t.view(3, -1, 4, 4).transpose(1, 2) for t in (q, k, v)), attn_mask=mask[:, None, None])
+    torch.testing.assert_close(attend(q, k, v, mask, heads=4), ref.transpose(1, 2).reshape(3, 5, 16))

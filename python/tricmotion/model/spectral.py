@@ -69,13 +69,15 @@ def idwt(approx: Tensor, details: list[Tensor], dims: tuple[int, ...]) -> Tensor
 def dft_table(n: int, like: Tensor) -> Tensor:
     """(2n, n) table [cos; sin] of 2*pi*k*l/n, times 1/sqrt(n), in like's dtype and device.
 
-    Built in the graph from arange (k*l is reduced mod n in int64 first, so angles stay < 2*pi and
-    fp32 keeps ~1e-7 accuracy); an exported model computes it for whatever row count it is given.
+    Built in the graph from arange (k*l is reduced mod n in int64 first, so angles stay < 2*pi;
+    computed in fp32, or fp64 for fp64 inputs, then cast); an exported model computes it for
+    whatever row count it is given.
     """
     k = torch.arange(n, device=like.device)
     phase = (k[:, None] * k[None, :]) % n
-    angle = phase.to(like.dtype) * (2 * math.pi / n)
-    return torch.cat([torch.cos(angle), torch.sin(angle)], dim=0) * (n ** -0.5)
+    angle = phase.to(torch.float64 if like.dtype == torch.float64 else torch.float32) * (2 * math.pi / n)
+    table = torch.cat([torch.cos(angle), torch.sin(angle)], dim=0) * (n ** -0.5)
+    return table.to(like.dtype)
 
 
 def _matmul_along(w: Tensor, x: Tensor, dim: int) -> Tensor:
