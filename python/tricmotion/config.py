@@ -1,0 +1,180 @@
+"""RunConfig: everything one training run depends on, as one JSON file (configs/*.json).
+
+    {"model": ModelConfig, "diffusion": DiffusionConfig, "train": TrainConfig, "data": DataConfig}
+
+The same JSON (with the data root actually used) is saved next to every checkpoint, so a checkpoint
+can always be rebuilt into its model and re-run.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+
+from tricmotion.diffusion.schedule import DiffusionConfig
+from tricmotion.model.config import ModelConfig
+
+PRECISIONS = ("fp32", "bf16")
+LR_SCHEDULES = ("constant", "cosine")
+
+
+def _check_keys(cls, d: dict) -> dict:
+    if not isinstance(d, dict):
+        raise ValueError(f"{cls.__name__}: expected a JSON object, got {type(d).__name__}")
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(d) - known)
+    if unknown:
+        raise ValueError(f"{cls.__name__}: unknown keys {unknown} (known: {sorted(known)})")
+    return d
+
+
+def _positive_int(obj, name: str, minimum: int = 1) -> None:
+    v = getattr(obj, name)
+    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+        raise ValueError(f"{type(obj).__name__}.{name} must be an integer >= {minimum}, got {v!r}")
+
+
+def _finite(obj, name: str, minimum: float = 0.0) -> None:
+    v = getattr(obj, name)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < minimum:
+        raise ValueError(f"{type(obj).__name__}.{name} must be a finite number >= {minimum}, got {v!r}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimisation, loss weights and the run's bookkeeping. The paper: AdamW, lr 1e-4, batch 64."""
+
+    steps: int = 650_000            # optimiser steps in total (the paper: 650K on HumanML3D)
+    batch_size: int = 64            # global batch: split evenly over the DDP ranks
+    lr: float = 1e-4
+    weight_decay: float = 0.0       # the paper does not say; 0 keeps AdamW = Adam on these small nets
+    betas: tuple[float, float] = (0.9, 0.999)
+    warmup_steps: int = 0           # linear warm-up from 0
+    lr_schedule: str = "constant"   # "constant" or "cosine" (decay to min_lr_ratio * lr at `steps`)
+    min_lr_ratio: float = 0.1
+    grad_clip: float = 1.0          # max global grad norm; 0 = off
+    ema_decay: float = 0.0          # EMA of the weights for sampling; 0 = off
+    # L = L_simple + lambda_fcf * sum_j w_j L_fcf,j + lambda_p * L_p (DESIGN.md; see losses.py)
+    lambda_fcf: float = 1.0
+    lambda_p: float = 10.0
+    fcf_weights: tuple[float, ...] | None = None  # None: w_j = j / (1 + ... + J), {.1,.2,.3,.4} for J=4
+    perceptual_encoder: str | None = None         # path of a frozen motion encoder; None: no L_p
+    precision: str = "bf16"         # autocast dtype of the forward pass ("fp32": none)
+    compile: bool = False           # torch.compile the denoiser
+    threads: int = 0                # torch intra-op threads per process; 0 = leave PyTorch's default
+    seed: int = 0
+    checkpoint_every: int = 1000    # steps between checkpoints (and one at the end)
+    keep_checkpoints: int = 3       # newest checkpoints kept on disk
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "batch_size", "checkpoint_every", "keep_checkpoints"):
+            _positive_int(self, name)
+        for name in ("warmup_steps", "threads", "seed"):
+            _positive_int(self, name, 0)
+        for name in ("lr", "weight_decay", "min_lr_ratio", "grad_clip", "lambda_fcf", "lambda_p"):
+            _finite(self, name)
+        if self.lr <= 0:
+            raise ValueError(f"TrainConfig.lr must be > 0, got {self.lr}")
+        if not 0.0 <= self.ema_decay < 1.0:
+            raise ValueError(f"TrainConfig.ema_decay must be in [0, 1), got {self.ema_decay}")
+        betas = tuple(self.betas)
+        if len(betas) != 2 or not all(isinstance(b, (int, float)) and 0.0 <= b < 1.0 for b in betas):
+            raise ValueError(f"TrainConfig.betas must be two numbers in [0, 1), got {self.betas!r}")
+        object.__setattr__(self, "betas", tuple(float(b) for b in betas))
+        if self.fcf_weights is not None:
+            w = tuple(self.fcf_weights)
+            if not w or not all(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 for v in w):
+                raise ValueError(f"TrainConfig.fcf_weights must be non-negative numbers, got {self.fcf_weights!r}")
+            object.__setattr__(self, "fcf_weights", tuple(float(v) for v in w))
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"TrainConfig.lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"TrainConfig.precision must be one of {PRECISIONS}, got {self.precision!r}")
+        if not isinstance(self.compile, bool):
+            raise ValueError(f"TrainConfig.compile must be true or false, got {self.compile!r}")
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "TrainConfig":
+        return cls(**_check_keys(cls, d))
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["betas"] = list(self.betas)
+        d["fcf_weights"] = None if self.fcf_weights is None else list(self.fcf_weights)
+        return d
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """Which dataset (HumanML3D layout) and which part of it. Crops use model.max_frames."""
+
+    root: str | None = None         # None: paths.cache_dir() / "dataset" (tricmotion data build)
+    split: str = "train"
+    min_frames: int = 20            # shorter clips are skipped by the loader
+    max_clips: int = 0              # use only the first N clips of the split (0 = all): overfit tests
+
+    def __post_init__(self) -> None:
+        if self.split not in ("train", "val", "test"):
+            raise ValueError(f"DataConfig.split must be train, val or test, got {self.split!r}")
+        _positive_int(self, "min_frames")
+        _positive_int(self, "max_clips", 0)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "DataConfig":
+        return cls(**_check_keys(cls, d))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+SECTIONS = {"model": ModelConfig, "diffusion": DiffusionConfig, "train": TrainConfig, "data": DataConfig}
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    model: ModelConfig
+    diffusion: DiffusionConfig
+    train: TrainConfig
+    data: DataConfig
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RunConfig":
+        if not isinstance(d, dict):
+            raise ValueError(f"RunConfig: expected a JSON object, got {type(d).__name__}")
+        unknown = sorted(set(d) - set(SECTIONS))
+        if unknown:
+            raise ValueError(f"RunConfig: unknown sections {unknown} (known: {sorted(SECTIONS)})")
+        if "model" not in d:
+            raise ValueError("RunConfig: the 'model' section is required")
+        return cls(**{name: kind.from_dict(d.get(name, {})) for name, kind in SECTIONS.items()})
+
+    @classmethod
+    def load(cls, path: str | Path) -> "RunConfig":
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"config file {path} does not exist")
+        try:
+            d = json.loads(path.read_text())
+        except json.JSONDecodeError as err:
+            raise ValueError(f"{path} is not valid JSON: {err}") from None
+        return cls.from_dict(d)
+
+    @classmethod
+    def from_json(cls, text: str) -> "RunConfig":
+        return cls.from_dict(json.loads(text))
+
+    def to_dict(self) -> dict:
+        return {name: getattr(self, name).to_dict() for name in SECTIONS}
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1, sort_keys=True)
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(self.to_json() + "\n")
+
+    def with_changes(self, section: str, **changes) -> "RunConfig":
+        """A copy with some fields of one section replaced (e.g. --steps, --data)."""
+        if section not in SECTIONS:
+            raise ValueError(f"unknown section {section!r}")
+        return replace(self, **{section: replace(getattr(self, section), **changes)})

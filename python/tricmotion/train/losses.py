@@ -1,0 +1,139 @@
+"""The training objective of TriC-Motion (paper Eq. 9-11, DESIGN.md "Diffusion and training"):
+
+    L = L_simple + lambda_fcf * sum_j w_j L_fcf,j + lambda_p * L_p
+
+- L_simple: masked MSE between the denoiser's x0 estimate and the clean motion x0 (2D layout).
+- L_fcf,j: masked MSE between block j's CCMD estimate (TDE_j through its head) and x0.
+  Layer weights: the paper gives {0.1, 0.2, 0.3, 0.4} for J = 4 and no rule. We read it as
+  "proportional to depth, summing to one": w_j = j / (1 + 2 + ... + J). For J = 4 that is exactly the
+  paper's values; for J = 2 it gives {1/3, 2/3}, for J = 6 {1, 2, ..., 6} / 21.
+- L_p: ||E(x0_hat) - E(x0)||^2 with E a frozen motion encoder (any callable on (motion (B,T,263)
+  normalised, frame mask (B,T)) -> (B,E)); the squared distance is summed over E's features and
+  averaged over the batch. None switches it off.
+- Lambdas: lambda_fcf = 1, lambda_p = 10, as the paper's Eq. 11 text says, and as its appendix A.6
+  narrative says ("the weight of the perceptual loss varies from 1 to 20", "the causal loss from 0.5
+  to 2"); Table A3's caption swaps the two (alpha = L_p = 1.0, beta = L_fcf = 10), but its rows vary
+  beta over {1, 10, 20} and alpha over {0.5, 1, 2}, which matches the narrative only if the caption's
+  names are swapped. Both are TrainConfig fields.
+
+Masks: only real frames count (frame_mask True), and the one unused slot of the 22 x 12 layout
+(joint 0, channel 8: always zero) is left out, so the mean is over the 263 real features per frame.
+Classifier-free guidance training: `drop_text` replaces the text of a random 10% of the batch by the
+null text of the text encoder.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+import torch.nn.functional as F
+
+from tricmotion.diffusion.schedule import q_sample
+from tricmotion.motion import SLOT_SOURCE, features_from_2d
+
+MotionEncoder = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
+
+
+def fcf_layer_weights(J: int, weights: tuple[float, ...] | None = None) -> list[float]:
+    """w_j for j = 1..J: the given weights (checked), else w_j = j / (J (J + 1) / 2)."""
+    if weights is None:
+        total = J * (J + 1) / 2
+        return [j / total for j in range(1, J + 1)]
+    if len(weights) != J:
+        raise ValueError(f"fcf_weights has {len(weights)} values but the model has J={J} blocks")
+    return [float(w) for w in weights]
+
+
+def slot_mask(device=None) -> torch.Tensor:
+    """(22, 12) float: 1 for the 263 slots that hold a feature, 0 for the unused one."""
+    return torch.as_tensor((SLOT_SOURCE >= 0).reshape(22, 12), dtype=torch.float32, device=device)
+
+
+def masked_mse(pred: torch.Tensor, target: torch.Tensor, frame_mask: torch.Tensor) -> torch.Tensor:
+    """Mean squared error over real frames and used slots. pred, target (B,T,22,12); frame_mask (B,T) bool."""
+    if pred.shape != target.shape or pred.ndim != 4 or pred.shape[-2:] != (22, 12):
+        raise ValueError(f"masked_mse: pred {tuple(pred.shape)} and target {tuple(target.shape)} must both be (B,T,22,12)")
+    if frame_mask.shape != pred.shape[:2]:
+        raise ValueError(f"masked_mse: frame_mask {tuple(frame_mask.shape)} must be (B,T) = {tuple(pred.shape[:2])}")
+    w = frame_mask.to(torch.float32)[:, :, None, None] * slot_mask(pred.device)  # (B,T,22,12)
+    err = (pred.float() - target.float()).square()
+    return (err * w).sum() / w.sum().clamp_min(1.0)
+
+
+def perceptual_loss(encoder: MotionEncoder, x0_hat: torch.Tensor, x0: torch.Tensor,
+                    frame_mask: torch.Tensor) -> torch.Tensor:
+    """L_p = mean_b ||E(x0_hat_b) - E(x0_b)||^2. x0_hat, x0 (B,T,22,12) normalised; E stays frozen
+    (no gradient reaches its weights; it does reach x0_hat)."""
+    with torch.no_grad():
+        target = encoder(features_from_2d(x0.float()), frame_mask)               # (B,E)
+    pred = encoder(features_from_2d(x0_hat.float()), frame_mask)                  # (B,E)
+    if pred.ndim != 2 or pred.shape != target.shape:
+        raise ValueError(f"perceptual encoder must return (B,E), got {tuple(pred.shape)}")
+    return (pred.float() - target.float()).square().sum(-1).mean()
+
+
+def freeze(encoder: torch.nn.Module) -> torch.nn.Module:
+    """Eval mode, no parameter gradients: the perceptual encoder is never trained here."""
+    encoder.eval()
+    for p in encoder.parameters():
+        p.requires_grad_(False)
+    return encoder
+
+
+def drop_text(words: torch.Tensor, word_mask: torch.Tensor, sentence: torch.Tensor,
+              null: tuple[torch.Tensor, torch.Tensor, torch.Tensor], p: float,
+              generator: torch.Generator | None = None):
+    """Classifier-free guidance training: each sample's text becomes the null text with probability p.
+
+    words (B,L,C), word_mask (B,L) bool, sentence (B,C); null = (words (1,Ln,C), mask (1,Ln),
+    sentence (1,C)) from the text encoder, Ln <= L (the batch is padded to the longest caption,
+    the null text is padded with masked positions to L)."""
+    B, L, C = words.shape
+    null_words, null_mask, null_sentence = null
+    Ln = null_words.shape[1]
+    if Ln > L:  # pad the batch up to the null text's length
+        words = F.pad(words, (0, 0, 0, Ln - L))
+        word_mask = F.pad(word_mask, (0, Ln - L), value=False)
+        L = Ln
+    if p <= 0:
+        return words, word_mask, sentence
+    drop = torch.rand(B, generator=generator, device=words.device) < p                   # (B,)
+    nw = F.pad(null_words.to(words), (0, 0, 0, L - Ln))                                  # (1,L,C)
+    nm = F.pad(null_mask.to(word_mask.device), (0, L - Ln), value=False)                  # (1,L)
+    words = torch.where(drop[:, None, None], nw, words)
+    word_mask = torch.where(drop[:, None], nm, word_mask)
+    sentence = torch.where(drop[:, None], null_sentence.to(sentence), sentence)
+    return words, word_mask, sentence
+
+
+def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf: float,
+                     fcf_weights: list[float], lambda_p: float = 0.0,
+                     encoder: MotionEncoder | None = None) -> dict[str, torch.Tensor]:
+    """One training step's loss terms. batch: x0 (B,T,22,12), frame_mask (B,T), words, word_mask,
+    sentence (already CFG-dropped). Draws t ~ U{0..T-1} and the noise from torch's global RNG.
+
+    Returns {"loss", "simple", "fcf", "fcf_1".."fcf_J", "p"}; "loss" carries the gradient."""
+    x0, frame_mask = batch["x0"], batch["frame_mask"]
+    n_steps = len(schedule["alpha_bar"])
+    t = torch.randint(0, n_steps, (x0.shape[0],), device=x0.device)                     # (B,)
+    noise = torch.randn_like(x0)
+    x_t = q_sample(x0, t, noise, schedule) * frame_mask[:, :, None, None]
+    out = model(x_t, t, batch["words"], batch["word_mask"], batch["sentence"], frame_mask)
+    x0_hat = out["x0"]
+    terms = {"simple": masked_mse(x0_hat, x0, frame_mask)}
+    loss = terms["simple"]
+    fcf = out.get("fcf")
+    if fcf:
+        if len(fcf) != len(fcf_weights):
+            raise ValueError(f"model returned {len(fcf)} CCMD estimates but fcf_weights has {len(fcf_weights)}")
+        total = x0.new_zeros((), dtype=torch.float32)
+        for j, (est, w) in enumerate(zip(fcf, fcf_weights), start=1):
+            terms[f"fcf_{j}"] = masked_mse(est, x0, frame_mask)
+            total = total + w * terms[f"fcf_{j}"]
+        terms["fcf"] = total
+        loss = loss + lambda_fcf * total
+    if encoder is not None and lambda_p > 0:
+        terms["p"] = perceptual_loss(encoder, x0_hat, x0, frame_mask)
+        loss = loss + lambda_p * terms["p"]
+    terms["loss"] = loss
+    return terms

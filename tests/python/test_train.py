@@ -1,0 +1,331 @@
+"""Training: losses, config, checkpoints, data order, text cache, the loop (resume after SIGKILL,
+DDP under torchrun), and that `tiny` overfits 8 clips."""
+import dataclasses
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from tricmotion.config import DataConfig, RunConfig, TrainConfig
+from tricmotion.motion import features_from_2d, features_to_2d
+from tricmotion.paths import FIXTURES, REPO_ROOT
+from tricmotion.train import checkpoint as ckpt
+from tricmotion.train.losses import (diffusion_losses, drop_text, fcf_layer_weights, freeze, masked_mse,
+                                     perceptual_loss)
+from tricmotion.train.sampler import batch_indices
+from tricmotion.train.text_cache import CaptionBank, load_or_build
+
+HML = FIXTURES / "humanml3d"
+CONFIGS = REPO_ROOT / "configs"
+
+# 8 clips of 60 frames cut from the two real HumanML3D fixture clips, each with its own caption.
+CUTS = [("000000", 0), ("000000", 28), ("000000", 56), ("012314", 0), ("012314", 36), ("012314", 72),
+        ("012314", 110), ("000000", 14)]
+CUT_LEN = 60
+
+
+def write_dataset(root, n_clips=len(CUTS)):
+    """A HumanML3D-layout dataset of n_clips 60-frame cuts with distinct captions (and real Mean/Std)."""
+    for sub in ("new_joint_vecs", "texts"):
+        (root / sub).mkdir(parents=True)
+    ids = []
+    for k, (src, start) in enumerate(CUTS[:n_clips]):
+        cid = f"cut{k}"
+        feats = np.load(HML / "new_joint_vecs" / f"{src}.npy")[start:start + CUT_LEN]
+        assert feats.shape == (CUT_LEN, 263)
+        np.save(root / "new_joint_vecs" / f"{cid}.npy", feats)
+        (root / "texts" / f"{cid}.txt").write_text(f"motion number {k} of the test set.#x#0.0#0.0\n")
+        ids.append(cid)
+    shutil.copy(HML / "Mean.npy", root)
+    shutil.copy(HML / "Std.npy", root)
+    for split in ("train", "val", "test"):
+        (root / f"{split}.txt").write_text("\n".join(ids) + "\n")
+    return root
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory):
+    """Dataset + a private cache dir (text features are encoded once for the whole module)."""
+    base = tmp_path_factory.mktemp("train")
+    data = write_dataset(base / "data")
+    cache = base / "cache"
+    old = os.environ.get("TRICMOTION_CACHE")
+    os.environ["TRICMOTION_CACHE"] = str(cache)
+    yield {"data": data, "cache": cache, "base": base}
+    if old is None:
+        os.environ.pop("TRICMOTION_CACHE", None)
+    else:
+        os.environ["TRICMOTION_CACHE"] = old
+
+
+def tiny_config(data_root, **train) -> RunConfig:
+    cfg = RunConfig.load(CONFIGS / "tiny.json").with_changes("data", root=str(data_root))
+    return cfg.with_changes("train", **{"threads": 1, **train}) if train else cfg.with_changes("train", threads=1)
+
+
+# ---- losses ------------------------------------------------------------------------------------
+
+def test_fcf_layer_weights_generalise_the_paper():
+    assert fcf_layer_weights(4) == pytest.approx([0.1, 0.2, 0.3, 0.4])
+    assert fcf_layer_weights(2) == pytest.approx([1 / 3, 2 / 3])
+    assert sum(fcf_layer_weights(7)) == pytest.approx(1.0)
+    assert fcf_layer_weights(2, (0.5, 0.5)) == [0.5, 0.5]
+    with pytest.raises(ValueError, match="J=3"):
+        fcf_layer_weights(3, (0.5, 0.5))
+
+
+def test_masked_mse_counts_real_frames_and_used_slots_only():
+    g = torch.Generator().manual_seed(0)
+    target = torch.randn(2, 8, 22, 12, generator=g)
+    pred = target.clone()
+    mask = torch.ones(2, 8, dtype=torch.bool)
+    mask[1, 5:] = False
+    pred[1, 5:] += 100.0                      # padded frames: ignored
+    pred[:, :, 0, 8] += 100.0                 # the unused slot: ignored
+    assert masked_mse(pred, target, mask).item() == 0.0
+    pred[0, 0, 3, 4] += 2.0                   # one real value off by 2
+    expected = 4.0 / ((8 + 5) * 263)
+    assert masked_mse(pred, target, mask).item() == pytest.approx(expected, rel=1e-6)
+    with pytest.raises(ValueError, match="frame_mask"):
+        masked_mse(pred, target, mask[:, :4])
+
+
+def test_drop_text_replaces_whole_samples_by_the_null_text():
+    from tricmotion.text import TextEncoder
+    null = TextEncoder.null(1, 1)
+    B, L = 400, 5
+    words, mask, sent = torch.randn(B, L, 384), torch.ones(B, L, dtype=torch.bool), torch.randn(B, 384)
+    w, m, s = drop_text(words, mask, sent, null, 0.0)
+    assert torch.equal(w, words) and torch.equal(m, mask) and torch.equal(s, sent)
+    w, m, s = drop_text(words, mask, sent, null, 0.1, generator=torch.Generator().manual_seed(1))
+    dropped = (s == 0).all(-1)
+    assert 20 < int(dropped.sum()) < 60                       # ~10% of 400
+    assert torch.all(w[dropped] == 0) and torch.all(m[dropped] == torch.tensor([True] + [False] * (L - 1)))
+    assert torch.equal(w[~dropped], words[~dropped]) and torch.equal(m[~dropped], mask[~dropped])
+    w, m, s = drop_text(words, mask, sent, null, 0.9999)
+    assert torch.all(s == 0) and torch.all(m.sum(1) == 1)
+
+
+class TinyEncoder(torch.nn.Module):
+    """A small random motion encoder standing in for the evaluator's: (B,T,263), mask -> (B,16)."""
+
+    def __init__(self):
+        super().__init__()
+        self.lin = torch.nn.Linear(263, 16)
+
+    def forward(self, motion, mask):
+        h = torch.tanh(self.lin(motion)) * mask[..., None]
+        return h.sum(1) / mask.sum(1, keepdim=True)
+
+
+def test_perceptual_loss_with_any_frozen_encoder():
+    torch.manual_seed(0)
+    enc = freeze(TinyEncoder())
+    x0 = torch.randn(3, 8, 22, 12)
+    x0[:, :, 0, 8] = 0
+    mask = torch.ones(3, 8, dtype=torch.bool)
+    assert perceptual_loss(enc, x0, x0, mask).item() == 0.0
+    x0_hat = (x0 + 0.3 * torch.randn_like(x0)).requires_grad_(True)
+    lp = perceptual_loss(enc, x0_hat, x0, mask)
+    with torch.no_grad():
+        e1, e0 = enc(features_from_2d(x0_hat), mask), enc(features_from_2d(x0), mask)
+    assert lp.item() == pytest.approx(((e1 - e0) ** 2).sum(-1).mean().item(), rel=1e-5)
+    lp.backward()
+    assert x0_hat.grad.abs().sum() > 0 and all(p.grad is None for p in enc.parameters())
+
+
+def test_diffusion_losses_combine_the_terms_with_their_weights():
+    torch.manual_seed(0)
+    B, T = 2, 8
+    x0 = features_to_2d(torch.randn(B, T, 263))
+    fcf_targets = [x0 + 0.1, x0 - 0.2]
+
+    def fake_model(x_t, t, words, word_mask, sentence, frame_mask):
+        return {"x0": x0 + 0.5, "fcf": list(fcf_targets)}
+
+    batch = {"x0": x0, "frame_mask": torch.ones(B, T, dtype=torch.bool), "words": torch.zeros(B, 1, 384),
+             "word_mask": torch.ones(B, 1, dtype=torch.bool), "sentence": torch.zeros(B, 384)}
+    from tricmotion.diffusion.schedule import cosine_schedule
+    enc = freeze(TinyEncoder())
+    terms = diffusion_losses(fake_model, batch, cosine_schedule(50), lambda_fcf=2.0, fcf_weights=[0.25, 0.75],
+                             lambda_p=10.0, encoder=enc)
+    assert terms["simple"].item() == pytest.approx(0.25)
+    assert terms["fcf_1"].item() == pytest.approx(0.01) and terms["fcf_2"].item() == pytest.approx(0.04)
+    assert terms["fcf"].item() == pytest.approx(0.25 * 0.01 + 0.75 * 0.04)
+    expected = 0.25 + 2.0 * terms["fcf"].item() + 10.0 * terms["p"].item()
+    assert terms["p"].item() > 0 and terms["loss"].item() == pytest.approx(expected, rel=1e-6)
+
+
+# ---- config ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["tiny", "demo", "base", "large"])
+def test_every_config_loads_and_round_trips(name):
+    cfg = RunConfig.load(CONFIGS / f"{name}.json")
+    assert RunConfig.from_json(cfg.to_json()) == cfg
+    assert len(fcf_layer_weights(cfg.model.J, cfg.train.fcf_weights)) == cfg.model.J
+
+
+def test_config_errors_name_the_problem(tmp_path):
+    d = json.loads((CONFIGS / "tiny.json").read_text())
+    with pytest.raises(ValueError, match="unknown keys"):
+        RunConfig.from_dict({**d, "train": {"stepz": 3}})
+    with pytest.raises(ValueError, match="unknown sections"):
+        RunConfig.from_dict({**d, "optim": {}})
+    with pytest.raises(ValueError, match="precision"):
+        TrainConfig(precision="fp8")
+    with pytest.raises(ValueError, match="batch_size"):
+        TrainConfig(batch_size=0)
+    with pytest.raises(ValueError, match="split"):
+        DataConfig(split="dev")
+    (tmp_path / "bad.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        RunConfig.load(tmp_path / "bad.json")
+
+
+# ---- checkpoints, data order, text cache -------------------------------------------------------
+
+def test_checkpoint_is_atomic_weights_only_and_restores_rng(tmp_path):
+    torch.manual_seed(3)
+    np.random.seed(3)
+    state = {"step": 7, "model": {"w": torch.randn(3)}, "config": "{}", "rng": [ckpt.rng_state()]}
+    expect = (torch.rand(4), np.random.rand(2))
+    path = ckpt.save_checkpoint(tmp_path, state, keep=2)
+    assert [p.name for p in (tmp_path / "checkpoints").iterdir()] == [path.name]  # no temp file left
+    loaded = ckpt.load_checkpoint(path)  # weights_only=True inside
+    assert loaded["step"] == 7 and torch.equal(loaded["model"]["w"], state["model"]["w"])
+    ckpt.set_rng_state(loaded["rng"][0])
+    assert torch.equal(torch.rand(4), expect[0]) and np.array_equal(np.random.rand(2), expect[1])
+    for step in (8, 9, 10):
+        ckpt.save_checkpoint(tmp_path, {**state, "step": step}, keep=2)
+    assert [s for s, _ in ckpt.list_checkpoints(tmp_path)] == [9, 10]
+    (tmp_path / "checkpoints" / "step_000000010.pt").write_bytes(b"garbage")
+    with pytest.raises(Exception):
+        ckpt.load_checkpoint(tmp_path / "checkpoints" / "step_000000010.pt")
+
+
+def test_batch_indices_are_epochs_of_permutations_sharded_by_rank():
+    n, G = 10, 4
+    stream = np.concatenate([batch_indices(n, G, k, seed=5) for k in range(5)])  # 20 = 2 epochs
+    assert sorted(stream[:10]) == list(range(10)) and sorted(stream[10:]) == list(range(10))
+    assert np.array_equal(batch_indices(n, G, 3, seed=5), batch_indices(n, G, 3, seed=5))
+    assert not np.array_equal(batch_indices(n, G, 0, seed=5), batch_indices(n, G, 0, seed=6))
+    for k in range(5):
+        r0, r1 = batch_indices(n, G, k, 5, 0, 2), batch_indices(n, G, k, 5, 1, 2)
+        assert sorted(np.concatenate([r0, r1])) == sorted(batch_indices(n, G, k, 5))
+    with pytest.raises(ValueError, match="divisible"):
+        batch_indices(n, 3, 0, 0, 0, 2)
+
+
+def test_caption_bank_lookup_and_cache_hit_never_loads_the_encoder(tmp_path):
+    def encode(texts):  # a deterministic stand-in for the text encoder's encode()
+        L = max(len(t) for t in texts)
+        words = torch.zeros(len(texts), L, 4)
+        mask = torch.zeros(len(texts), L, dtype=torch.bool)
+        for i, t in enumerate(texts):
+            words[i, :len(t)] = torch.tensor([float(ord(c)) for c in t])[:, None]
+            mask[i, :len(t)] = True
+        return words, mask, words.sum(1)
+
+    caps = ["ab", "hello", "xyz", "ab"]
+    path = tmp_path / "text" / "bank.pt"
+    bank = load_or_build(path, caps, lambda: encode)
+    assert len(bank) == 3 and path.is_file()
+    w, m, s = bank.lookup(["hello", "ab"])
+    ref_w, ref_m, ref_s = encode(["hello", "ab"])
+    assert torch.equal(m, ref_m) and torch.allclose(w, ref_w) and torch.allclose(s, ref_s)
+
+    def fail():
+        raise AssertionError("encoder loaded on a cache hit")
+    again = load_or_build(path, caps, fail)
+    assert again.captions == bank.captions
+    with pytest.raises(ValueError, match="not in the caption bank"):
+        bank.lookup(["unknown caption"])
+    with pytest.raises(ValueError, match="lacks"):
+        load_or_build(path, caps + ["new one"], fail)
+
+
+# ---- the loop ----------------------------------------------------------------------------------
+
+def _final_state(run):
+    last = ckpt.latest_checkpoint(run)
+    return ckpt.load_checkpoint(last)
+
+
+def _train_cli(config_path, out, *extra):
+    return [sys.executable, "-m", "tricmotion", "train", "--config", str(config_path), "--out", str(out),
+            "--no-progress", *extra]
+
+
+def test_resume_after_sigkill_gives_the_same_weights(env, tmp_path):
+    from tricmotion.train.loop import train
+    # dropout on, so the model's own RNG use is covered too
+    cfg = tiny_config(env["data"], steps=12, batch_size=4, checkpoint_every=2, keep_checkpoints=10)
+    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, dropout=0.1))
+    cfg.save(tmp_path / "cfg.json")
+    train(cfg, tmp_path / "straight", progress=False)
+    straight = _final_state(tmp_path / "straight")
+
+    run = tmp_path / "killed"
+    child_env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(_train_cli(tmp_path / "cfg.json", run), env=child_env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    target = ckpt.checkpoint_path(run, 4)
+    deadline = time.time() + 240
+    while not target.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert target.exists(), proc.stderr.read().decode()[-2000:]
+    steps_done = [s for s, _ in ckpt.list_checkpoints(run)]
+    assert max(steps_done) < 12 and not (run / "summary.json").exists(), "killed too late: nothing to resume"
+
+    res = subprocess.run(_train_cli(tmp_path / "cfg.json", run, "--resume"), env=child_env,
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    resumed = _final_state(run)
+    assert resumed["step"] == straight["step"] == 12
+    for k, v in straight["model"].items():
+        assert torch.equal(resumed["model"][k], v), k
+    a, b = straight["optimizer"]["state"], resumed["optimizer"]["state"]
+    assert all(torch.equal(a[i]["exp_avg_sq"], b[i]["exp_avg_sq"]) for i in a)
+    rows = (run / "log.csv").read_text().strip().splitlines()
+    assert [int(r.split(",")[0]) for r in rows[1:]] == list(range(1, 13))  # the CSV has each step once
+    with pytest.raises(ValueError, match="already at step"):
+        train(cfg, run, resume=True, progress=False)
+
+
+def test_config_change_refuses_to_resume(env, tmp_path):
+    from tricmotion.train.loop import train
+    cfg = tiny_config(env["data"], steps=2, batch_size=4, checkpoint_every=2)
+    train(cfg, tmp_path / "run", progress=False)
+    with pytest.raises(ValueError, match="already holds checkpoints"):
+        train(cfg, tmp_path / "run", progress=False)
+    with pytest.raises(ValueError, match="train.lr"):
+        train(cfg.with_changes("train", lr=0.5, steps=4), tmp_path / "run", resume=True, progress=False)
+    summary = train(cfg.with_changes("train", steps=3), tmp_path / "run", resume=True, progress=False)
+    assert summary["steps_run"] == 1
+
+
+@pytest.mark.slow
+def test_ddp_two_cpu_ranks_stay_in_sync(env, tmp_path):
+    cfg = tiny_config(env["data"], steps=4, batch_size=8, checkpoint_every=2)
+    cfg.save(tmp_path / "cfg.json")
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29731",
+           "-m", "tricmotion", "train", "--config", str(tmp_path / "cfg.json"), "--out", str(tmp_path / "run"),
+           "--no-progress"]
+    res = subprocess.run(cmd, env={**os.environ, "OMP_NUM_THREADS": "1"}, capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["world_size"] == 2 and len(summary["rank_checksums"]) == 2
+    assert summary["rank_checksums"][0] == summary["rank_checksums"][1]
+    state = _final_state(tmp_path / "run")
+    assert state["world_size"] == 2 and len(state["rng"]) == 2
+    assert not torch.equal(state["rng"][0]["torch"], state["rng"][1]["torch"])  # own noise per rank
