@@ -15,6 +15,7 @@ export default defineConfig({
   publicDir: `${repo}public`,
   build: { outDir: `${repo}dist`, emptyOutDir: true, target: 'es2022', chunkSizeWarningLimit: 1500 },
   worker: { format: 'es' },
+  appType: 'mpa', // a missing file is a 404, not the index page
   optimizeDeps: { exclude: ['onnxruntime-web'] },
   server: { headers: isolation, fs: { allow: [repo] } },
   preview: { headers: isolation },

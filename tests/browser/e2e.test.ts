@@ -1,33 +1,48 @@
 /**
  * End-to-end test of the built page (dist/) in headless Chromium.
  *
- * Always: the fixture motion plays, the canvas is not blank, settings from the link are applied and
- * odd ones reported. Screenshots go to test-artifacts/.
+ * 1. The fixture clip: it plays, the canvas is not blank, link settings and bad input give messages,
+ *    the exports download; a missing model says so.
+ * 2. The stand-in model (tests/fixtures/web/standin-model: untrained ONNX graphs with the real I/O
+ *    contract): generation on WASM through the worker, progress, the S-Fus view, cancel, truncation,
+ *    corrupt files, a worker crash; then WebGPU on SwiftShader against WASM.
+ * 3. The shipped model (public/models, copied into dist/models by the build): generation on WASM.
+ *    It runs when public/models/meta.json exists, and FAILS when TRICMOTION_REQUIRE_MODEL=1 and the
+ *    files are missing (CI sets that once a model is shipped).
+ * Screenshots go to test-artifacts/.
  */
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { existsSync, mkdirSync } from 'node:fs';
+import { MODEL_FILES } from '../../web/src/core/meta';
 import { fileURLToPath } from 'node:url';
 import type { Page } from 'playwright-core';
-import { launch, type Browser } from './browser';
+import { WEBGPU_FLAGS, launch, type Browser } from './browser';
 import { serve, type StaticServer } from './server';
 
 const REPO = fileURLToPath(new URL('../..', import.meta.url));
 const DIST = `${REPO}dist`;
 const ARTIFACTS = `${REPO}test-artifacts`;
+const STANDIN = [`${REPO}tests/fixtures/web/standin-model`, `${REPO}tests/fixtures/web/minilm-tokenizer`];
+const SHIPPED = `${REPO}public/models`;
+const REQUIRE_MODEL = process.env.TRICMOTION_REQUIRE_MODEL === '1';
+const HAVE_MODEL = existsSync(`${SHIPPED}/meta.json`);
 
 let server: StaticServer;
+let standin: StaticServer;
 let browser: Browser;
 
 beforeAll(async () => {
   if (!existsSync(`${DIST}/index.html`)) throw new Error('dist/index.html is missing: run `npm run build` first (npm run test:browser does)');
   mkdirSync(ARTIFACTS, { recursive: true });
   server = await serve(DIST);
+  standin = await serve(DIST, { '/models/': STANDIN });
   browser = await launch();
 });
 
 afterAll(async () => {
   await browser?.close();
   await server?.close();
+  await standin?.close();
 });
 
 /** Mean and variance of the canvas luminance (0-255), read through a 2D canvas. */
@@ -49,11 +64,12 @@ async function canvasStats(page: Page): Promise<{ mean: number; variance: number
   });
 }
 
-async function openPage(hash = ''): Promise<{ page: Page; errors: string[] }> {
-  const page = await browser.context.newPage();
+async function openPage(hash = '', on: StaticServer = server, b: Browser = browser, setup?: (p: Page) => Promise<unknown>): Promise<{ page: Page; errors: string[] }> {
+  const page = await b.context.newPage();
   const errors: string[] = [];
   page.on('pageerror', (e) => errors.push(String(e)));
-  await page.goto(`${server.url}${hash}`);
+  if (setup) await setup(page);
+  await page.goto(`${on.url}${hash}`);
   await page.waitForFunction(() => (window as any).tricmotion?.viewer?.clip != null, null, { timeout: 30_000 });
   return { page, errors };
 }
@@ -96,7 +112,7 @@ describe('page with the fixture motion', () => {
   it('refuses an empty prompt with a message', async () => {
     const { page } = await openPage('#prompt=');
     await page.click('#generate');
-    await expect.poll(() => page.locator('#notices li.error').allTextContents()).toEqual([expect.stringMatching(/prompt is empty/)]);
+    await expect.poll(() => page.locator('#notices li.error').allTextContents()).toContainEqual(expect.stringMatching(/prompt is empty/));
     await page.close();
   });
 
@@ -115,6 +131,149 @@ describe('page with the fixture motion', () => {
     const webm = await downloadOf(page, '#export-webm', 60_000);
     expect(webm.body.subarray(0, 4).toString('hex')).toBe('1a45dfa3'); // EBML header
     expect(webm.body.length).toBeGreaterThan(10_000);
+    await page.close();
+  });
+
+  it('says clearly that no model is there', async () => {
+    const { page } = await openPage('', server, browser, (p) => p.route('**/models/meta.json', (r) => r.fulfill({ status: 404, body: 'not found' })));
+    await expect.poll(() => page.locator('#notices li.error').allTextContents(), { timeout: 20_000 }).toEqual([expect.stringMatching(/No model: meta.json is missing.*tricmotion export/)]);
+    await page.click('#generate');
+    await expect.poll(() => page.locator('#notices li.error').allTextContents()).toEqual([expect.stringMatching(/Cannot generate: No model/)]);
+    await page.close();
+  });
+});
+
+/** Generate with the page's controls; resolves with what the app holds afterwards. */
+async function generateOn(page: Page, timeout = 120_000) {
+  await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+  await page.click('#generate');
+  await page.waitForFunction(() => (window as any).tricmotion.job === null && /^Done/.test(document.getElementById('status')!.textContent!), null, { timeout });
+  return page.evaluate(() => {
+    const app = (window as any).tricmotion;
+    const clip = app.viewer.clip;
+    return {
+      frames: clip.frames,
+      joints: Array.from(clip.joints as Float32Array),
+      finite: (Array.from(clip.joints) as number[]).every(Number.isFinite),
+      sfusFilled: app.sfus.history?.filled ?? 0,
+      sfusTotal: app.sfus.history?.totalSteps ?? 0,
+      backend: app.model.backend,
+      status: document.getElementById('status')!.textContent,
+      errors: Array.from(document.querySelectorAll('#notices li.error')).map((li) => li.textContent),
+    };
+  });
+}
+
+function maxAbsDiff(a: number[], b: number[]): number {
+  expect(a.length).toBe(b.length);
+  return a.reduce((m, v, i) => Math.max(m, Math.abs(v - b[i])), 0);
+}
+
+describe('generation with the stand-in model (untrained test graphs, real I/O contract)', () => {
+  it('generates on WASM in the worker: frames, finite joints, S-Fus data, live canvas', async () => {
+    const { page, errors } = await openPage('#prompt=a%20person%20walks&duration=3&sampler=dpm&steps=8&seed=5&backend=wasm', standin);
+    const r = await generateOn(page);
+    expect(r.errors).toEqual([]);
+    expect(r.backend).toBe('wasm');
+    expect(r.frames).toBe(60);
+    expect(r.joints).toHaveLength(60 * 22 * 3);
+    expect(r.finite).toBe(true);
+    expect([r.sfusFilled, r.sfusTotal]).toEqual([8, 8]);
+    expect(await page.locator('#backend-badge').textContent()).toMatch(/Backend: WASM/);
+    // pick a heatmap cell: the joints take S-Fus colours and the legend says so
+    const box = (await page.locator('#sfus-heatmap').boundingBox())!;
+    await page.mouse.click(box.x + box.width * 0.5, box.y + box.height * 0.3);
+    await expect.poll(() => page.locator('#joint-legend').isVisible()).toBe(true);
+    expect(await page.locator('#sfus-caption').textContent()).toMatch(/^Step \d+\/8 \(t = \d+\), block \d: temporal/);
+    expect((await canvasStats(page)).variance).toBeGreaterThan(20);
+    await page.screenshot({ path: `${ARTIFACTS}/standin-wasm.png` });
+    // the same link gives the same motion
+    const again = await generateOn(page);
+    expect(maxAbsDiff(again.joints, r.joints)).toBe(0);
+    expect(errors).toEqual([]);
+    await page.close();
+  });
+
+  it('cancels, and generates again afterwards', async () => {
+    const { page } = await openPage('#sampler=ddpm&backend=wasm&duration=9.8', standin);
+    await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+    await page.evaluate(() => { const app = (window as any).tricmotion; app.generate(); app.cancel(); });
+    await page.waitForFunction(() => document.getElementById('status')!.textContent === 'Cancelled.', null, { timeout: 30_000 });
+    expect(await page.isEnabled('#generate')).toBe(true);
+    const r = await generateOn(page);
+    expect(r.frames).toBe(196);
+    expect(r.sfusFilled).toBe(50);
+    await page.close();
+  });
+
+  it('truncates a prompt over the token limit and says so', async () => {
+    const long = encodeURIComponent('a person walks forward and then '.repeat(20));
+    const { page } = await openPage(`#prompt=${long}&steps=2&backend=wasm`, standin);
+    const r = await generateOn(page);
+    expect(r.finite).toBe(true);
+    expect(await page.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/has 1\d\d tokens; the model reads only the first 77/)]);
+    await page.close();
+  });
+
+  it('reports corrupt model files by name', async () => {
+    const cases: [string, string | Buffer, RegExp][] = [
+      ['**/models/meta.json', '{"format": "tricmotion-web-model/1", "model": 3', /meta.json is not valid JSON/],
+      ['**/models/denoiser.onnx', Buffer.from('this is not an onnx file'), /denoiser.onnx could not be loaded on wasm/],
+    ];
+    for (const [url, body, want] of cases) {
+      const { page } = await openPage('#backend=wasm', standin, browser, (p) => p.route(url, (r) => r.fulfill({ status: 200, body, contentType: 'application/octet-stream' })));
+      await expect.poll(() => page.locator('#notices li.error').allTextContents(), { timeout: 30_000 }).toEqual([expect.stringMatching(want)]);
+      expect(await page.locator('#notices li.error').textContent()).toMatch(/model files are broken/);
+      await page.close();
+    }
+  });
+
+  it('survives a worker crash: restarts the worker, stays usable', async () => {
+    const { page } = await openPage('#steps=3&backend=wasm', standin);
+    await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+    await page.evaluate(() => (window as any).tricmotion.client.crashForTest());
+    await expect.poll(() => page.locator('#notices li.error').allTextContents(), { timeout: 20_000 }).toEqual([expect.stringMatching(/generator crashed .* was restarted/)]);
+    const r = await generateOn(page);
+    expect(r.finite).toBe(true);
+    await page.close();
+  });
+});
+
+describe('WebGPU (SwiftShader) against WASM, stand-in model', () => {
+  it('gives the same motion as WASM (correctness only)', async () => {
+    const gpu = await launch(WEBGPU_FLAGS);
+    try {
+      const hash = '#prompt=a%20person%20jumps&duration=2&sampler=ddim&steps=6&seed=9';
+      const { page: p1 } = await openPage(`${hash}&backend=wasm`, standin, gpu);
+      const wasm = await generateOn(p1);
+      await p1.close();
+      const { page: p2 } = await openPage(`${hash}&backend=webgpu`, standin, gpu);
+      const webgpu = await generateOn(p2, 240_000);
+      const notices = await p2.locator('#notices li').allTextContents();
+      await p2.screenshot({ path: `${ARTIFACTS}/standin-webgpu.png` });
+      await p2.close();
+      expect(webgpu.backend, `WebGPU did not run: ${notices.join(' | ')}`).toBe('webgpu');
+      expect(maxAbsDiff(webgpu.joints, wasm.joints)).toBeLessThan(1e-3);
+    } finally {
+      await gpu.close();
+    }
+  });
+});
+
+describe('the shipped model (public/models)', () => {
+  it(HAVE_MODEL ? 'generates a 9.8 s clip on WASM' : 'is not shipped yet (fails when TRICMOTION_REQUIRE_MODEL=1)', async () => {
+    const missing = MODEL_FILES.filter((f) => !existsSync(`${SHIPPED}/${f}`));
+    if (REQUIRE_MODEL || HAVE_MODEL) expect(missing, 'public/models is incomplete').toEqual([]);
+    if (!HAVE_MODEL) return; // nothing shipped and nothing required: the fixture and stand-in tests above cover the app
+    const { page, errors } = await openPage('#prompt=a%20person%20walks%20forward&duration=9.8&sampler=dpm&steps=10&seed=1&backend=wasm');
+    const r = await generateOn(page, 280_000);
+    expect(r.errors).toEqual([]);
+    expect(r.frames).toBe(196);
+    expect(r.finite).toBe(true);
+    expect(r.sfusFilled).toBe(10);
+    expect((await canvasStats(page)).variance).toBeGreaterThan(20);
+    await page.screenshot({ path: `${ARTIFACTS}/shipped-wasm.png` });
+    expect(errors).toEqual([]);
     await page.close();
   });
 });

@@ -15,13 +15,30 @@ export interface StaticServer {
   close(): Promise<void>;
 }
 
-export async function serve(root: string): Promise<StaticServer> {
+async function isFile(path: string): Promise<boolean> {
+  try {
+    return (await stat(path)).isFile();
+  } catch {
+    return false;
+  }
+}
+
+/**
+ * Serve `root`; `overlays` maps a URL prefix (e.g. "/models/") to folders searched in order before
+ * root (the browser test puts a stand-in model there).
+ */
+export async function serve(root: string, overlays: Record<string, string[]> = {}): Promise<StaticServer> {
   const server: Server = createServer(async (req, res) => {
     const path = normalize(decodeURIComponent((req.url ?? '/').split('?')[0])).replace(/^(\.\.[/\\])+/, '');
-    const file = join(root, path.endsWith('/') ? `${path}index.html` : path);
     const headers = { 'Cross-Origin-Opener-Policy': 'same-origin', 'Cross-Origin-Embedder-Policy': 'require-corp', 'Cache-Control': 'no-store' };
+    const candidates: string[] = [];
+    for (const [prefix, dirs] of Object.entries(overlays))
+      if (path.startsWith(prefix)) for (const d of dirs) candidates.push(join(d, path.slice(prefix.length)));
+    if (!Object.keys(overlays).some((p) => path.startsWith(p))) candidates.push(join(root, path.endsWith('/') ? `${path}index.html` : path));
+    let file = '';
+    for (const c of candidates) if (!c.includes('..') && (await isFile(c))) { file = c; break; }
     try {
-      if (!file.startsWith(root) || !(await stat(file)).isFile()) throw new Error('not a file');
+      if (!file) throw new Error('not a file');
       const body = await readFile(file);
       res.writeHead(200, { ...headers, 'Content-Type': TYPES[extname(file)] ?? 'application/octet-stream', 'Content-Length': body.length });
       res.end(body);

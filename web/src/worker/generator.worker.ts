@@ -1,0 +1,264 @@
+/**
+ * The generator worker: loads meta.json, the tokenizer and both ONNX models with onnxruntime-web,
+ * then runs text encoding and the sampling loop off the main thread, posting every step.
+ *
+ * Backends: "webgpu" uses the WebGPU bundle when navigator.gpu gives an adapter; any failure to
+ * create a session or to run a step falls back to the WASM bundle (and says so). "auto" tries
+ * WebGPU first.
+ */
+/// <reference lib="webworker" />
+import { Tokenizer } from '@huggingface/tokenizers';
+import type * as OrtTypes from 'onnxruntime-web';
+import { generate, type DenoiserBatch, type DenoiserOutput, type Model } from '../core/generate';
+import { parseMeta, type LoadedMeta } from '../core/meta';
+import { tokenize } from '../core/text';
+import type { BackendName, FromWorker, LoadFailure, ToWorker } from './protocol';
+
+type Ort = typeof OrtTypes;
+
+declare const self: DedicatedWorkerGlobalScope;
+
+class LoadError extends Error {
+  constructor(readonly kind: LoadFailure, message: string) {
+    super(message);
+  }
+}
+
+class Cancelled extends Error {}
+
+interface Loaded {
+  meta: LoadedMeta;
+  tokenizer: Tokenizer;
+  backend: BackendName;
+  ort: Ort;
+  denoiser: OrtTypes.InferenceSession;
+  textEncoder: OrtTypes.InferenceSession;
+}
+
+let loaded: Loaded | null = null;
+let modelBytes: { denoiser: ArrayBuffer; textEncoder: ArrayBuffer } | null = null;
+let running: { id: number; cancel: boolean } | null = null;
+
+const post = (m: FromWorker, transfer: Transferable[] = []) => self.postMessage(m, transfer);
+const message = (e: unknown) => (e instanceof Error ? e.message : String(e));
+
+/** A model file, or a LoadError that says which one is missing or unreadable. */
+async function fetchFile(baseUrl: string, name: string): Promise<Response> {
+  let res: Response;
+  try {
+    res = await fetch(new URL(name, baseUrl));
+  } catch (e) {
+    throw new LoadError('missing', `${name} could not be fetched (${message(e)})`);
+  }
+  // a dev server may answer a missing file with its index page
+  const html = (res.headers.get('content-type') ?? '').includes('text/html');
+  if (res.status === 404 || (res.ok && html)) throw new LoadError('missing', `${name} is missing`);
+  if (!res.ok) throw new LoadError('missing', `${name}: HTTP ${res.status}`);
+  return res;
+}
+
+async function fetchJson(baseUrl: string, name: string): Promise<unknown> {
+  const text = await (await fetchFile(baseUrl, name)).text();
+  try {
+    return JSON.parse(text);
+  } catch (e) {
+    throw new LoadError('corrupt', `${name} is not valid JSON (${message(e)})`);
+  }
+}
+
+async function importOrt(backend: BackendName): Promise<Ort> {
+  const ort = (backend === 'webgpu' ? await import('onnxruntime-web/webgpu') : await import('onnxruntime-web/wasm')) as unknown as Ort;
+  ort.env.wasm.numThreads = self.crossOriginIsolated ? Math.max(1, Math.min(4, navigator.hardwareConcurrency || 1)) : 1;
+  return ort;
+}
+
+async function hasWebGpu(): Promise<boolean> {
+  const gpu = (navigator as Navigator & { gpu?: { requestAdapter(): Promise<unknown> } }).gpu;
+  if (!gpu) return false;
+  try {
+    return (await gpu.requestAdapter()) != null;
+  } catch {
+    return false;
+  }
+}
+
+function checkNames(session: OrtTypes.InferenceSession, file: string, inputs: Record<string, string | undefined>, outputs: Record<string, string>): void {
+  const missingIn = Object.entries(inputs).filter(([, n]) => n !== undefined && !session.inputNames.includes(n!));
+  const missingOut = Object.entries(outputs).filter(([, n]) => !session.outputNames.includes(n));
+  if (missingIn.length || missingOut.length)
+    throw new LoadError('corrupt',
+      `${file} does not match meta.json: the graph has inputs [${session.inputNames.join(', ')}] and outputs [${session.outputNames.join(', ')}], ` +
+      `meta.json names ${[...missingIn, ...missingOut].map(([role, n]) => `${role}="${n}"`).join(', ')}`);
+}
+
+async function createSessions(meta: LoadedMeta, backend: BackendName): Promise<Pick<Loaded, 'ort' | 'denoiser' | 'textEncoder' | 'backend'>> {
+  const ort = await importOrt(backend);
+  const opts: OrtTypes.InferenceSession.SessionOptions = { executionProviders: [backend], graphOptimizationLevel: 'all' };
+  const create = async (bytes: ArrayBuffer, file: string, extra?: OrtTypes.InferenceSession.SessionOptions) => {
+    try {
+      // a copy: the session may take ownership of the buffer, and a fallback needs it again
+      return await ort.InferenceSession.create(new Uint8Array(bytes.slice(0)), { ...opts, ...extra });
+    } catch (e) {
+      throw new LoadError(backend === 'wasm' ? 'corrupt' : 'runtime', `${file} could not be loaded on ${backend}: ${message(e)}`);
+    }
+  };
+  const names = meta.meta.onnx;
+  // the "w8" text encoder must keep its DequantizeLinear nodes (RUNTIME-NOTES: else 3x slower)
+  const textEncoder = await create(modelBytes!.textEncoder, 'text_encoder.onnx', { extra: { session: { disable_quant_qdq: '1' } } } as OrtTypes.InferenceSession.SessionOptions);
+  const denoiser = await create(modelBytes!.denoiser, 'denoiser.onnx');
+  checkNames(textEncoder, 'text_encoder.onnx', names.text_encoder.inputs, names.text_encoder.outputs);
+  checkNames(denoiser, 'denoiser.onnx', names.denoiser.inputs, names.denoiser.outputs);
+  return { ort, denoiser, textEncoder, backend };
+}
+
+async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void> {
+  const t0 = performance.now();
+  post({ type: 'loading', text: 'Reading meta.json…' });
+  let meta: LoadedMeta;
+  try {
+    meta = parseMeta(await fetchJson(baseUrl, 'meta.json'));
+  } catch (e) {
+    if (e instanceof LoadError) throw e;
+    throw new LoadError('corrupt', message(e));
+  }
+  post({ type: 'loading', text: 'Loading the tokenizer…' });
+  const [tokJson, tokConfig] = await Promise.all([fetchJson(baseUrl, 'tokenizer.json'), fetchJson(baseUrl, 'tokenizer_config.json')]);
+  let tokenizer: Tokenizer;
+  try {
+    tokenizer = new Tokenizer(tokJson as object, tokConfig as object);
+  } catch (e) {
+    throw new LoadError('corrupt', `tokenizer.json could not be read: ${message(e)}`);
+  }
+  post({ type: 'loading', text: 'Downloading the models…' });
+  const [denoiser, textEncoder] = await Promise.all(
+    ['denoiser.onnx', 'text_encoder.onnx'].map(async (f) => (await fetchFile(baseUrl, f)).arrayBuffer()),
+  );
+  modelBytes = { denoiser, textEncoder };
+
+  let fallback: string | undefined;
+  let sessions: Awaited<ReturnType<typeof createSessions>> | undefined;
+  const wantGpu = choice !== 'wasm';
+  if (wantGpu) {
+    if (await hasWebGpu()) {
+      post({ type: 'loading', text: 'Starting WebGPU…' });
+      try {
+        sessions = await createSessions(meta, 'webgpu');
+      } catch (e) {
+        fallback = `WebGPU failed (${message(e)}); using WASM`;
+      }
+    } else if (choice === 'webgpu') {
+      fallback = 'this browser has no WebGPU adapter; using WASM';
+    }
+  }
+  if (!sessions) {
+    post({ type: 'loading', text: 'Starting WASM…' });
+    sessions = await createSessions(meta, 'wasm');
+  }
+  loaded = { meta, tokenizer, ...sessions };
+  post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: performance.now() - t0, fallback });
+}
+
+/** The loaded sessions as the runtime-independent Model of core/generate. */
+function asModel(l: Loaded): Model {
+  const { ort, meta } = l;
+  const names = meta.meta.onnx;
+  const C = meta.meta.text.dim;
+  const J = meta.joints;
+  return {
+    encodeText: async (ids) => {
+      const L = ids.length;
+      const feeds: Record<string, OrtTypes.Tensor> = {
+        [names.text_encoder.inputs.input_ids]: new ort.Tensor('int64', BigInt64Array.from(ids, BigInt), [1, L]),
+        [names.text_encoder.inputs.attention_mask]: new ort.Tensor('int64', new BigInt64Array(L).fill(1n), [1, L]),
+      };
+      const tt = names.text_encoder.inputs.token_type_ids;
+      if (tt) feeds[tt] = new ort.Tensor('int64', new BigInt64Array(L), [1, L]);
+      const out = await l.textEncoder.run(feeds);
+      const words = out[names.text_encoder.outputs.words];
+      return Float32Array.from((await words.getData()) as Float32Array);
+    },
+    denoise: async (b: DenoiserBatch): Promise<DenoiserOutput> => {
+      const n = names.denoiser.inputs;
+      const out = await l.denoiser.run({
+        [n.x_t]: new ort.Tensor('float32', b.x_t, [b.B, b.T, J, 12]),
+        [n.t]: new ort.Tensor('int64', BigInt64Array.from(b.t, BigInt), [b.B]),
+        [n.words]: new ort.Tensor('float32', b.words, [b.B, b.L, C]),
+        [n.word_mask]: new ort.Tensor('bool', b.word_mask, [b.B, b.L]),
+        [n.sentence]: new ort.Tensor('float32', b.sentence, [b.B, C]),
+        [n.frame_mask]: new ort.Tensor('bool', b.frame_mask, [b.B, b.T]),
+      });
+      const x0 = out[names.denoiser.outputs.x0];
+      const alpha = out[names.denoiser.outputs.alpha];
+      return {
+        x0: Float32Array.from((await x0.getData()) as Float32Array),
+        alpha: Float32Array.from((await alpha.getData()) as Float32Array),
+        alphaDims: [...alpha.dims],
+      };
+    },
+  };
+}
+
+async function runGenerate(id: number, prompt: string, request: Extract<ToWorker, { type: 'generate' }>['request']): Promise<void> {
+  if (!loaded) throw new Error('no model is loaded');
+  if (prompt.trim() === '') throw new Error('the prompt is empty');
+  const job = { id, cancel: false };
+  running = job;
+  const t0 = performance.now();
+  const tokens = tokenize(loaded.tokenizer, prompt, loaded.meta.meta.text.max_tokens);
+  post({ type: 'tokens', id, numTokens: tokens.numTokens, kept: tokens.ids.length, truncated: tokens.truncated });
+  let lastStep = performance.now();
+  const attempt = async () => generate(loaded!.meta, asModel(loaded!), { ...request, ids: tokens.ids }, {
+    checkpoint: async () => {
+      await new Promise((r) => setTimeout(r, 0)); // let a cancel message in
+      if (job.cancel) throw new Cancelled();
+    },
+    onStep: (s) => {
+      const now = performance.now();
+      post({ type: 'step', id, i: s.i, total: s.total, t: s.t, joints: s.joints, alpha: s.alpha, ms: now - lastStep },
+        [s.joints.buffer, s.alpha.data.buffer]);
+      lastStep = now;
+    },
+  });
+  try {
+    let result;
+    try {
+      result = await attempt();
+    } catch (e) {
+      if (e instanceof Cancelled || loaded.backend !== 'webgpu') throw e;
+      // a failed WebGPU run: same request again on WASM (same seed, same result)
+      post({ type: 'backend-fallback', from: 'webgpu', to: 'wasm', reason: message(e) });
+      loaded = { ...loaded, ...(await createSessions(loaded.meta, 'wasm')) };
+      result = await attempt();
+    }
+    post({ type: 'done', id, joints: result.joints, frames: result.frames, backend: loaded.backend, textMs: result.timings.textMs,
+      stepMs: result.timings.stepMs, totalMs: performance.now() - t0 }, [result.joints.buffer]);
+  } catch (e) {
+    if (e instanceof Cancelled) post({ type: 'cancelled', id });
+    else throw e;
+  } finally {
+    if (running === job) running = null;
+  }
+}
+
+self.onmessage = (ev: MessageEvent<ToWorker>) => {
+  const m = ev.data;
+  switch (m.type) {
+    case 'load':
+      load(m.baseUrl, m.backend).catch((e: unknown) => {
+        const kind: LoadFailure = e instanceof LoadError ? e.kind : 'runtime';
+        post({ type: 'load-error', kind, message: message(e) });
+      });
+      break;
+    case 'generate':
+      if (running) running.cancel = true;
+      runGenerate(m.id, m.prompt, m.request).catch((e: unknown) => post({ type: 'error', id: m.id, message: message(e) }));
+      break;
+    case 'cancel':
+      if (running?.id === m.id) running.cancel = true;
+      break;
+    case 'crash':
+      setTimeout(() => { throw new Error('crash requested by the test hook'); });
+      break;
+  }
+};
+

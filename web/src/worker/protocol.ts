@@ -1,0 +1,27 @@
+/** Messages between the page and the generator worker. */
+import type { GenerateRequest } from '../core/generate';
+import type { ModelMeta } from '../core/meta';
+import type { StepAlpha } from '../core/sfus';
+
+export type BackendName = 'webgpu' | 'wasm';
+
+export type ToWorker =
+  | { type: 'load'; baseUrl: string; backend: 'auto' | BackendName }
+  | { type: 'generate'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids'> }
+  | { type: 'cancel'; id: number }
+  /** test hook: throw outside any handler so the page sees a worker crash */
+  | { type: 'crash' };
+
+/** Why loading failed: missing files (no model exported yet), corrupt files, or the runtime. */
+export type LoadFailure = 'missing' | 'corrupt' | 'runtime';
+
+export type FromWorker =
+  | { type: 'loading'; text: string }
+  | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; fallback?: string }
+  | { type: 'load-error'; kind: LoadFailure; message: string }
+  | { type: 'tokens'; id: number; numTokens: number; kept: number; truncated: boolean }
+  | { type: 'step'; id: number; i: number; total: number; t: number; joints: Float32Array; alpha: StepAlpha; ms: number }
+  | { type: 'done'; id: number; joints: Float32Array; frames: number; backend: BackendName; textMs: number; stepMs: number[]; totalMs: number }
+  | { type: 'cancelled'; id: number }
+  | { type: 'backend-fallback'; from: BackendName; to: BackendName; reason: string }
+  | { type: 'error'; id: number; message: string };
