@@ -1,0 +1,45 @@
+"""Read the members of a .tar.xz archive in one streaming pass, never unpacking to disk.
+
+xz cannot seek, so every pass decompresses the whole archive. `iter_members` is the one pass a
+reader makes; `list_members` (names only, for progress bars) keeps its answer in the cache folder,
+keyed by the archive's name, size and modification time, so only the first call pays for it.
+"""
+import tarfile
+from pathlib import Path
+from typing import Callable, Iterator
+
+from tricmotion.paths import cache_dir
+
+
+def iter_members(archive: Path, wanted: Callable[[str], bool]) -> Iterator[tuple[str, bytes]]:
+    """Yield (member name, bytes) of each regular file whose name passes `wanted`, in archive order."""
+    with tarfile.open(archive, mode="r|xz") as tar:
+        for info in tar:
+            if info.isfile() and wanted(info.name):
+                handle = tar.extractfile(info)
+                if handle is None:
+                    raise ValueError(f"{archive.name}: member {info.name} cannot be read")
+                yield info.name, handle.read()
+
+
+def _listing_path(archive: Path) -> Path:
+    stat = archive.stat()
+    return cache_dir() / "archive-listings" / f"{archive.name}.{stat.st_size}.{int(stat.st_mtime)}.txt"
+
+
+def list_members(archive: Path) -> list[str]:
+    """Names of the regular files in `archive`, in archive order (cached after the first call)."""
+    archive = Path(archive)
+    cached = _listing_path(archive)
+    if cached.exists():
+        return cached.read_text().splitlines()
+    with tarfile.open(archive, mode="r|xz") as tar:
+        names = [info.name for info in tar if info.isfile()]
+    try:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cached.with_suffix(".tmp")
+        tmp.write_text("\n".join(names) + "\n")
+        tmp.replace(cached)
+    except OSError:
+        pass  # a read-only cache only costs speed
+    return names
