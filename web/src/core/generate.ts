@@ -54,7 +54,8 @@ export interface GenerateStep {
   i: number;
   total: number;
   t: number;
-  /** the current x0 estimate as joints (frames, J, 3) */
+  /** the current (guided) x0 estimate: normalised 2D layout of the real frames (frames, J, 12), and as joints (frames, J, 3) */
+  x0: Float64Array;
   joints: Float32Array;
   alpha: StepAlpha;
 }
@@ -132,8 +133,9 @@ export async function generate(
       stepMs.push(tNow - last);
       last = tNow;
       if (hooks.onStep) {
-        const joints = recoverJoints(info.denoised.subarray(0, frames * perFrame), frames, J, mean, std);
-        await hooks.onStep({ i: info.i, total, t: info.t, joints, alpha: info.alpha! });
+        const x0 = info.denoised.slice(0, frames * perFrame);
+        const joints = recoverJoints(x0, frames, J, mean, std);
+        await hooks.onStep({ i: info.i, total, t: info.t, x0, joints, alpha: info.alpha! });
       }
     },
   });

@@ -9,9 +9,10 @@
 /// <reference lib="webworker" />
 import { Tokenizer } from '@huggingface/tokenizers';
 import type * as OrtTypes from 'onnxruntime-web';
-import { generate, type DenoiserBatch, type DenoiserOutput, type Model } from '../core/generate';
+import { generate } from '../core/generate';
 import { parseMeta, type LoadedMeta } from '../core/meta';
 import { tokenize } from '../core/text';
+import { sessionModel } from './ort-model';
 import type { BackendName, FromWorker, LoadFailure, ToWorker } from './protocol';
 
 type Ort = typeof OrtTypes;
@@ -158,46 +159,6 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
   post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: performance.now() - t0, fallback });
 }
 
-/** The loaded sessions as the runtime-independent Model of core/generate. */
-function asModel(l: Loaded): Model {
-  const { ort, meta } = l;
-  const names = meta.meta.onnx;
-  const C = meta.meta.text.dim;
-  const J = meta.joints;
-  return {
-    encodeText: async (ids) => {
-      const L = ids.length;
-      const feeds: Record<string, OrtTypes.Tensor> = {
-        [names.text_encoder.inputs.input_ids]: new ort.Tensor('int64', BigInt64Array.from(ids, BigInt), [1, L]),
-        [names.text_encoder.inputs.attention_mask]: new ort.Tensor('int64', new BigInt64Array(L).fill(1n), [1, L]),
-      };
-      const tt = names.text_encoder.inputs.token_type_ids;
-      if (tt) feeds[tt] = new ort.Tensor('int64', new BigInt64Array(L), [1, L]);
-      const out = await l.textEncoder.run(feeds);
-      const words = out[names.text_encoder.outputs.words];
-      return Float32Array.from((await words.getData()) as Float32Array);
-    },
-    denoise: async (b: DenoiserBatch): Promise<DenoiserOutput> => {
-      const n = names.denoiser.inputs;
-      const out = await l.denoiser.run({
-        [n.x_t]: new ort.Tensor('float32', b.x_t, [b.B, b.T, J, 12]),
-        [n.t]: new ort.Tensor('int64', BigInt64Array.from(b.t, BigInt), [b.B]),
-        [n.words]: new ort.Tensor('float32', b.words, [b.B, b.L, C]),
-        [n.word_mask]: new ort.Tensor('bool', b.word_mask, [b.B, b.L]),
-        [n.sentence]: new ort.Tensor('float32', b.sentence, [b.B, C]),
-        [n.frame_mask]: new ort.Tensor('bool', b.frame_mask, [b.B, b.T]),
-      });
-      const x0 = out[names.denoiser.outputs.x0];
-      const alpha = out[names.denoiser.outputs.alpha];
-      return {
-        x0: Float32Array.from((await x0.getData()) as Float32Array),
-        alpha: Float32Array.from((await alpha.getData()) as Float32Array),
-        alphaDims: [...alpha.dims],
-      };
-    },
-  };
-}
-
 async function runGenerate(id: number, prompt: string, request: Extract<ToWorker, { type: 'generate' }>['request']): Promise<void> {
   if (!loaded) throw new Error('no model is loaded');
   if (prompt.trim() === '') throw new Error('the prompt is empty');
@@ -207,7 +168,7 @@ async function runGenerate(id: number, prompt: string, request: Extract<ToWorker
   const tokens = tokenize(loaded.tokenizer, prompt, loaded.meta.meta.text.max_tokens);
   post({ type: 'tokens', id, numTokens: tokens.numTokens, kept: tokens.ids.length, truncated: tokens.truncated });
   let lastStep = performance.now();
-  const attempt = async () => generate(loaded!.meta, asModel(loaded!), { ...request, ids: tokens.ids }, {
+  const attempt = async () => generate(loaded!.meta, sessionModel(loaded!.ort, loaded!.meta, loaded!.textEncoder, loaded!.denoiser), { ...request, ids: tokens.ids }, {
     checkpoint: async () => {
       await new Promise((r) => setTimeout(r, 0)); // let a cancel message in
       if (job.cancel) throw new Cancelled();
