@@ -62,6 +62,7 @@ describe('S-Fus data reduction', () => {
     expect(k).toBeCloseTo((2 / 3) / (0.4 - 1 / 3), 6);
     domainColour(w, k).forEach((v, c) => expect(v).toBeCloseTo(DOMAIN_COLOURS[0][c], 6));
     expect(contrastFor([1 / 3, 1 / 3, 1 / 3])).toBe(1);
+    expect(contrastFor([0.34, 0.33, 0.33])).toBe(10); // capped: near-uniform weights stay faint
   });
 
   it('fills a blocks x steps heatmap as steps arrive', () => {

@@ -67,14 +67,17 @@ export function frameWeights(a: StepAlpha, block: number, joint: number, s: numb
   return out;
 }
 
+/** The most a display stretches weights around uniform (so tiny differences stay faint). */
+export const MAX_CONTRAST = 10;
+
 /**
  * Contrast for display: the factor that maps the largest deviation from uniform (1/3) in `weights`
- * (flat, 3 per entry) to a fully saturated colour; 1 when everything is uniform.
+ * (flat, 3 per entry) to a fully saturated colour, at most MAX_CONTRAST; 1 when all are uniform.
  */
 export function contrastFor(weights: ArrayLike<number>): number {
   let dev = 0;
   for (let i = 0; i < weights.length; i++) dev = Math.max(dev, Math.abs(weights[i] - 1 / 3));
-  return dev > 1e-6 ? Math.max(1, (2 / 3) / dev) : 1;
+  return dev > 1e-6 ? Math.min(MAX_CONTRAST, Math.max(1, (2 / 3) / dev)) : 1;
 }
 
 /** RGB in [0, 1] of domain weights w (3), stretched around uniform by `contrast` (1 = as is). */

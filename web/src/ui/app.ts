@@ -83,6 +83,7 @@ export class App {
     const clip = clipFromJson(raw, `HumanML3D clip 000000 (fixture): “${raw.caption}”`);
     this.showClip(clip);
     this.sfus.setJointNames(clip.skeleton.jointNames);
+    if (this.model.state !== 'ready') this.modelInfo.textContent = `Fixture clip: ${raw.source}.`;
   }
 
   showClip(clip: Clip, keepTime = false): void {

@@ -42,9 +42,9 @@ export class Stage {
     grid.position.y = 0.001;
     this.scene.add(grid);
 
-    this.camera.position.set(2.6, 1.7, 3.4);
+    this.camera.position.set(1.9, 1.35, 2.7);
     this.controls = new OrbitControls(this.camera, canvas);
-    this.controls.target.set(0, 0.9, 0);
+    this.controls.target.set(0, 0.85, 0);
     this.controls.enableDamping = true;
     this.controls.maxPolarAngle = Math.PI * 0.495;
     this.controls.minDistance = 0.8;
