@@ -13,7 +13,7 @@ from tricmotion.evaluator.embed import Evaluator
 from tricmotion.evaluator.model import (TextMotionModel, info_nce, load_checkpoint, load_model,
                                         load_motion_encoder, save_checkpoint)
 from tricmotion.evaluator.text_features import CaptionFeatures
-from tricmotion.evaluator.train import config_path, load_config, train
+from tricmotion.evaluator.train import bucketed_batches, config_path, load_config, train
 from tricmotion.paths import FIXTURES
 
 HML = FIXTURES / "humanml3d"
@@ -271,3 +271,12 @@ def test_cli_registers_evaluator_train():
     assert args.func is train_module.run and args.name == "percep" and args.threads == 1
     with pytest.raises(SystemExit):
         parser.parse_args(["evaluator", "train", "--name", "both"])
+
+
+def test_bucketed_batches_cover_each_item_once_with_less_padding():
+    r = np.random.default_rng(0)
+    lengths = r.integers(20, 197, size=1000)
+    batches = bucketed_batches(lengths, 64, r)
+    assert batches.shape == (15, 64) and len(np.unique(batches)) == batches.size
+    random_batches = r.permutation(1000)[:960].reshape(15, 64)
+    assert lengths[batches].max(1).sum() < 0.8 * lengths[random_batches].max(1).sum()

@@ -91,6 +91,19 @@ def retrieval_scores(evaluator: Evaluator, data: MotionData, max_frames: int) ->
             "labels": len(set(keys))}
 
 
+def bucketed_batches(lengths: np.ndarray, batch_size: int, rng: np.random.Generator, bucket: int = 16) -> np.ndarray:
+    """One epoch of batches (len // batch_size, batch_size) of item indices: shuffle, sort each run of
+    `bucket` batches by length (less padding: about half the compute at our mean length of ~90 of
+    196 frames), then shuffle the batches."""
+    n_batches = len(lengths) // batch_size
+    order = rng.permutation(len(lengths))[:n_batches * batch_size]
+    batches = []
+    for start in range(0, len(order), batch_size * bucket):
+        run = order[start:start + batch_size * bucket]
+        batches.extend(run[np.argsort(lengths[run], kind="stable")].reshape(-1, batch_size))
+    return np.stack(batches)[rng.permutation(n_batches)]
+
+
 def lr_at(step: int, total: int, s: TrainSettings) -> float:
     """Linear warm-up, then cosine decay to 10% of lr at `total` steps."""
     if step < s.warmup_steps:
@@ -136,6 +149,7 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
     train_set = MotionDataset(splits["train"], max_frames=s.max_frames, seed=cfg["seed"])
     group_id = {g: i for i, g in enumerate(sorted({c.group for c in splits["train"].clips}))}
     per_epoch = len(train_set) // s.batch_size
+    lengths = np.array([min(c.length, s.max_frames) for c in splits["train"].clips])
     if per_epoch == 0:
         raise ValueError(f"train split has {len(train_set)} clips, fewer than one batch of {s.batch_size}")
     total = per_epoch * s.max_epochs
@@ -145,7 +159,7 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
         epoch = state["epoch"]
         rng = np.random.default_rng([cfg["seed"], epoch])
         train_set.rng = np.random.default_rng([cfg["seed"], epoch, 1])   # crops and captions of this epoch
-        order = rng.permutation(len(train_set))[:per_epoch * s.batch_size].reshape(per_epoch, s.batch_size)
+        order = bucketed_batches(lengths, s.batch_size, rng)
         model.train()
         t0, losses = time.time(), []
         bar = tqdm(order, desc=f"[{cfg['name']}] epoch {epoch + 1}/{s.max_epochs}", disable=not progress,
@@ -166,7 +180,7 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
             opt.step()
             state["step"] += 1
             losses.append(loss.item())
-            bar.set_postfix(loss=f"{np.mean(losses[-50:]):.3f}")
+            bar.set_postfix(loss=f"{np.mean(losses[-50:]):.3f}", refresh=False)
         seconds = time.time() - t0
         state["train_s"] += seconds
         val = retrieval_scores(evaluator, splits["val"], s.max_frames)
