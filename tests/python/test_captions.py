@@ -173,7 +173,12 @@ def test_mirror_labels():
              "jogLeftCircle4StepsRstart": "jogRightCircle4StepsLstart", "squat1Reps": "squat1Reps"}
     for a, b in pairs.items():
         assert cap.mirror_labels(labels(source="hdm05", content=a))["content"] == b
-    assert cap.mirror_labels(labels(source="hdm05", content="kickLFront"))["content"] == "kickRFront1Reps"
+    # the readers' short names stay short where the mirror has a short name
+    assert cap.mirror_labels(labels(source="hdm05", content="kickLFront"))["content"] == "kickRFront"
+    assert cap.mirror_labels(labels(source="hdm05", content="squat"))["content"] == "squat"
+    assert cap.mirror_labels(labels(source="hdm05", content="sneak"))["content"] == "sneak2StepsRStart"
+    short = labels(source="hdm05", content="jogLeftCircle")
+    assert cap.mirror_labels(cap.mirror_labels(short)) == short
     assert cap.mirror_labels(labels(source="bandai", content="bye", style="sad"))["content"] == "bye-left-hand"
     cmu = labels(source="cmu", description="run, 90-degree right turn", sentences=["A person turns right."])
     m = cap.mirror_labels(cmu)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from tricmotion.data import sources
-from tricmotion.data.archive import iter_members, list_members
+from tricmotion.data.archive import iter_members, list_members, pack_folder as pack
 from tricmotion.data.asfamc import asf_positions, parse_amc, parse_asf
 from tricmotion.data.bvh import bvh_positions, parse_bvh
 from tricmotion.data.retarget import (ACCLAIM_UNIT, RIGS, apply_joint_map, is_t_pose, left_is_left,
@@ -218,15 +218,6 @@ def test_joint_maps_cover_t2m_and_keep_sides_apart(rig):
 
 
 # ---- the fixture clips, through the archive ---------------------------------------------------
-
-def pack(folder: Path, archive: Path) -> Path:
-    """The fixture folder as a .tar.xz laid out like the real archive (licence notes left out)."""
-    with tarfile.open(archive, "w:xz") as tar:
-        for path in sorted(folder.rglob("*")):
-            if path.is_file() and path.name != "LICENSE.md":
-                tar.add(path, arcname=str(path.relative_to(folder)))
-    return archive
-
 
 @pytest.fixture(scope="module")
 def archives(tmp_path_factory):

@@ -49,4 +49,11 @@ def test_floating_feet_fail(clip):
 
 
 def test_thresholds_are_config(clip):
-    assert check_clip(clip, QCConfig(min_height=1.9))[0].startswith("implausible body height")
+    assert check_clip(clip, QCConfig(min_height=1.95))[0].startswith("implausible body height")
+
+
+def test_short_bone_stretching_a_centimetre_passes(clip):
+    ok = clip.copy()
+    bone = ok[:, 3] - ok[:, 0]  # pelvis -> spine1, ~11 cm: a bending spine moves interpolated joints
+    ok[:, 3] += bone / np.linalg.norm(bone, axis=-1, keepdims=True) * 0.012 * np.sin(np.arange(len(ok)))[:, None]
+    assert check_clip(ok)[0] is None

@@ -43,3 +43,14 @@ def list_members(archive: Path) -> list[str]:
     except OSError:
         pass  # a read-only cache only costs speed
     return names
+
+
+def pack_folder(folder: Path, archive: Path, skip: tuple[str, ...] = ("LICENSE.md",)) -> Path:
+    """Write `folder` as a .tar.xz whose member paths are relative to it (e.g. the trimmed test
+    fixtures, laid out like the real source archives). Files named in `skip` are left out."""
+    folder, archive = Path(folder), Path(archive)
+    with tarfile.open(archive, "w:xz") as tar:
+        for path in sorted(folder.rglob("*")):
+            if path.is_file() and path.name not in skip:
+                tar.add(path, arcname=str(path.relative_to(folder)))
+    return archive

@@ -337,14 +337,19 @@ def captions_for(labels: dict, key: str, n: int = 5) -> list[str]:
 # ---------------------------------------------------------------- mirror labels and groups
 
 def mirror_labels(labels: dict) -> dict:
-    """Labels of the left/right mirrored clip: content through mirror_pairs (canonical names:
-    HDM05 aliases such as "kickLFront" come back as "kickLFront1Reps"'s mirror), description and
-    sentences through mirror_caption. Other keys are copied. Twice gives the canonical labels."""
+    """Labels of the left/right mirrored clip: content through mirror_pairs (an HDM05 short name
+    such as "kickLFront" gives the mirror's short name "kickRFront" where it has one, else the full
+    class name, e.g. "sneak" -> "sneak2StepsRStart"), description and sentences through
+    mirror_caption. Other keys are copied. Twice gives the same canonical content back."""
     source = _source(labels)
     out = dict(labels)
     if source in ("bandai", "hdm05"):
         name, _, _ = _content(labels, source)
-        out["content"] = _names(source)[2].get(name, name)
+        _, aliases, partner = _names(source)
+        mirrored = partner.get(name, name)
+        if labels["content"] in aliases:  # keep the reader's short name where the mirror has one
+            mirrored = {full: short for short, full in aliases.items()}.get(mirrored, mirrored)
+        out["content"] = mirrored
     if labels.get("description") is not None:
         out["description"] = mirror_caption(labels["description"])
     out["sentences"] = [mirror_caption(s) for s in labels.get("sentences") or []]

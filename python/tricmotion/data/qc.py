@@ -14,11 +14,15 @@ from tricmotion.skeleton import FOOT_LEFT, FOOT_RIGHT, JOINT_NAMES, PARENTS
 
 @dataclass
 class QCConfig:
-    min_frames: int = 20                # 1 s at 20 fps (HumanML3D's 2 s floor would drop the short clips)
+    min_frames: int = 20                # feature frames (T-1): 1 s at 20 fps (HumanML3D's 2 s floor
+                                        # would drop most of Bandai's hand-raising clips)
     max_bone_cv: float = 0.08           # std/mean of a bone's length over the clip (marker swaps, corrupt roots)
+    min_bone_std: float = 0.02          # m: below this a bone counts as stable whatever its CV (short bones
+                                        # between interpolated joints stretch ~1 cm when the spine bends)
     max_root_speed: float = 12.0        # m/s, horizontal (a sprint is ~10 m/s)
     max_joint_step: float = 0.8         # m per frame for any joint (16 m/s: teleports, broken frames)
-    min_height: float = 1.2             # m, standing height of the retargeted rig (units / scale errors)
+    min_height: float = 1.0             # m, standing height of the retargeted rig (units / scale errors;
+                                        # stooped styles such as Bandai's "sad" walks stand at ~1.2 m)
     max_height: float = 2.2
     max_floating_fraction: float = 0.5  # fraction of frames whose lowest foot is above `float_height`
     float_height: float = 0.25          # m above the clip's floor
@@ -39,21 +43,25 @@ def check_clip(joints: np.ndarray, cfg: QCConfig = QCConfig(), fps: int = 20) ->
         return f"bad joint array shape {joints.shape}", stats
     if not np.isfinite(joints).all():
         return "non-finite joint positions", stats
-    if joints.shape[0] < cfg.min_frames:
-        return f"too short: {joints.shape[0]} frames < {cfg.min_frames} ({cfg.min_frames / fps:.1f} s)", stats
+    if joints.shape[0] - 1 < cfg.min_frames:  # T joint frames give T-1 feature frames
+        return (f"too short: {joints.shape[0] - 1} feature frames < {cfg.min_frames} "
+                f"({cfg.min_frames / fps:.1f} s)"), stats
 
     lengths = bone_lengths(joints)
-    cv = lengths.std(0) / np.maximum(lengths.mean(0), 1e-6)
-    worst = int(cv.argmax())
-    stats["max_bone_cv"] = float(cv[worst])
-    if cv[worst] > cfg.max_bone_cv:
+    std = lengths.std(0)
+    cv = std / np.maximum(lengths.mean(0), 1e-6)
+    cv_unstable = np.where(std > cfg.min_bone_std, cv, 0.0)
+    worst = int(cv_unstable.argmax())
+    stats["max_bone_cv"] = float(cv.max())
+    if cv_unstable[worst] > cfg.max_bone_cv:
         bone = f"{JOINT_NAMES[PARENTS[worst + 1]]}-{JOINT_NAMES[worst + 1]}"
         return f"unstable bone length: {bone} varies by {cv[worst]:.0%} (> {cfg.max_bone_cv:.0%})", stats
 
     feet = list(FOOT_LEFT + FOOT_RIGHT)
     floor = joints[..., 1].min()
-    # head above the lower foot; 90th percentile so clips that lie down or crouch still count as standing
-    height = float(np.percentile(joints[:, 15, 1] - joints[:, feet, 1].min(1), 90))
+    # head above the lower foot; a high percentile so clips that lie down or crouch most of the
+    # time still count as standing for the moment they stand
+    height = float(np.percentile(joints[:, 15, 1] - joints[:, feet, 1].min(1), 98))
     stats["height"] = height
     if not cfg.min_height <= height <= cfg.max_height:
         return f"implausible body height {height:.2f} m (expected {cfg.min_height}-{cfg.max_height} m)", stats

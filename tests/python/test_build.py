@@ -1,0 +1,103 @@
+"""`tricmotion data build` end to end on the trimmed fixture clips of every source."""
+import json
+
+import numpy as np
+import pytest
+
+from tricmotion import motion
+from tricmotion.cli import main
+from tricmotion.data import sources
+from tricmotion.data.archive import pack_folder
+from tricmotion.data.build import BuildConfig, build, windows
+from tricmotion.data.dataset import load_split
+from tricmotion.paths import FIXTURES
+
+MOCAP = FIXTURES / "mocap"
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    data_dir = tmp_path_factory.mktemp("sources")
+    for folder, source in (("bandai", "bandai"), ("hdm05", "hdm05"), ("cmu", "cmu")):
+        pack_folder(MOCAP / folder, data_dir / sources.ARCHIVES[source])
+    out = tmp_path_factory.mktemp("built") / "dataset"
+    report = build(BuildConfig(), data_dir, out, workers=1)
+    return out, report
+
+
+def test_windows_cover_long_clips():
+    assert windows(100, 197) == [(0, 100)]
+    spans = windows(500, 197)
+    assert len(spans) == 3 and spans[0][0] == 0 and spans[-1][1] == 500
+    assert all(b - a == 197 for a, b in spans)
+
+
+def test_layout_is_humanml3d_and_loads(built):
+    out, report = built
+    for name in ("Mean.npy", "Std.npy", "labels.json", "build_info.json", "dropped.csv", "LICENSES.md",
+                 "train.txt", "val.txt", "test.txt"):
+        assert (out / name).is_file(), name
+    ids = [i for s in ("train", "val", "test") for i in (out / f"{s}.txt").read_text().split()]
+    assert len(ids) == len(set(ids)) == report["clips"] > 0
+    labels = json.loads((out / "labels.json").read_text())
+    assert set(labels) == set(ids)
+    for cid in ids:
+        feats = np.load(out / "new_joint_vecs" / f"{cid}.npy")
+        joints = np.load(out / "new_joints" / f"{cid}.npy")
+        assert feats.shape[1] == 263 and joints.shape == (feats.shape[0], 22, 3)
+        assert 20 <= feats.shape[0] <= 196
+        np.testing.assert_allclose(motion.features_to_joints(feats), joints, atol=1e-5)
+        assert len((out / "texts" / f"{cid}.txt").read_text().splitlines()) >= 3
+    train = load_split(out, "train")
+    assert train.mean.shape == (263,) and (train.std > 0).all()
+    assert report["data_version"].startswith("tricmotion-data-")
+    assert report["captions"] >= 3 * report["clips"]
+
+
+def test_every_clip_has_its_mirror_in_the_same_split(built):
+    out, _ = built
+    labels = json.loads((out / "labels.json").read_text())
+    split_of = {i: s for s in ("train", "val", "test") for i in (out / f"{s}.txt").read_text().split()}
+    for cid, lab in labels.items():
+        if lab["mirror"]:
+            assert cid.startswith("M") and split_of[cid] == split_of[cid[1:]]
+            assert labels[cid[1:]]["base_id"] == lab["base_id"]
+
+
+def test_mirrored_left_hand_clip_is_captioned_right(built):
+    out, _ = built
+    labels = json.loads((out / "labels.json").read_text())
+    left = [c for c, lab in labels.items() if lab["content"] == "raise-up-left-hand" and not lab["mirror"]]
+    assert left
+    plain = (out / "texts" / f"{left[0]}.txt").read_text()
+    mirrored = (out / "texts" / f"M{left[0]}.txt").read_text()
+    assert "left" in plain and "right" not in plain
+    assert "right" in mirrored and "left" not in mirrored
+    assert labels["M" + left[0]]["content"] == "raise-up-right-hand"
+    # the raised hand is the left wrist in the clip and the right wrist in its mirror
+    j = np.load(out / "new_joints" / f"{left[0]}.npy")
+    m = np.load(out / "new_joints" / f"M{left[0]}.npy")
+    assert j[:, 20, 1].max() > j[:, 21, 1].max() and m[:, 21, 1].max() > m[:, 20, 1].max()
+
+
+def test_dropped_clips_are_reported_with_reasons(built):
+    out, report = built
+    rows = (out / "dropped.csv").read_text().splitlines()
+    assert rows[0] == "source,clip_id,stage,reason,member"
+    assert len(rows) - 1 == report["dropped"]
+    assert any("corrupt root" in r for r in rows[1:])  # the fixtures hold CMU 09_10
+
+
+def test_contact_sheets_are_drawn(built):
+    out, report = built
+    assert report["contact_sheets"]
+    for path in report["contact_sheets"]:
+        assert path.endswith(".png") and (out / path.split("/")[-1]).stat().st_size > 10_000
+
+
+def test_missing_sources_give_a_clear_message(tmp_path, capsys):
+    assert main(["data", "build", "--data-dir", str(tmp_path), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err
+    assert "missing source archives" in err and "bandai-namco-research-motion.tar.xz" in err
+    assert main(["data", "build", "--data-dir", str(tmp_path / "nowhere")]) == 1
+    assert "no source data" in capsys.readouterr().err
