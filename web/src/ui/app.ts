@@ -1,7 +1,6 @@
 /** The page: settings <-> URL hash, the viewer and player bar, the generator worker, the S-Fus view. */
 import { clipFromJson, parseSkeleton, type Clip, type Skeleton } from '../core/clip';
 import { MODEL_FILES, type ModelMeta } from '../core/meta';
-import { samplerTimesteps } from '../core/samplers';
 import { DEFAULT_LIMITS, DEFAULT_SETTINGS, clampSettings, parseSettings, serializeSettings, type Limits, type Settings } from '../core/settings';
 import { MotionViewer } from '../viewer/motion-viewer';
 import type { BackendName, FromWorker } from '../worker/protocol';
@@ -32,6 +31,7 @@ export class App {
   /** the running generation, if any */
   job: { id: number; prompt: string; started: number } | null = null;
   private nextId = 1;
+  private loadMs = 0;
   private limits: Limits = DEFAULT_LIMITS;
   private defaults: Settings = DEFAULT_SETTINGS;
   private readonly status = document.getElementById('status') as HTMLDivElement;
@@ -43,7 +43,7 @@ export class App {
 
   constructor() {
     const { settings, notices } = parseSettings(location.hash, this.limits);
-    for (const n of notices) this.notices.show('warn', n);
+    this.showHashNotices(notices);
     this.controls = new Controls(settings, (s) => this.writeHash(s));
     this.controls.setLimits(this.limits);
     this.controls.setExamples(FALLBACK_EXAMPLES);
@@ -122,10 +122,6 @@ export class App {
     }
     this.notices.clear('run');
     const id = this.nextId++;
-    const meta = this.model.meta;
-    const timesteps = samplerTimesteps(s.sampler, meta.diffusion.steps, s.steps);
-    const frames = Math.min(Math.round(s.duration * meta.fps), meta.model.max_frames);
-    this.sfus.reset(timesteps, meta.model.s, frames);
     this.sfus.clearJointColours();
     this.job = { id, prompt: s.prompt.trim(), started: performance.now() };
     this.controls.setBusy(true);
@@ -164,8 +160,8 @@ export class App {
         if (m.fallback) this.notices.show('warn', `Backend: ${m.fallback}.`, 'backend');
         else this.notices.clear('backend');
         this.applyModel(m.meta);
-        this.badge.innerHTML = `Backend: <b>${m.backend === 'webgpu' ? 'WebGPU' : 'WASM'}</b> · model <b></b> loaded in ${(m.loadMs / 1000).toFixed(1)} s`;
-        (this.badge.querySelectorAll('b')[1] as HTMLElement).textContent = m.meta.model.name;
+        this.loadMs = m.loadMs;
+        this.renderBadge();
         this.setStatus('Ready.');
         break;
       }
@@ -179,7 +175,9 @@ export class App {
         this.badge.textContent = '';
         break;
       }
-      case 'tokens':
+      case 'started':
+        if (!this.job || m.id !== this.job.id || this.model.state !== 'ready') break;
+        this.sfus.reset(m.timesteps, this.model.meta.model.s, m.frames);
         if (m.truncated) this.notices.show('warn', `The prompt has ${m.numTokens} tokens; the model reads only the first ${m.kept} (the rest was cut off).`, 'run');
         break;
       case 'step': {
@@ -210,7 +208,7 @@ export class App {
       case 'backend-fallback':
         this.notices.show('warn', `WebGPU failed during the run (${m.reason}); switched to WASM and started again.`, 'backend');
         if (this.model.state === 'ready') this.model = { ...this.model, backend: m.to };
-        this.badge.innerHTML = this.badge.innerHTML.replace('WebGPU', 'WASM');
+        this.renderBadge();
         break;
       case 'error':
         if (this.job && m.id === this.job.id) {
@@ -237,11 +235,18 @@ export class App {
     this.controls.setFps(meta.fps);
     if (meta.examples?.length) this.controls.setExamples(meta.examples);
     const { settings, notices } = clampSettings(this.controls.get(), this.limits, this.defaults);
-    for (const n of notices) this.notices.show('warn', n);
+    if (notices.length) this.notices.show('warn', `For this model: ${notices.join(' ')}`, 'limits');
     this.controls.set(settings);
     this.sfus.setJointNames(meta.skeleton.joint_names);
     const p = meta.provenance;
     this.modelInfo.textContent = `Model “${meta.model.name}” · ${meta.model.blocks} blocks · s = ${meta.model.s} · ${p.train_steps} training steps · data ${p.data_version} · ${p.licences.join('; ')}`;
+  }
+
+  private renderBadge(): void {
+    if (this.model.state !== 'ready') return;
+    const b = (text: string) => { const e = document.createElement('b'); e.textContent = text; return e; };
+    this.badge.replaceChildren('Backend: ', b(this.model.backend === 'webgpu' ? 'WebGPU' : 'WASM'), ' · model ', b(this.model.meta.model.name),
+      ` loaded in ${(this.loadMs / 1000).toFixed(1)} s`);
   }
 
   private renderJointLegend(label: string): void {
@@ -263,7 +268,12 @@ export class App {
 
   private readHash(): void {
     const { settings, notices } = parseSettings(location.hash, this.limits, this.defaults);
-    for (const n of notices) this.notices.show('warn', n);
+    this.showHashNotices(notices);
     this.controls.set(settings);
+  }
+
+  private showHashNotices(notices: string[]): void {
+    if (notices.length) this.notices.show('warn', notices.join(' '), 'hash');
+    else this.notices.clear('hash');
   }
 }

@@ -10,7 +10,8 @@
 import { Tokenizer } from '@huggingface/tokenizers';
 import type * as OrtTypes from 'onnxruntime-web';
 import { generate } from '../core/generate';
-import { parseMeta, type LoadedMeta } from '../core/meta';
+import { clipFrames, parseMeta, type LoadedMeta } from '../core/meta';
+import { samplerTimesteps } from '../core/samplers';
 import { tokenize } from '../core/text';
 import { sessionModel } from './ort-model';
 import type { BackendName, FromWorker, LoadFailure, ToWorker } from './protocol';
@@ -39,6 +40,8 @@ interface Loaded {
 let loaded: Loaded | null = null;
 let modelBytes: { denoiser: ArrayBuffer; textEncoder: ArrayBuffer } | null = null;
 let running: { id: number; cancel: boolean } | null = null;
+/** generations run one after another: the sessions are not re-entrant */
+let queue: Promise<void> = Promise.resolve();
 
 const post = (m: FromWorker, transfer: Transferable[] = []) => self.postMessage(m, transfer);
 const message = (e: unknown) => (e instanceof Error ? e.message : String(e));
@@ -166,7 +169,8 @@ async function runGenerate(id: number, prompt: string, request: Extract<ToWorker
   running = job;
   const t0 = performance.now();
   const tokens = tokenize(loaded.tokenizer, prompt, loaded.meta.meta.text.max_tokens);
-  post({ type: 'tokens', id, numTokens: tokens.numTokens, kept: tokens.ids.length, truncated: tokens.truncated });
+  post({ type: 'started', id, numTokens: tokens.numTokens, kept: tokens.ids.length, truncated: tokens.truncated,
+    frames: clipFrames(loaded.meta, request.duration).frames, timesteps: samplerTimesteps(request.sampler, loaded.meta.schedule.T, request.steps) });
   let lastStep = performance.now();
   const attempt = async () => generate(loaded!.meta, sessionModel(loaded!.ort, loaded!.meta, loaded!.textEncoder, loaded!.denoiser), { ...request, ids: tokens.ids }, {
     checkpoint: async () => {
@@ -212,7 +216,7 @@ self.onmessage = (ev: MessageEvent<ToWorker>) => {
       break;
     case 'generate':
       if (running) running.cancel = true;
-      runGenerate(m.id, m.prompt, m.request).catch((e: unknown) => post({ type: 'error', id: m.id, message: message(e) }));
+      queue = queue.then(() => runGenerate(m.id, m.prompt, m.request).catch((e: unknown) => post({ type: 'error', id: m.id, message: message(e) })));
       break;
     case 'cancel':
       if (running?.id === m.id) running.cancel = true;

@@ -19,7 +19,8 @@ export type FromWorker =
   | { type: 'loading'; text: string }
   | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; fallback?: string }
   | { type: 'load-error'; kind: LoadFailure; message: string }
-  | { type: 'tokens'; id: number; numTokens: number; kept: number; truncated: boolean }
+  /** a generation began: its prompt's token count (before/after truncation), frames and timesteps */
+  | { type: 'started'; id: number; numTokens: number; kept: number; truncated: boolean; frames: number; timesteps: number[] }
   | { type: 'step'; id: number; i: number; total: number; t: number; joints: Float32Array; alpha: StepAlpha; ms: number }
   | { type: 'done'; id: number; joints: Float32Array; frames: number; backend: BackendName; textMs: number; stepMs: number[]; totalMs: number }
   | { type: 'cancelled'; id: number }
