@@ -5,7 +5,7 @@ export ONNXRUNTIME_NODE_INSTALL := skip
 export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
 
-.PHONY: demo test test-python test-web deps data
+.PHONY: demo test test-python test-web test-browser deps data
 
 deps: .venv/.stamp node_modules/.stamp
 
@@ -23,13 +23,17 @@ demo: deps
 	./scripts/demo.sh
 
 ## Run every test: Python (pytest), TypeScript (Vitest), browser (headless Chromium).
-test: deps test-python test-web
+test: deps test-python test-web test-browser
 
 test-python: .venv/.stamp
 	$(PY) -m pytest -q
 
 test-web: node_modules/.stamp
 	npm test
+
+# needs Debian's chromium at /usr/bin/chromium (apt-get install -y chromium; .ci/run installs it)
+test-browser: node_modules/.stamp
+	npm run test:browser
 
 ## Build the training dataset from ../shared/data into cache/dataset.
 data: .venv/.stamp
