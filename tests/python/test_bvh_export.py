@@ -1,0 +1,159 @@
+"""BVH export (tricmotion.bvh_export): round trips through the project's own BVH reader, the rotation
+solvers, Euler unwrapping, bad input."""
+import numpy as np
+import pytest
+
+from tricmotion.bvh_export import best_rotation, children_of, depth_first, euler_zxy, shortest_arc, to_bvh
+from tricmotion.data.bvh import bvh_positions, parse_bvh
+from tricmotion.data.kinematics import euler_matrices
+from tricmotion.paths import FIXTURES
+from tricmotion.quaternion import quat_to_matrix
+from tricmotion.skeleton import FPS, JOINT_NAMES, PARENTS
+
+TOL = 1e-4  # metres
+
+
+def read_back(text: str) -> np.ndarray:
+    """The 22 t2m joints (F, 22, 3) from the BVH's forward kinematics (project reader)."""
+    bvh = parse_bvh(text)
+    pos = bvh_positions(bvh)
+    return pos[:, [bvh.skeleton.index(n) for n in JOINT_NAMES]]
+
+
+def random_rotations(rng, n: int) -> np.ndarray:
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    return quat_to_matrix(q)
+
+
+@pytest.mark.parametrize("clip_id", ["000000", "012314"])
+def test_round_trip_humanml3d_clip(clip_id):
+    joints = np.load(FIXTURES / "humanml3d" / "new_joints" / f"{clip_id}.npy")
+    text, max_error = to_bvh(joints, PARENTS, JOINT_NAMES, FPS)
+    back = read_back(text)
+    assert back.shape == joints.shape
+    assert np.abs(back - joints).max() < TOL
+    assert max_error < TOL
+    bvh = parse_bvh(text)
+    assert bvh.num_frames == len(joints) and bvh.frame_time == pytest.approx(1 / FPS)
+
+
+def test_layout_matches_the_browser_conventions():
+    joints = np.load(FIXTURES / "humanml3d" / "new_joints" / "000000.npy")[:3]
+    text, _ = to_bvh(joints, PARENTS, JOINT_NAMES, FPS)
+    skel = parse_bvh(text).skeleton
+    order = depth_first(children_of(PARENTS))
+    joint_nodes = [n for n in skel.names if not n.endswith(".end")]
+    assert joint_nodes == [JOINT_NAMES[j] for j in order]
+    assert skel.channels[0] == ("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
+    assert all(skel.channels[skel.index(n)] == ("Zrotation", "Xrotation", "Yrotation") for n in joint_nodes[1:])
+    # offsets are frame 0's bone vectors; one End Site on each leaf, 5 cm along its bone
+    for j, p in enumerate(PARENTS):
+        if p >= 0:
+            np.testing.assert_allclose(skel.offsets[skel.index(JOINT_NAMES[j])], joints[0, j] - joints[0, p], atol=1e-6)
+    leaves = [JOINT_NAMES[j] for j in range(22) if not children_of(PARENTS)[j]]
+    assert sorted(n[:-4] for n in skel.names if n.endswith(".end")) == sorted(leaves)
+    assert all(np.linalg.norm(skel.offsets[skel.index(f"{n}.end")]) == pytest.approx(0.05, abs=1e-6) for n in leaves)
+    assert "-0.000000" not in text and text.endswith("\n")
+
+
+def test_changed_bone_lengths_keep_directions_and_report_the_error():
+    joints = np.load(FIXTURES / "humanml3d" / "new_joints" / "000000.npy").astype(np.float64)
+    stretched = joints.copy()
+    # from frame 1 on the left shin is 3 cm longer: the foot (and its child) move along the bone
+    shin = stretched[1:, 7] - stretched[1:, 4]
+    shift = 0.03 * shin / np.linalg.norm(shin, axis=-1, keepdims=True)
+    stretched[1:, [7, 10]] += shift[:, None]
+    text, max_error = to_bvh(stretched, PARENTS, JOINT_NAMES, FPS)
+    back = read_back(text)
+    actual = np.linalg.norm(back - stretched, axis=-1)
+    assert max_error == pytest.approx(actual.max(), abs=TOL)
+    assert 0.02 < max_error < 0.04
+    # every other joint is still where the clip has it, and the shin points where the clip's does
+    others = [j for j in range(22) if j not in (7, 10)]
+    assert actual[:, others].max() < TOL
+    unit = lambda v: v / np.linalg.norm(v, axis=-1, keepdims=True)  # noqa: E731
+    np.testing.assert_allclose(unit(back[:, 7] - back[:, 4]), unit(joints[:, 7] - joints[:, 4]), atol=1e-5)  # 6-decimal file
+
+
+def test_a_clip_that_turns_round_has_no_euler_jumps():
+    base = np.load(FIXTURES / "humanml3d" / "new_joints" / "000000.npy")[0].astype(np.float64)
+    yaw = np.linspace(0, 3 * 2 * np.pi, 120)                                   # three full turns about Y
+    c, s = np.cos(yaw), np.sin(yaw)
+    R = np.zeros((len(yaw), 3, 3))
+    R[:, 0, 0], R[:, 0, 2], R[:, 1, 1], R[:, 2, 0], R[:, 2, 2] = c, s, 1, -s, c
+    joints = np.einsum("fab,jb->fja", R, base - base[0]) + base[0]
+    text, max_error = to_bvh(joints, PARENTS, JOINT_NAMES, FPS)
+    assert max_error < TOL and np.abs(read_back(text) - joints).max() < TOL
+    motion = parse_bvh(text).motion[:, 3:]                                     # all rotation channels, degrees
+    assert np.abs(np.diff(motion, axis=0)).max() < 90                          # no 360-degree jumps
+    assert motion[-1, 2] - motion[0, 2] == pytest.approx(3 * 360, abs=1e-3)    # the root's Yrotation winds on
+
+
+def test_single_frame_clip():
+    joints = np.load(FIXTURES / "humanml3d" / "new_joints" / "000000.npy")[:1]
+    text, max_error = to_bvh(joints, PARENTS, JOINT_NAMES, FPS)
+    assert max_error < 1e-6 and np.abs(read_back(text) - joints).max() < TOL
+    assert parse_bvh(text).num_frames == 1
+
+
+def test_best_rotation_recovers_a_rotation():
+    rng = np.random.default_rng(0)
+    R = random_rotations(rng, 50)                                               # (50, 3, 3)
+    rest = rng.normal(size=(3, 3))
+    target = np.einsum("fab,cb->fca", R, rest)
+    got = best_rotation(rest, target)
+    np.testing.assert_allclose(got, R, atol=1e-10)
+    np.testing.assert_allclose(np.linalg.det(got), 1.0, atol=1e-12)
+    # a mirrored target set: still a rotation (det +1), never a reflection
+    mirrored = target * np.array([-1.0, 1.0, 1.0])
+    assert np.allclose(np.linalg.det(best_rotation(rest, mirrored)), 1.0)
+
+
+def test_shortest_arc():
+    rng = np.random.default_rng(1)
+    rest = np.array([0.0, -0.4, 0.05])
+    target = rng.normal(size=(30, 3))
+    target = np.concatenate([target, [-rest * 2, rest * 3, np.zeros(3)]])     # opposite, same, zero
+    m = shortest_arc(rest, target)
+    turned = m @ rest
+    unit = lambda v: v / np.linalg.norm(v, axis=-1, keepdims=True)  # noqa: E731
+    np.testing.assert_allclose(unit(turned[:-1]), unit(target[:-1]), atol=1e-10)
+    np.testing.assert_allclose(m[-1], np.eye(3))                                # zero target: identity
+    # the shortest turn: its angle is the angle between the two directions (trace = 1 + 2 cos)
+    cos = np.einsum("fa,a->f", unit(target[:30]), unit(rest))
+    np.testing.assert_allclose(np.trace(m[:30], axis1=1, axis2=2), 1 + 2 * cos, atol=1e-10)
+    np.testing.assert_allclose(np.trace(m[30]), -1.0, atol=1e-10)              # opposite: a half turn
+
+
+def test_euler_zxy_inverts_the_readers_matrices():
+    rng = np.random.default_rng(2)
+    deg = np.column_stack([rng.uniform(-180, 180, 200), rng.uniform(-89, 89, 200), rng.uniform(-180, 180, 200)])
+    deg = np.concatenate([deg, [[30.0, 90.0, 0.0], [-45.0, -90.0, 0.0]]])     # gimbal lock: y = 0 by convention
+    m = euler_matrices(deg, "ZXY")
+    back = np.degrees(euler_zxy(m))
+    np.testing.assert_allclose(euler_matrices(back, "ZXY"), m, atol=1e-9)
+    np.testing.assert_allclose(back[:-2], deg[:-2], atol=1e-8)
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda j: j[:, :21], r"joints must be \(frames, 22, 3\)"),
+    (lambda j: j[:0], "no frames"),
+    (lambda j: np.where(np.arange(22)[None, :, None] == 3, np.nan, j), "non-finite"),
+])
+def test_bad_clips(change, message):
+    joints = np.load(FIXTURES / "humanml3d" / "new_joints" / "000000.npy")[:4]
+    with pytest.raises(ValueError, match=message):
+        to_bvh(change(joints), PARENTS, JOINT_NAMES, FPS)
+
+
+def test_bad_skeleton_and_fps():
+    joints = np.load(FIXTURES / "humanml3d" / "new_joints" / "000000.npy")[:4]
+    with pytest.raises(ValueError, match="fps must be positive"):
+        to_bvh(joints, PARENTS, JOINT_NAMES, 0)
+    with pytest.raises(ValueError, match="joint names without spaces"):
+        to_bvh(joints, PARENTS, ["left hip"] + list(JOINT_NAMES[1:]), FPS)
+    bad = list(PARENTS)
+    bad[3] = 5
+    with pytest.raises(ValueError, match="parents must be -1 for joint 0"):
+        to_bvh(joints, bad, JOINT_NAMES, FPS)
