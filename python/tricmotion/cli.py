@@ -8,7 +8,9 @@ import sys
 COMMAND_MODULES = (
     "tricmotion.data.build",
     "tricmotion.evaluator.train",
+    "tricmotion.export",
     "tricmotion.train.cli",
+    "tricmotion.sample",
 )
 
 

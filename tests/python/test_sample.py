@@ -1,0 +1,348 @@
+"""`tricmotion sample` and tricmotion.sample: the CLI on the stand-in model (the same motion as the
+browser's pipeline, via tests/golden/pipeline-standin.json), output files, bad input, the checkpoint path."""
+import importlib.util
+import json
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tricmotion import sample
+from tricmotion.cli import main
+from tricmotion.data.bvh import bvh_positions, parse_bvh
+from tricmotion.paths import FIXTURES, REPO_ROOT
+from tricmotion.skeleton import JOINT_NAMES, PARENTS
+
+STANDIN = FIXTURES / "web" / "standin-model"
+TOKENIZER = FIXTURES / "web" / "minilm-tokenizer" / "tokenizer.json"
+GOLDEN = json.loads((REPO_ROOT / "tests" / "golden" / "pipeline-standin.json").read_text())
+GOLDEN_PROMPT = "a person walks forward"  # its ids are the golden's (tests/golden/text.json)
+
+
+@pytest.fixture(scope="module")
+def model_dir(tmp_path_factory):
+    """The stand-in model as an exported folder: its ONNX files and meta.json plus MiniLM's tokenizer."""
+    d = tmp_path_factory.mktemp("model")
+    for f in ("meta.json", "denoiser.onnx", "text_encoder.onnx"):
+        shutil.copy(STANDIN / f, d / f)
+    shutil.copy(TOKENIZER, d / "tokenizer.json")
+    return d
+
+
+@pytest.fixture(scope="module")
+def model(model_dir):
+    return sample.OnnxModel(model_dir)
+
+
+def cli(model_dir, out, *args, prompt=GOLDEN_PROMPT) -> int:
+    return main(["sample", prompt, "--model", str(model_dir), "--out", str(out), *map(str, args)])
+
+
+# ---- the tie to the browser ------------------------------------------------------------------------
+
+def test_tokenizer_gives_the_golden_ids():
+    golden = json.loads((REPO_ROOT / "tests" / "golden" / "text.json").read_text())
+    tok = sample.load_tokenizer(TOKENIZER)
+    for case in golden["cases"]:
+        t = sample.truncate(tok.encode(case["prompt"]).ids, golden["max_tokens"])
+        assert (t.ids, t.num_tokens, t.truncated) == (case["ids"], case["num_tokens"],
+                                                       case["num_tokens"] > golden["max_tokens"]), case["prompt"]
+
+
+@pytest.mark.parametrize("run", GOLDEN["runs"], ids=lambda r: f"{r['sampler']}-{r['steps']}")
+def test_cli_output_is_the_golden_pipeline_motion(model_dir, model, tmp_path, run):
+    """The file the TypeScript pipeline is checked against (tests/web/pipeline.test.ts) is the motion
+    the CLI writes for the same prompt, seed and settings: bit for bit."""
+    assert model.tokenize(GOLDEN_PROMPT).ids == GOLDEN["ids"]
+    out = tmp_path / "motion.npy"
+    assert cli(model_dir, out, "--seconds", GOLDEN["duration"], "--seed", GOLDEN["seed"], "--guidance",
+               GOLDEN["guidance"], "--sampler", run["sampler"], "--steps", run["steps"]) == 0
+    joints = np.load(out)
+    assert joints.shape == (GOLDEN["frames"], 22, 3) and joints.dtype == np.float32
+    np.testing.assert_array_equal(joints, np.asarray(run["joints"], np.float32).reshape(joints.shape))
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_thread_count_does_not_change_the_motion(model_dir, tmp_path, threads):
+    run = GOLDEN["runs"][0]
+    out = tmp_path / "motion.npy"
+    assert cli(model_dir, out, "--seconds", GOLDEN["duration"], "--seed", GOLDEN["seed"], "--sampler", run["sampler"],
+               "--steps", run["steps"], "--threads", threads) == 0
+    np.testing.assert_array_equal(np.load(out).ravel(), np.asarray(run["joints"], np.float32))
+
+
+def test_golden_script_reproduces_the_committed_file():
+    path = REPO_ROOT / "scripts" / "dump_golden_pipeline.py"
+    spec = importlib.util.spec_from_file_location("dump_golden_pipeline", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    text = json.dumps(script.pipeline(STANDIN), separators=(",", ":"), allow_nan=False) + "\n"
+    assert text == (REPO_ROOT / "tests" / "golden" / "pipeline-standin.json").read_text()
+
+
+def test_limits_and_defaults_are_the_pages():
+    ts = (REPO_ROOT / "web" / "src" / "core" / "settings.ts").read_text()
+    limits = re.search(r"DEFAULT_LIMITS: Limits = \{ minDuration: ([\d.]+), maxDuration: ([\d.]+), "
+                       r"maxSteps: \d+, maxGuidance: ([\d.]+) \}", ts)
+    assert limits, "DEFAULT_LIMITS not found in settings.ts"
+    assert tuple(float(v) for v in limits.groups()) == (sample.MIN_SECONDS, sample.MAX_SECONDS, sample.MAX_GUIDANCE)
+    defaults = re.search(r"DEFAULT_SETTINGS: Settings = \{(.*?)\};", ts, re.S).group(1)
+    page = dict(re.findall(r"(\w+): '?([\w.]+)'?,", defaults))
+    assert float(page["duration"]) == sample.DEFAULTS["seconds"] and page["sampler"] == sample.DEFAULTS["sampler"]
+    assert int(page["steps"]) == sample.DEFAULTS["steps"] and int(page["seed"]) == sample.DEFAULTS["seed"]
+    assert float(page["guidance"]) == sample.DEFAULTS["guidance"]
+    assert re.search(r"MAX_SEED = 2 \*\* 32 - 1", ts) and sample.MAX_SEED == 2**32 - 1
+
+
+# ---- the pipeline and the output files -------------------------------------------------------------
+
+def test_generate_returns_the_alpha_history(model):
+    gen = sample.generate(model, model.tokenize("a person jumps").ids, 3.3, "ddim", 4, 2.5, 7)
+    assert gen.frames == 66 and gen.padded == 70                             # 3.3 s at 20 fps, multiple of 2 s = 14
+    assert gen.joints.shape == (66, 22, 3) and gen.x2d.shape == (66, 22, 12)
+    assert gen.alpha.shape == (4, 2, 70 // 7 + 2, 22, 3)                     # steps, blocks, rows, joints, domains
+    np.testing.assert_allclose(gen.alpha[:, :, 2:].sum(-1), 1.0, atol=1e-5)  # softmax over the 3 domains
+    assert gen.timesteps == [49, 33, 16, 0]
+
+
+def test_seconds_follow_the_pages_grid(model_dir, tmp_path):
+    out = tmp_path / "m.npy"
+    assert cli(model_dir, out, "--seconds", 3.33, "--steps", 2) == 0
+    assert np.load(out).shape == (66, 22, 3)                                  # 3.3 s
+    assert cli(model_dir, out, "--seconds", 9.8, "--steps", 2) == 0
+    assert np.load(out).shape == (196, 22, 3)
+
+
+def test_json_and_bvh_outputs(model_dir, tmp_path):
+    args = ("--seconds", 2.5, "--seed", 3, "--steps", 3)
+    assert cli(model_dir, tmp_path / "m.npy", *args) == 0
+    joints = np.load(tmp_path / "m.npy")
+    assert cli(model_dir, tmp_path / "m.json", *args) == 0
+    clip = json.loads((tmp_path / "m.json").read_text())
+    # the page's JSON export (web/src/core/clip.ts clipToJson)
+    assert set(clip) == {"title", "fps", "frames", "units", "skeleton", "joints"}
+    assert clip["title"] == GOLDEN_PROMPT and clip["fps"] == 20 and clip["frames"] == 50
+    assert clip["skeleton"] == {"joint_names": list(JOINT_NAMES), "parents": [int(p) for p in PARENTS]}
+    assert np.abs(np.asarray(clip["joints"]) - joints).max() <= 5e-6 + 1e-7  # rounded to 0.01 mm
+    assert cli(model_dir, tmp_path / "m.bvh", *args) == 0
+    bvh = parse_bvh((tmp_path / "m.bvh").read_text())
+    assert bvh.num_frames == 50 and bvh.fps == pytest.approx(20)
+    pos = bvh_positions(bvh)[:, [bvh.skeleton.index(n) for n in JOINT_NAMES]]
+    # frame 0 is the rest pose and the root follows the clip; bones keep frame 0's lengths
+    assert np.abs(pos[0] - joints[0]).max() < 1e-4 and np.abs(pos[:, 0] - joints[:, 0]).max() < 1e-5
+
+
+def test_long_prompts_are_truncated_and_said_so(model_dir, tmp_path, capsys):
+    prompt = "a person walks forward and then " * 20
+    assert cli(model_dir, tmp_path / "m.npy", "--steps", 2, prompt=prompt) == 0
+    assert "the model reads only the first 77" in capsys.readouterr().err
+
+
+def test_write_is_atomic(model_dir, tmp_path, monkeypatch):
+    out = tmp_path / "m.npy"
+    out.write_bytes(b"old")
+
+    def broken_replace(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(sample.os, "replace", broken_replace)
+    with pytest.raises(OSError, match="disk full"):
+        cli(model_dir, out, "--steps", 2)
+    assert out.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["m.npy"]
+
+
+# ---- bad input: a clear error, exit code 2, nothing written ----------------------------------------
+
+BAD_SETTINGS = [
+    ({"prompt": ""}, "the prompt is empty"),
+    ({"prompt": "   "}, "the prompt is empty"),
+    (("--seconds", 1.9), r"seconds must be in 2\.\.9\.8"),
+    (("--seconds", 9.9), r"seconds must be in 2\.\.9\.8"),
+    (("--seconds", "nan"), r"seconds must be in 2\.\.9\.8"),
+    (("--steps", 0), r"steps must be an integer in 1\.\.50"),
+    (("--steps", 51), r"steps must be an integer in 1\.\.50"),
+    (("--sampler", "ddpm", "--steps", 10), "ddpm walks the whole chain: steps must be 50"),
+    (("--guidance", -1), r"guidance must be in 0\.\.20"),
+    (("--guidance", 20.5), r"guidance must be in 0\.\.20"),
+    (("--seed", -1), r"seed must be an integer in 0\.\.4294967295"),
+    (("--seed", 2**32), r"seed must be an integer in 0\.\.4294967295"),
+    (("--checkpoint", "x.pt"), "either --model"),
+    (("--threads", -1), "--threads must be >= 0"),
+]
+
+
+@pytest.mark.parametrize("bad, message", BAD_SETTINGS, ids=lambda v: str(v)[:30])
+def test_bad_settings(model_dir, tmp_path, capsys, bad, message):
+    prompt = bad["prompt"] if isinstance(bad, dict) else GOLDEN_PROMPT
+    args = () if isinstance(bad, dict) else bad
+    assert cli(model_dir, tmp_path / "m.npy", *args, prompt=prompt) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err), err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unknown_sampler_and_output_kind(model_dir, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli(model_dir, tmp_path / "m.npy", "--sampler", "euler")
+    assert exit_.value.code == 2 and "invalid choice: 'euler'" in capsys.readouterr().err
+    assert cli(model_dir, tmp_path / "m.txt") == 2
+    assert "--out must end in .npy, .json, .bvh" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def broken_copy(model_dir, tmp_path, change):
+    d = tmp_path / "model"
+    shutil.copytree(model_dir, d)
+    change(d)
+    return d
+
+
+def _meta_edit(edit):
+    def change(d):
+        meta = json.loads((d / "meta.json").read_text())
+        edit(meta)
+        (d / "meta.json").write_text(json.dumps(meta))
+    return change
+
+
+BAD_MODELS = [
+    (lambda d: [p.unlink() for p in d.iterdir()], "no model shipped yet: .*meta.json is missing.*tricmotion export"),
+    (lambda d: (d / "denoiser.onnx").unlink(), "incomplete: denoiser.onnx missing"),
+    (lambda d: (d / "tokenizer.json").unlink(), "incomplete: tokenizer.json missing"),
+    (lambda d: (d / "meta.json").write_text('{"format": "tricmotion-web-model/1", "fps": '),
+     "meta.json is not valid JSON"),
+    (_meta_edit(lambda m: m.update(format="v0")), "format must be 'tricmotion-web-model/1'"),
+    (_meta_edit(lambda m: m["normalisation"]["std"].__setitem__(5, 0)),
+     r"normalisation\.std\[5\] must be a finite positive"),
+    (_meta_edit(lambda m: m["normalisation"].__setitem__("mean", [0.0] * 10)),
+     r"normalisation\.mean must be a list of 263"),
+    (_meta_edit(lambda m: m["diffusion"]["alpha_bar"].__setitem__(3, 0.5)),
+     r"alpha_bar\[3\] = 0.5 differs from the cosine"),
+    (_meta_edit(lambda m: m["text"].pop("max_tokens")), r"text\.max_tokens is missing"),
+    (_meta_edit(lambda m: m["onnx"]["denoiser"]["inputs"].update(x_t="xt")), r"has no input/output named \['xt'\]"),
+    (lambda d: (d / "denoiser.onnx").write_bytes(b"\x08\x07garbage" * 50),
+     "denoiser.onnx could not be loaded by onnxruntime"),
+    (lambda d: (d / "text_encoder.onnx").write_bytes((d / "text_encoder.onnx").read_bytes()[:5000]),
+     "text_encoder.onnx could not be loaded by onnxruntime"),
+    (lambda d: (d / "tokenizer.json").write_text("{}"), "tokenizer.json could not be read as a tokenizer"),
+]
+
+
+@pytest.mark.parametrize("change, message", BAD_MODELS, ids=lambda v: v if isinstance(v, str) else "")
+def test_bad_model_folders(model_dir, tmp_path, capsys, change, message):
+    d = broken_copy(model_dir, tmp_path, change)
+    out = tmp_path / "out" / "m.npy"
+    assert cli(d, out, "--steps", 2) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_sample_module_imports_without_torch():
+    """`tricmotion.sample` itself pulls in no torch (only --checkpoint does)."""
+    code = "import sys; sys.modules['torch'] = None; import tricmotion.sample"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.xfail(strict=True, reason="tricmotion.motion imports torch at module level and its numpy "
+                   "features_to_joints runs the torch version: the ONNX path is not torch-free yet")
+def test_onnx_pipeline_runs_without_torch(model_dir):
+    code = ("import sys; sys.modules['torch'] = None\n"
+            "from tricmotion.sample import OnnxModel, generate\n"
+            f"m = OnnxModel({str(model_dir)!r})\n"
+            "generate(m, m.tokenize('a person jumps').ids, 2.0, 'dpm', 2, 4.0, 0)\n")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True).returncode == 0
+
+
+# ---- the checkpoint path ---------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    """A small random TriCMotion saved as a training checkpoint, and its 'dataset' (Mean/Std, version)."""
+    import torch
+
+    from tricmotion.config import RunConfig
+    from tricmotion.model import TriCMotion
+    from tricmotion.train.checkpoint import rng_state, save_checkpoint
+    from tricmotion.train.loop import text_encoder_id
+
+    root = tmp_path_factory.mktemp("ckpt")
+    data = root / "data"
+    data.mkdir()
+    for f in ("Mean.npy", "Std.npy"):
+        shutil.copy(FIXTURES / "humanml3d" / f, data / f)
+    (data / "build_info.json").write_text(json.dumps({"data_version": "test-v1"}))
+    cfg = RunConfig.from_dict({"model": {"D": 16, "J": 1, "heads": 2, "ff": 32, "s": 4, "dropout": 0.0},
+                               "data": {"root": str(data)}})
+    torch.manual_seed(0)
+    model = TriCMotion(cfg.model)
+    path = save_checkpoint(root / "run", {"step": 1, "model": model.state_dict(), "ema": None, "optimizer": {},
+                                          "scheduler": {}, "config": cfg.to_json(), "data_version": "test-v1",
+                                          "text_encoder": text_encoder_id(), "world_size": 1, "rng": [rng_state()]},
+                           keep=1)
+    return path, data
+
+
+@pytest.fixture(scope="module")
+def checkpoint_model(checkpoint):
+    return sample.CheckpointModel(checkpoint[0])
+
+
+def test_checkpoint_text_features_and_guidance(checkpoint_model):
+    """The checkpoint path's text features are the ones training used (TextEncoder.encode), and its
+    guidance is u + g (c - u) of two plain forwards, prompt and null text."""
+    import torch
+
+    from tricmotion.text import TextEncoder
+
+    m = checkpoint_model
+    w = m.encode(m.tokenize("a person jumps").ids)
+    words, _, sentence_te = m.text.encode(["a person jumps"])
+    np.testing.assert_allclose(w, words.numpy(), atol=1e-5)
+    sentence = (w[0].mean(0) / np.linalg.norm(w[0].mean(0)))[None].astype(np.float32)
+    np.testing.assert_allclose(sentence, sentence_te.numpy(), atol=1e-6)
+    x = np.random.default_rng(0).normal(size=(1, 40, 22, 12))
+    fm = np.ones((1, 40), bool)
+    out = m.guided(w, sentence, fm, 3.0)(x, np.array([20]))
+    nw, nm, ns = TextEncoder.null(1, w.shape[1])
+    with torch.no_grad():
+        xt, t, fmt = torch.from_numpy(x).float(), torch.tensor([20]), torch.from_numpy(fm)
+        c = m.model(xt, t, torch.from_numpy(w), torch.ones(1, w.shape[1], dtype=torch.bool),
+                    torch.from_numpy(sentence), fmt)
+        u = m.model(xt, t, nw, nm, ns, fmt)["x0"].double().numpy()
+    np.testing.assert_allclose(out["x0"], u + 3.0 * (c["x0"].double().numpy() - u), atol=1e-5)
+    np.testing.assert_allclose(out["alpha"], c["alpha"].numpy(), atol=1e-6)
+
+
+def test_checkpoint_cli(checkpoint, checkpoint_model, tmp_path):
+    path, _ = checkpoint
+    out = tmp_path / "m.npy"
+    assert main(["sample", "a person jumps", "--checkpoint", str(path), "--seconds", "2", "--steps", "3",
+                 "--out", str(out)]) == 0
+    joints = np.load(out)
+    assert joints.shape == (40, 22, 3) and np.isfinite(joints).all()
+    gen = sample.generate(checkpoint_model, checkpoint_model.tokenize("a person jumps").ids, 2.0, "dpm", 3, 4.0, 42)
+    np.testing.assert_array_equal(gen.joints, joints)
+    assert gen.alpha.shape == (3, 1, 40 // 4 + 2, 22, 3)
+
+
+def test_checkpoint_bad_input(checkpoint, tmp_path, capsys):
+    path, data = checkpoint
+    out = tmp_path / "m.npy"
+    assert main(["sample", "a person jumps", "--checkpoint", str(tmp_path / "none.pt"), "--out", str(out)]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    assert main(["sample", "a person jumps", "--checkpoint", str(tmp_path / "junk.pt"), "--out", str(out)]) == 2
+    assert "could not be loaded" in capsys.readouterr().err
+    other = tmp_path / "other"
+    shutil.copytree(data, other)
+    (other / "build_info.json").write_text(json.dumps({"data_version": "test-v2"}))
+    assert main(["sample", "a person jumps", "--checkpoint", str(path), "--data", str(other), "--out", str(out)]) == 2
+    assert "is data version test-v2, the checkpoint was trained on test-v1" in capsys.readouterr().err
+    (other / "Std.npy").unlink()
+    assert main(["sample", "a person jumps", "--checkpoint", str(path), "--data", str(other), "--out", str(out)]) == 2
+    assert "Std.npy is missing" in capsys.readouterr().err
+    assert not out.exists()
