@@ -58,7 +58,8 @@ def _check(joints: np.ndarray, parents: Sequence[int], names: Sequence[str]) -> 
     if len(names) != J or any(not n or any(c.isspace() for c in n) for n in names):
         raise ValueError(f"BVH export: need {J} joint names without spaces, got {list(names)}")
     if any(p != -1 if j == 0 else not 0 <= p < j for j, p in enumerate(parents)):
-        raise ValueError(f"BVH export: parents must be -1 for joint 0 and come before their children, got {list(parents)}")
+        raise ValueError(f"BVH export: parents must be -1 for joint 0 and come before their children, "
+                         f"got {list(parents)}")
     return joints
 
 

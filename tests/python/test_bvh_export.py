@@ -73,7 +73,8 @@ def test_changed_bone_lengths_keep_directions_and_report_the_error():
     others = [j for j in range(22) if j not in (7, 10)]
     assert actual[:, others].max() < TOL
     unit = lambda v: v / np.linalg.norm(v, axis=-1, keepdims=True)  # noqa: E731
-    np.testing.assert_allclose(unit(back[:, 7] - back[:, 4]), unit(joints[:, 7] - joints[:, 4]), atol=1e-5)  # 6-decimal file
+    np.testing.assert_allclose(unit(back[:, 7] - back[:, 4]), unit(joints[:, 7] - joints[:, 4]),
+                               atol=1e-5)                                       # 6 decimals in the file
 
 
 def test_a_clip_that_turns_round_has_no_euler_jumps():
