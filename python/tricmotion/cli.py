@@ -8,7 +8,6 @@ import sys
 COMMAND_MODULES = (
     "tricmotion.data.build",
     "tricmotion.evaluator.train",
-    "tricmotion.export",
     "tricmotion.train.cli",
     "tricmotion.sample",
 )
