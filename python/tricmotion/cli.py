@@ -8,6 +8,7 @@ import sys
 COMMAND_MODULES = (
     "tricmotion.data.build",
     "tricmotion.evaluator.train",
+    "tricmotion.export",
     "tricmotion.train.cli",
     "tricmotion.sample",
 )
