@@ -192,6 +192,9 @@ def _session(path: Path, inputs: Sequence[str], outputs: Sequence[str], threads:
 
     options = ort.SessionOptions()
     options.intra_op_num_threads = threads
+    # as the page does (web/src/worker/generator.worker.ts): keep the "w8" text encoder's
+    # DequantizeLinear + fp32 MatMul instead of fusing to MatMulNBits, which computes differently
+    options.add_session_config_entry("session.disable_quant_qdq", "1")
     try:
         sess = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
     except Exception as err:

@@ -29,7 +29,8 @@ async function checkAgainst(modelDir: string, goldenPath: string, tolerance: num
   expect(golden.format).toBe('tricmotion-golden-pipeline/1');
   const meta = parseMeta(json(`${modelDir}/meta.json`));
   expect(golden.model).toBe(meta.meta.model.name);
-  const te = await ort.InferenceSession.create(`${REPO}${modelDir}/text_encoder.onnx`);
+  // the page's session options for the "w8" text encoder (web/src/worker/generator.worker.ts)
+  const te = await ort.InferenceSession.create(`${REPO}${modelDir}/text_encoder.onnx`, { extra: { session: { disable_quant_qdq: '1' } } } as never);
   const den = await ort.InferenceSession.create(`${REPO}${modelDir}/denoiser.onnx`);
   const model = sessionModel(ort as unknown as OrtLike, meta, te as never, den as never);
   const errors: number[] = [];
