@@ -54,6 +54,7 @@ class TrainConfig:
     lr_schedule: str = "constant"   # "constant" or "cosine" (decay to min_lr_ratio * lr at `steps`)
     min_lr_ratio: float = 0.1
     grad_clip: float = 1.0          # max global grad norm; 0 = off
+    length_window: int = 16         # length bucketing: batches per sorted window (sampler.py); 1 = off
     ema_decay: float = 0.0          # EMA of the weights for sampling; 0 = off
     # L = L_simple + lambda_fcf * sum_j w_j L_fcf,j + lambda_p * L_p (DESIGN.md; see losses.py)
     lambda_fcf: float = 1.0
@@ -68,7 +69,7 @@ class TrainConfig:
     keep_checkpoints: int = 3       # newest checkpoints kept on disk
 
     def __post_init__(self) -> None:
-        for name in ("steps", "batch_size", "checkpoint_every", "keep_checkpoints"):
+        for name in ("steps", "batch_size", "checkpoint_every", "keep_checkpoints", "length_window"):
             _positive_int(self, name)
         for name in ("warmup_steps", "threads", "seed"):
             _positive_int(self, name, 0)

@@ -25,23 +25,30 @@ from tricmotion.train.text_cache import CaptionBank, load_or_build
 HML = FIXTURES / "humanml3d"
 CONFIGS = REPO_ROOT / "configs"
 
-# 8 clips of 60 frames cut from the two real HumanML3D fixture clips, each with its own caption.
-CUTS = [("000000", 0), ("000000", 28), ("000000", 56), ("012314", 0), ("012314", 36), ("012314", 72),
-        ("012314", 110), ("000000", 14)]
+# 8 clips of 60 frames: four stretches of the two real HumanML3D fixture clips and their mirror
+# images (left/right swapped, as HumanML3D augments), each with its own caption.
+CUTS = [("000000", 0), ("000000", 55), ("012314", 0), ("012314", 60)]
 CUT_LEN = 60
+CAPTIONS = ["a person kicks with the left leg.", "someone jumps up and down on the spot.",
+            "a man waves his right hand above his head.", "the person walks forward slowly.",
+            "a woman runs in a circle.", "a figure crouches down and stands back up.",
+            "somebody turns around to the left and sits.", "a dancer spins quickly on one foot."]
 
 
-def write_dataset(root, n_clips=len(CUTS)):
-    """A HumanML3D-layout dataset of n_clips 60-frame cuts with distinct captions (and real Mean/Std)."""
+def write_dataset(root, n_clips=8):
+    """A HumanML3D-layout dataset of n_clips 60-frame clips with distinct captions (and real Mean/Std)."""
+    from tricmotion.motion import joints_to_features, mirror_joints
     for sub in ("new_joint_vecs", "texts"):
         (root / sub).mkdir(parents=True)
     ids = []
-    for k, (src, start) in enumerate(CUTS[:n_clips]):
-        cid = f"cut{k}"
-        feats = np.load(HML / "new_joint_vecs" / f"{src}.npy")[start:start + CUT_LEN]
+    for k in range(n_clips):
+        src, start = CUTS[k % len(CUTS)]
+        joints = np.load(HML / "new_joints" / f"{src}.npy")[start:start + CUT_LEN + 1]
+        feats = joints_to_features(mirror_joints(joints) if k >= len(CUTS) else joints)
         assert feats.shape == (CUT_LEN, 263)
+        cid = f"clip{k}"
         np.save(root / "new_joint_vecs" / f"{cid}.npy", feats)
-        (root / "texts" / f"{cid}.txt").write_text(f"motion number {k} of the test set.#x#0.0#0.0\n")
+        (root / "texts" / f"{cid}.txt").write_text(f"{CAPTIONS[k]}#x#0.0#0.0\n")
         ids.append(cid)
     shutil.copy(HML / "Mean.npy", root)
     shutil.copy(HML / "Std.npy", root)
@@ -223,6 +230,22 @@ def test_batch_indices_are_epochs_of_permutations_sharded_by_rank():
         batch_indices(n, 3, 0, 0, 0, 2)
 
 
+def test_length_bucketing_keeps_epochs_and_groups_similar_lengths():
+    rng = np.random.default_rng(0)
+    n, G, K = 256, 8, 8
+    lengths = rng.integers(20, 197, n)
+    batches = [batch_indices(n, G, k, 3, lengths=lengths, window=K) for k in range(n // G)]
+    assert sorted(np.concatenate(batches)) == list(range(n))          # one epoch = every clip once
+    spread = np.mean([np.ptp(lengths[b]) for b in batches])
+    random_spread = np.mean([np.ptp(lengths[batch_indices(n, G, k, 3)]) for k in range(n // G)])
+    assert spread < random_spread / 4
+    waste = lambda bs: np.mean([1 - lengths[b].mean() / lengths[b].max() for b in bs])  # noqa: E731
+    assert waste(batches) < 0.15 < 0.3 < waste([batch_indices(n, G, k, 3) for k in range(n // G)])
+    r0 = batch_indices(n, G, 5, 3, 0, 2, lengths, K)
+    r1 = batch_indices(n, G, 5, 3, 1, 2, lengths, K)
+    assert sorted(np.concatenate([r0, r1])) == sorted(batches[5])
+
+
 def test_caption_bank_lookup_and_cache_hit_never_loads_the_encoder(tmp_path):
     def encode(texts):  # a deterministic stand-in for the text encoder's encode()
         L = max(len(t) for t in texts)
@@ -329,3 +352,49 @@ def test_ddp_two_cpu_ranks_stay_in_sync(env, tmp_path):
     state = _final_state(tmp_path / "run")
     assert state["world_size"] == 2 and len(state["rng"]) == 2
     assert not torch.equal(state["rng"][0]["torch"], state["rng"][1]["torch"])  # own noise per rank
+
+
+@pytest.mark.slow
+def test_tiny_overfits_eight_clips_and_samples_their_root_paths(env, tmp_path):
+    """800 steps of `tiny` on the 8 clips: the loss falls >= 10x, and a guided DDIM sample of each
+    clip's caption walks that clip's root path (Pearson r > 0.9 over the XZ trajectory) for every
+    clip whose root travels more than 2 m (the 4 walks of 3 m; the others kick on the spot, where r is noise).
+    Guidance g = 2: on an 8-clip model the unconditional branch is just the mean clip, and g = 4
+    pushes u + g (c - u) far past the clip (the root path integrates the overshot turning speed)."""
+    import csv
+    from tricmotion.diffusion.sampling import cfg_model_fn, sample_ddim
+    from tricmotion.diffusion.schedule import make_schedule
+    from tricmotion.motion import features_to_joints
+    from tricmotion.text import TextEncoder
+    from tricmotion.train.loop import load_data, load_trained, train
+
+    cfg = tiny_config(env["data"], steps=800, batch_size=8, lr=3e-3, lr_schedule="cosine", min_lr_ratio=0.05,
+                      grad_clip=0.0, checkpoint_every=800)
+    train(cfg, tmp_path / "run", progress=False)
+    loss = np.array([float(r["loss"]) for r in csv.DictReader(open(tmp_path / "run" / "log.csv"))])
+    assert len(loss) == 800
+    assert loss[:5].mean() / loss[-20:].mean() >= 10, (loss[:5].mean(), loss[-20:].mean())
+
+    model, rc = load_trained(ckpt.latest_checkpoint(tmp_path / "run"))
+    data = load_data(rc)
+    words, word_mask, sentence = TextEncoder().encode([c.captions[0] for c in data.clips])
+    null_words, null_mask, null_sentence = TextEncoder.null(1, words.shape[1])
+    B, T = len(data.clips), rc.model.pad_frames(CUT_LEN)
+    frame_mask = torch.zeros(B, T, dtype=torch.bool)
+    frame_mask[:, :CUT_LEN] = True
+    x_T = torch.randn(B, T, 22, 12, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    out = sample_ddim(cfg_model_fn(model, 2.0), x_T, make_schedule(rc.diffusion), steps=20, disable=True,
+                      frame_mask=frame_mask,
+                      extra_args=dict(words=words, word_mask=word_mask, sentence=sentence, frame_mask=frame_mask,
+                                      null_words=null_words, null_word_mask=null_mask, null_sentence=null_sentence))
+    feats = data.denormalize(features_from_2d(out.float().numpy())[:, :CUT_LEN])
+    moving = 0
+    for clip, f in zip(data.clips, feats):
+        truth = features_to_joints(clip.features)[:, 0, [0, 2]]         # root XZ (60, 2)
+        if np.abs(np.diff(truth, axis=0)).sum() < 2.0:
+            continue
+        moving += 1
+        sample = features_to_joints(f)[:, 0, [0, 2]]
+        r = np.corrcoef(sample.ravel(), truth.ravel())[0, 1]
+        assert r > 0.9, (clip.captions[0], r)
+    assert moving == 4

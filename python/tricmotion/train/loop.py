@@ -283,6 +283,7 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
         net = torch.compile(net)
     step_fn = TrainStep(net, model, opt, sched, make_schedule(cfg.diffusion), null, cfg, encoder, ema)
     multiple = 2 * cfg.model.s
+    lengths = np.array([min(c.length, cfg.model.max_frames) for c in data.clips])
     log = RunLog(run_dir, start, tc.steps, enabled=d.main, bar=progress)
 
     model.train()
@@ -291,7 +292,8 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
         for step in range(start + 1, tc.steps + 1):
             t0 = time.perf_counter()
             dataset.rng = crop_rng(tc.seed, step, d.rank)
-            idx = batch_indices(len(dataset), tc.batch_size, step - 1, tc.seed, d.rank, d.world)
+            idx = batch_indices(len(dataset), tc.batch_size, step - 1, tc.seed, d.rank, d.world,
+                                lengths, tc.length_window)
             values = step_fn(make_batch(dataset, bank, idx, multiple, d.device), step)
             values["samples_per_s"] = tc.batch_size / (time.perf_counter() - t0)
             log.step(step, values)

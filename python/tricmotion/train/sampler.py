@@ -1,23 +1,40 @@
 """The data order: which clips go into global batch `step` on each rank, as a pure function.
 
 The clip stream is the concatenation of permutations P_0, P_1, ... of range(n), P_e drawn from
-numpy's default_rng([seed, e]); global batch k is stream[k G : (k + 1) G] (G = global batch size),
-and rank r of W takes every W-th of those from position r (as torch's DistributedSampler shards).
-Because nothing here has state, a resumed run continues the order exactly, with no state to save,
-and the ranks never see the same clip in one step. `crop_rng` likewise gives each (step, rank) its
-own generator for the dataset's random crop and caption choice.
+numpy's default_rng([seed, e]), so every clip comes once per epoch. Without bucketing, global batch
+k is stream[k G : (k + 1) G] (G = global batch size).
+
+Length bucketing (window K > 1): the stream is cut into windows of K batches (K G clips); inside a
+window the clips are sorted by length and cut into K batches, and those K batches are visited in a
+random order (default_rng([seed, w, 2])). Batches then hold clips of similar length, so padding to
+the longest clip of the batch wastes little (our clips: median 76 frames, max 196; a random batch
+of 64 is almost always padded to ~196, twice the real work). Each clip still comes once per epoch.
+
+Rank r of W takes every W-th clip of the global batch from position r (as torch's
+DistributedSampler shards), so ranks never share a clip in a step and see similar lengths.
+Nothing here has state: a resumed run continues the order exactly, with no state to save.
+`crop_rng` likewise gives each (step, rank) its own generator for the random crop and caption.
 """
 from __future__ import annotations
 
 import numpy as np
 
 
-def _permutation(n: int, seed: int, epoch: int) -> np.ndarray:
-    return np.random.default_rng([seed, epoch]).permutation(n)
+def _stream(n: int, seed: int, start: int, stop: int) -> np.ndarray:
+    """stream[start:stop]: positions in the concatenation of per-epoch permutations."""
+    pos = np.arange(start, stop, dtype=np.int64)
+    epochs = pos // n
+    out = np.empty_like(pos)
+    for e in np.unique(epochs):
+        sel = epochs == e
+        out[sel] = np.random.default_rng([seed, int(e)]).permutation(n)[pos[sel] % n]
+    return out
 
 
-def batch_indices(n: int, batch_size: int, step: int, seed: int, rank: int = 0, world: int = 1) -> np.ndarray:
-    """Clip indices of rank's share of global batch `step`: (batch_size // world,) int64."""
+def batch_indices(n: int, batch_size: int, step: int, seed: int, rank: int = 0, world: int = 1,
+                  lengths: np.ndarray | None = None, window: int = 1) -> np.ndarray:
+    """Clip indices of rank's share of global batch `step`: (batch_size // world,) int64.
+    lengths (n,) and window K > 1 switch on length bucketing (module docstring)."""
     if n < 1:
         raise ValueError("batch_indices: the dataset is empty")
     if world < 1 or not 0 <= rank < world:
@@ -26,13 +43,21 @@ def batch_indices(n: int, batch_size: int, step: int, seed: int, rank: int = 0, 
         raise ValueError(f"batch size {batch_size} must be divisible by the number of ranks {world}")
     if step < 0:
         raise ValueError(f"batch_indices: step must be >= 0, got {step}")
-    pos = step * batch_size + rank + world * np.arange(batch_size // world, dtype=np.int64)  # stream positions
-    epochs = pos // n
-    out = np.empty_like(pos)
-    for e in np.unique(epochs):
-        sel = epochs == e
-        out[sel] = _permutation(n, seed, int(e))[pos[sel] % n]
-    return out
+    if window < 1:
+        raise ValueError(f"batch_indices: window must be >= 1, got {window}")
+    G = batch_size
+    if window == 1 or lengths is None:
+        batch = _stream(n, seed, step * G, (step + 1) * G)
+    else:
+        lengths = np.asarray(lengths)
+        if lengths.shape != (n,):
+            raise ValueError(f"batch_indices: lengths must have shape ({n},), got {lengths.shape}")
+        w, j = divmod(step, window)
+        clips = _stream(n, seed, w * window * G, (w + 1) * window * G)
+        clips = clips[np.argsort(lengths[clips], kind="stable")]
+        order = np.random.default_rng([seed, w, 2]).permutation(window)
+        batch = clips[order[j] * G:(order[j] + 1) * G]
+    return batch[rank::world]
 
 
 def crop_rng(seed: int, step: int, rank: int) -> np.random.Generator:

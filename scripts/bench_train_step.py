@@ -1,0 +1,298 @@
+"""CPU training-step benchmark: a naive PyTorch step vs our optimised step, side by side.
+
+    python scripts/bench_train_step.py                       # demo and base, 8 timed steps each
+    python scripts/bench_train_step.py --configs demo --steps 4 --ladder --compile
+
+naive     : the same model and loss, fp32, eager, PyTorch defaults (AdamW without fused kernel,
+            default thread count), dropout 0.1 (ModelConfig's default) on.
+optimised : what `tricmotion train` runs for that config (TrainStep): bf16 autocast (AMX), the
+            config's dropout, fused AdamW, the config's thread count (and torch.compile if set).
+The variants' steps are interleaved (A B A B ...) so a change in machine load hits all of them
+alike; the median step time is reported, with the load average before and after.
+--ladder adds the single changes in between (which optimisation buys what); --compile adds the
+optimised step under torch.compile (first step = compile time, reported separately).
+The per-module split comes from torch.profiler over --profile-steps steps of each variant: every
+op (forward, and backward through the autograd sequence number of its forward op) is charged to
+the TriC component it runs in.
+
+Batches are real: the built dataset (cache/dataset) when there is one, else the two HumanML3D
+fixture clips, cropped as in training, with captions from the pre-encoded caption bank; one batch
+per step, the same for every variant.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import statistics
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.profiler import ProfilerActivity, profile, record_function
+
+from tricmotion import paths
+from tricmotion.config import RunConfig
+from tricmotion.data.dataset import MotionDataset
+from tricmotion.diffusion.schedule import make_schedule
+from tricmotion.model.block import TriCBlock  # noqa: F401 (the components below live in blocks)
+from tricmotion.model.ccmd import CCMD
+from tricmotion.model.hfa import HFA
+from tricmotion.model.sfus import ConcatFusion, SFus
+from tricmotion.model.stm import STM
+from tricmotion.model.tij import TIJ
+from tricmotion.model.tme import TME
+from tricmotion.train import dist as D
+from tricmotion.train.loop import (WarmupSchedule, TrainStep, build_model, caption_bank, data_version, load_data,
+                                   make_batch, make_optimizer, null_text, seed_everything)
+from tricmotion.train.sampler import batch_indices, crop_rng
+
+COMPONENTS = {TME: "TME", STM: "STM", HFA: "HFA", SFus: "S-Fus", ConcatFusion: "S-Fus", TIJ: "TIJ", CCMD: "CCMD"}
+ORDER = ["TME", "STM", "HFA", "S-Fus", "TIJ", "CCMD", "embed/head", "loss/optimizer"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    name: str
+    precision: str        # "fp32" | "bf16"
+    dropout: float
+    fused_adamw: bool
+    threads: int
+    bucketed: bool        # length-bucketed batches (sampler.py) instead of random ones
+    compile: bool = False
+
+
+def variants(cfg: RunConfig, ladder: bool, compile_: bool) -> list[Variant]:
+    tc, default_threads = cfg.train, torch.get_num_threads()
+    naive = Variant(f"naive (fp32, eager, defaults: {default_threads} thr, dropout 0.1)", "fp32", 0.1, False,
+                    default_threads, False)
+    opt = Variant(f"optimised ({tc.precision}, dropout {cfg.model.dropout}, fused AdamW, "
+                  f"{tc.threads or default_threads} thr, buckets)", tc.precision, cfg.model.dropout, True,
+                  tc.threads or default_threads, tc.length_window > 1, tc.compile)
+    out = [naive]
+    if ladder:
+        step = dataclasses.replace(naive, name="  1 thread", threads=1)
+        out.append(step)
+        step = dataclasses.replace(step, name="  + fused AdamW", fused_adamw=True)
+        out.append(step)
+        step = dataclasses.replace(step, name="  + bf16 autocast", precision="bf16")
+        out.append(step)
+        step = dataclasses.replace(step, name=f"  + dropout {opt.dropout}", dropout=opt.dropout)
+        out.append(step)
+        out.append(dataclasses.replace(step, name="  + length buckets", bucketed=True))
+        out.append(dataclasses.replace(opt, name=f"optimised at {3 - opt.threads} thread(s)", threads=3 - opt.threads))
+    out.append(opt)
+    if compile_ and not opt.compile:
+        out.append(dataclasses.replace(opt, name="optimised + torch.compile (blocks)", compile=True))
+    return out
+
+
+class Setup:
+    """One variant's model, optimiser and TrainStep (same initial weights for every variant)."""
+
+    def __init__(self, cfg: RunConfig, v: Variant, null, device):
+        self.v = v
+        cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, dropout=v.dropout))
+        cfg = cfg.with_changes("train", precision=v.precision)
+        seed_everything(0)
+        self.model = build_model(cfg, device).train()
+        if v.fused_adamw:
+            opt = make_optimizer(self.model, cfg.train)
+        else:
+            opt = torch.optim.AdamW(self.model.parameters(), lr=cfg.train.lr)
+        sched = torch.optim.lr_scheduler.LambdaLR(opt, WarmupSchedule(0, 1, "constant", 1.0))
+        if v.compile:  # the blocks (the model's own input checks stay eager: they read tensor values)
+            for block in self.model.blocks:
+                block.compile()
+        self.step = TrainStep(self.model, self.model, opt, sched, make_schedule(cfg.diffusion), null, cfg)
+        self.wall: list[float] = []
+        self.cpu: list[float] = []
+        self.samples: list[int] = []
+
+    def __call__(self, batches: dict, k: int) -> float:
+        batch = batches["bucketed" if self.v.bucketed else "random"][k % len(batches["random"])]
+        torch.set_num_threads(self.v.threads)
+        t0, c0 = time.perf_counter(), time.process_time()
+        self.step(batch, k)
+        self.wall.append(time.perf_counter() - t0)
+        self.cpu.append(time.process_time() - c0)
+        self.samples.append(batch["x0"].shape[0])
+        return self.wall[-1]
+
+    def reset(self) -> None:
+        self.wall, self.cpu, self.samples = [], [], []
+
+
+def annotate(model: torch.nn.Module) -> list:
+    """Forward hooks opening/closing a profiler range named after each TriC component."""
+    handles = []
+    for module in model.modules():
+        label = COMPONENTS.get(type(module))
+        if label is None:
+            continue
+        stack = []
+
+        def pre(m, args, label=label, stack=stack):
+            rf = record_function(f"tric::{label}")
+            rf.__enter__()
+            stack.append(rf)
+
+        def post(m, args, out, stack=stack):
+            stack.pop().__exit__(None, None, None)
+
+        handles += [module.register_forward_pre_hook(pre), module.register_forward_hook(post)]
+    return handles
+
+
+def module_split(prof) -> dict[str, float]:
+    """Self CPU time (ms) per TriC component. Forward ops are charged to the innermost tric:: range
+    around them (else embed/head inside the model's forward, else loss/optimizer); backward ops to
+    the component of the forward op with the same autograd sequence number."""
+    events = sorted(prof.events(), key=lambda e: e.time_range.start)
+    label_of: dict[int, str] = {}
+    seq_label: dict[int, str] = {}
+    totals: dict[str, float] = defaultdict(float)
+    for e in events:
+        parent = label_of.get(id(e.cpu_parent)) if e.cpu_parent is not None else None
+        if e.name.startswith("tric::"):
+            label = e.name[len("tric::"):]
+        elif e.name == "tric_model":
+            label = "embed/head"
+        elif e.name.startswith("autograd::engine::evaluate_function"):
+            label = seq_label.get(e.sequence_nr, "loss/optimizer")
+        else:
+            label = parent or "loss/optimizer"
+            if e.sequence_nr >= 0 and e.sequence_nr not in seq_label and not e.name.endswith("Backward0"):
+                seq_label[e.sequence_nr] = label
+        label_of[id(e)] = label
+        totals[label] += e.self_cpu_time_total / 1000.0
+    return dict(totals)
+
+
+def profile_split(setup: Setup, batches, steps: int) -> dict[str, float]:
+    handles = annotate(setup.model)
+    fwd = setup.model.forward
+
+    def wrapped(*args, **kwargs):
+        with record_function("tric_model"):
+            return fwd(*args, **kwargs)
+
+    setup.model.forward = wrapped
+    try:
+        with profile(activities=[ProfilerActivity.CPU]) as prof:
+            for k in range(steps):
+                setup(batches, 10_000 + k)
+    finally:
+        del setup.model.forward
+        for h in handles:
+            h.remove()
+    split = module_split(prof)
+    return {k: v / steps for k, v in split.items()}
+
+
+def load_avg() -> str:
+    return "/".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def make_batches(cfg: RunConfig, n: int, batch_size: int, device) -> tuple[dict, str]:
+    """n random and n length-bucketed training batches, as the training loop assembles them."""
+    root = Path(cfg.data.root) if cfg.data.root else paths.cache_dir() / "dataset"
+    source = str(root)
+    if not (root / "train.txt").is_file():
+        root, source = _fixture_dataset(), "the two HumanML3D fixture clips (no built dataset found)"
+    cfg = cfg.with_changes("data", root=str(root))
+    data = load_data(cfg)
+    dataset = MotionDataset(data, max_frames=cfg.model.max_frames, seed=0)
+    bank = caption_bank(data, data_version(data), D.Dist(0, 1, 0, device))
+    lengths = np.array([min(c.length, cfg.model.max_frames) for c in data.clips])
+    window = max(2, cfg.train.length_window)
+    out = {"random": [], "bucketed": []}
+    t0 = time.perf_counter()
+    for k in range(n):
+        for kind, (ls, w) in (("random", (None, 1)), ("bucketed", (lengths, window))):
+            dataset.rng = crop_rng(0, k, 0)
+            idx = batch_indices(len(dataset), batch_size, k, 0, lengths=ls, window=w)
+            out[kind].append(make_batch(dataset, bank, idx, 2 * cfg.model.s, device))
+    data_ms = (time.perf_counter() - t0) / (2 * n) * 1000
+    frames = {kind: np.mean([b["x0"].shape[1] for b in bs]) for kind, bs in out.items()}
+    real = np.mean([b["frame_mask"].sum(1).float().mean().item() for b in out["random"]])
+    return out, (f"{source}, {len(dataset)} clips; batch assembly {data_ms:.1f} ms/step; padded length "
+                 f"{frames['random']:.0f} frames (random batches), {frames['bucketed']:.0f} (buckets), "
+                 f"mean real length {real:.0f}")
+
+
+def _fixture_dataset() -> Path:
+    import shutil
+    import tempfile
+    root = Path(tempfile.mkdtemp(prefix="bench_data_"))
+    hml = paths.FIXTURES / "humanml3d"
+    for sub in ("new_joint_vecs", "texts"):
+        (root / sub).mkdir()
+    for cid in ("000000", "012314"):
+        shutil.copy(hml / "new_joint_vecs" / f"{cid}.npy", root / "new_joint_vecs")
+    shutil.copy(hml / "texts" / "000000.txt", root / "texts")
+    (root / "texts" / "012314.txt").write_text("a person walks forward and turns around.#x#0.0#0.0\n")
+    shutil.copy(hml / "Mean.npy", root)
+    shutil.copy(hml / "Std.npy", root)
+    (root / "train.txt").write_text("000000\n012314\n")
+    return root
+
+
+def bench(name: str, args) -> None:
+    cfg = RunConfig.load(paths.REPO_ROOT / "configs" / f"{name}.json")
+    B = args.batch or cfg.train.batch_size
+    device = torch.device("cpu")
+    batches, source = make_batches(cfg, max(2, args.steps), B, device)
+    null = null_text()
+    vs = variants(cfg, args.ladder, args.compile)
+    print(f"\n== {name}: D={cfg.model.D} J={cfg.model.J} s={cfg.model.s} heads={cfg.model.heads} "
+          f"ff={cfg.model.ff}, batch {B}; data: {source}")
+    setups = [Setup(cfg, v, null, device) for v in vs]
+    load_before = load_avg()
+    for s in setups:  # warm-up (and compile) steps
+        dt = s(batches, 0)
+        if s.v.compile:
+            print(f"   {s.v.name}: first step (compile) {dt:.1f} s")
+        s(batches, 1)
+        s.reset()
+    for k in range(args.steps):
+        for s in setups:
+            s(batches, k)
+    load_after = load_avg()
+    print(f"   load average (1/5/15 min) before {load_before}, after {load_after}; {args.steps} interleaved "
+          f"steps each. samples/s = clips / median wall time; CPU = clips / median process CPU time")
+    rate = lambda s, ts: statistics.median(s.samples) / statistics.median(ts)  # noqa: E731
+    base_wall, base_cpu = rate(setups[0], setups[0].wall), rate(setups[0], setups[0].cpu)
+    for s in setups:
+        wall, cpu = rate(s, s.wall), rate(s, s.cpu)
+        print(f"   {s.v.name:<64} {statistics.median(s.wall) * 1000:7.0f} ms/step {wall:7.2f} samples/s "
+              f"x{wall / base_wall:5.2f}   CPU {cpu:7.2f} samples/CPU-s x{cpu / base_cpu:5.2f}")
+    if args.profile_steps:
+        for s in (setups[0], setups[-1] if not setups[-1].v.compile else setups[-2]):
+            split = profile_split(s, batches, args.profile_steps)
+            total = sum(split.values())
+            print(f"   per-module split, {s.v.name} (torch.profiler, self CPU ms per step, "
+                  f"total {total:.0f}):")
+            for k in ORDER + sorted(set(split) - set(ORDER)):
+                if k in split:
+                    print(f"     {k:<16} {split[k]:8.1f} ms  {100 * split[k] / total:5.1f}%")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--configs", nargs="+", default=["demo", "base"])
+    p.add_argument("--batch", type=int, default=0, help="batch size (default: the config's train.batch_size)")
+    p.add_argument("--steps", type=int, default=8, help="timed steps per variant")
+    p.add_argument("--profile-steps", type=int, default=2, help="profiled steps per variant (0 = no profile)")
+    p.add_argument("--ladder", action="store_true", help="also time each optimisation on its own")
+    p.add_argument("--compile", action="store_true", help="also time torch.compile of the blocks")
+    args = p.parse_args()
+    print(f"torch {torch.__version__}, {os.cpu_count()} CPUs, default threads {torch.get_num_threads()}")
+    for name in args.configs:
+        bench(name, args)
+
+
+if __name__ == "__main__":
+    main()
