@@ -5,16 +5,19 @@
  * Backends: "webgpu" uses the WebGPU bundle when navigator.gpu gives an adapter; any failure to
  * create a session or to run a step falls back to the WASM bundle (and says so). "auto" tries
  * WebGPU first.
+ *
+ * User Timing (names in protocol.ts), read by scripts/bench_browser.ts: a SESSIONS_MARK when the
+ * sessions are up and a DENOISE_MEASURE per denoiser call of the current generation.
  */
 /// <reference lib="webworker" />
 import { Tokenizer } from '@huggingface/tokenizers';
 import type * as OrtTypes from 'onnxruntime-web';
-import { generate } from '../core/generate';
+import { generate, type Model } from '../core/generate';
 import { clipFrames, parseMeta, type LoadedMeta } from '../core/meta';
 import { samplerTimesteps } from '../core/samplers';
 import { tokenize } from '../core/text';
 import { sessionModel } from './ort-model';
-import type { BackendName, FromWorker, LoadFailure, ToWorker } from './protocol';
+import { DENOISE_MEASURE, SESSIONS_MARK, type BackendName, type FromWorker, type LoadFailure, type SessionsMark, type ToWorker } from './protocol';
 
 type Ort = typeof OrtTypes;
 
@@ -27,6 +30,21 @@ class LoadError extends Error {
 }
 
 class Cancelled extends Error {}
+
+/** `model` with every denoiser call recorded as a DENOISE_MEASURE. */
+function timedDenoiser(model: Model): Model {
+  return {
+    ...model,
+    denoise: async (batch) => {
+      const start = performance.now();
+      try {
+        return await model.denoise(batch);
+      } finally {
+        performance.measure(DENOISE_MEASURE, { start });
+      }
+    },
+  };
+}
 
 interface Loaded {
   meta: LoadedMeta;
@@ -112,6 +130,8 @@ async function createSessions(meta: LoadedMeta, backend: BackendName): Promise<P
   const denoiser = await create(modelBytes!.denoiser, 'denoiser.onnx');
   checkNames(textEncoder, 'text_encoder.onnx', names.text_encoder.inputs, names.text_encoder.outputs);
   checkNames(denoiser, 'denoiser.onnx', names.denoiser.inputs, names.denoiser.outputs);
+  // onnxruntime sets numThreads to 1 when it cannot use threads (no cross-origin isolation)
+  performance.mark(SESSIONS_MARK, { detail: { backend, wasmThreads: ort.env.wasm.numThreads ?? 1 } satisfies SessionsMark });
   return { ort, denoiser, textEncoder, backend };
 }
 
@@ -167,12 +187,13 @@ async function runGenerate(id: number, prompt: string, request: Extract<ToWorker
   if (prompt.trim() === '') throw new Error('the prompt is empty');
   const job = { id, cancel: false };
   running = job;
+  performance.clearMeasures(DENOISE_MEASURE);
   const t0 = performance.now();
   const tokens = tokenize(loaded.tokenizer, prompt, loaded.meta.meta.text.max_tokens);
   post({ type: 'started', id, numTokens: tokens.numTokens, kept: tokens.ids.length, truncated: tokens.truncated,
     frames: clipFrames(loaded.meta, request.duration).frames, timesteps: samplerTimesteps(request.sampler, loaded.meta.schedule.T, request.steps) });
   let lastStep = performance.now();
-  const attempt = async () => generate(loaded!.meta, sessionModel(loaded!.ort, loaded!.meta, loaded!.textEncoder, loaded!.denoiser), { ...request, ids: tokens.ids }, {
+  const attempt = async () => generate(loaded!.meta, timedDenoiser(sessionModel(loaded!.ort, loaded!.meta, loaded!.textEncoder, loaded!.denoiser)), { ...request, ids: tokens.ids }, {
     checkpoint: async () => {
       await new Promise((r) => setTimeout(r, 0)); // let a cancel message in
       if (job.cancel) throw new Cancelled();

@@ -26,3 +26,8 @@ export type FromWorker =
   | { type: 'cancelled'; id: number }
   | { type: 'backend-fallback'; from: BackendName; to: BackendName; reason: string }
   | { type: 'error'; id: number; message: string };
+
+/** User Timing entries in the worker (scripts/bench_browser.ts reads them) */
+export const SESSIONS_MARK = 'tricmotion:sessions';      // detail: SessionsMark
+export const DENOISE_MEASURE = 'tricmotion:denoise';     // one per denoiser call of the current generation
+export interface SessionsMark { backend: BackendName; wasmThreads: number }

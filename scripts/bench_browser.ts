@@ -1,0 +1,280 @@
+/**
+ * Benchmark of the page on WASM in headless Chromium (this machine), next to onnxruntime-node on the
+ * same model in the same run:
+ *
+ *     npm run bench:browser [-- --demo-checkpoint CKPT] [-- --models NAME=DIR ...]
+ *
+ * By default it exports two models to a temp folder: `demo` (the newest runs/demo/checkpoints/step_*.pt)
+ * and `base` (an untrained configs/base.json model on the two-clip fixture dataset, made with the
+ * helpers of scripts/dump_golden_export.py: timing needs no trained weights). `--models NAME=DIR`
+ * benchmarks exported folders instead. The page is built once into the temp folder and served with
+ * the COOP/COEP headers of `vite preview` (tests/browser/server.ts), so onnxruntime-web gets its WASM
+ * threads as a user's browser would.
+ *
+ * Per model, in one fresh page: the worker's load time (meta.json, tokenizer, both ONNX sessions) and
+ * the page's (open -> model ready); then three clicks on Generate for a 9.8 s clip (T = 196, B = 2):
+ * DPM-Solver++ 10 steps twice (the first click is cold), DDPM 50 steps once. Click -> motion is the
+ * click to the moment the page shows the finished clip ("Done" in #status). Text encode ms comes from
+ * the worker's `done` message, denoiser ms per call from its User Timing measures (protocol.ts). Then
+ * onnxruntime-node runs the same denoiser.onnx through the same adapter (web/src/worker/ort-model.ts)
+ * at the same B, T, L and thread count.
+ *
+ * A benchmark, not a test: run it by hand, read the load it prints.
+ */
+import * as ortNode from 'onnxruntime-node';
+import { execFileSync } from 'node:child_process';
+import { existsSync, mkdtempSync, readdirSync, readFileSync, rmSync } from 'node:fs';
+import { loadavg, tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { parseArgs } from 'node:util';
+import type { Page } from 'playwright-core';
+import { launch, type Browser } from '../tests/browser/browser';
+import { serve } from '../tests/browser/server';
+import type { DenoiserBatch } from '../web/src/core/generate';
+import { clipFrames, parseMeta } from '../web/src/core/meta';
+import { GaussianRNG } from '../web/src/core/rng';
+import { sessionModel, type OrtLike } from '../web/src/worker/ort-model';
+import { DENOISE_MEASURE, SESSIONS_MARK, type FromWorker, type SessionsMark } from '../web/src/worker/protocol';
+
+const REPO = fileURLToPath(new URL('..', import.meta.url));
+const PYTHON = `${REPO}.venv/bin/python`;
+const PROMPT = 'a person walks forward';
+const SECONDS = 9.8;
+const SEED = 1;
+const NODE_WARMUP = 3;
+const NODE_CALLS = 20;
+
+/** One Generate click: which sampler, and what the page and the worker said about it. */
+interface Click {
+  label: string;
+  sampler: 'dpm' | 'ddpm';
+  steps: number;
+  clickToMotionMs: number;
+  /** click -> the worker's "started" message, and -> its first step message (the first x0 preview) */
+  clickToStartedMs: number;
+  clickToFirstPreviewMs: number;
+  textMs: number;
+  denoiseMs: number[];
+  tokens: number;
+  frames: number;
+}
+
+interface Result {
+  name: string;
+  model: string;
+  params: string;
+  workerLoadMs: number;
+  pageLoadMs: number;
+  wasmThreads: number;
+  crossOriginIsolated: boolean;
+  clicks: Click[];
+  nodeMs: number[];
+  nodeThreads: number;
+  loadBefore: string;
+  loadAfter: string;
+}
+
+const median = (xs: number[]) => {
+  if (xs.length === 0) throw new Error('median of nothing');
+  const s = [...xs].sort((a, b) => a - b);
+  const m = s.length >> 1;
+  return s.length % 2 ? s[m] : (s[m - 1] + s[m]) / 2;
+};
+const load = () => loadavg().map((x) => x.toFixed(2)).join(', ');
+
+function run(cmd: string, args: string[]): string {
+  return execFileSync(cmd, args, { cwd: REPO, encoding: 'utf8', stdio: ['ignore', 'pipe', 'inherit'] });
+}
+
+/** The newest step_*.pt of a run. */
+function newestCheckpoint(dir: string): string {
+  const steps = existsSync(dir) ? readdirSync(dir).filter((f) => /^step_\d+\.pt$/.test(f)).sort() : [];
+  if (steps.length === 0) throw new Error(`no step_*.pt in ${dir}: train the demo model first or pass --demo-checkpoint`);
+  return join(dir, steps[steps.length - 1]);
+}
+
+/** An untrained `config` checkpoint on the fixture dataset (scripts/dump_golden_export.py's helpers); its path. */
+function untrainedCheckpoint(config: string, dir: string): string {
+  const code = [
+    'import sys; from pathlib import Path',
+    `sys.path.insert(0, ${JSON.stringify(`${REPO}scripts`)})`,
+    'from dump_golden_export import untrained_checkpoint, write_dataset',
+    'root = Path(sys.argv[2])',
+    'print(untrained_checkpoint(root / "run", write_dataset(root / "data"), sys.argv[1]))',
+  ].join('\n');
+  return run(PYTHON, ['-c', code, config, dir]).trim().split('\n').pop()!;
+}
+
+function exportModel(checkpoint: string, out: string): string {
+  console.log(`exporting ${checkpoint} -> ${out}`);
+  process.stdout.write(run(`${REPO}.venv/bin/tricmotion`, ['export', '--checkpoint', checkpoint, '--out', out]));
+  return out;
+}
+
+/** Before any page script: record the generator worker's messages (without their arrays) with their arrival time. */
+function recordWorkerMessages(): void {
+  const log: Array<Record<string, unknown>> = [];
+  (window as unknown as { benchMessages: typeof log }).benchMessages = log;
+  const Base = window.Worker;
+  window.Worker = class extends Base {
+    constructor(url: string | URL, options?: WorkerOptions) {
+      super(url, options);
+      this.addEventListener('message', (e: MessageEvent) => {
+        const m = e.data as Record<string, unknown>;
+        const kept: Record<string, unknown> = { at: performance.now() };
+        for (const [k, v] of Object.entries(m)) if (typeof v !== 'object' || k === 'stepMs') kept[k] = v;
+        log.push(kept);
+      });
+    }
+  };
+}
+
+type Logged<T extends FromWorker['type']> = Omit<Extract<FromWorker, { type: T }>, 'joints' | 'alpha' | 'meta'> & { at: number };
+
+async function messages<T extends FromWorker['type']>(page: Page, type: T): Promise<Logged<T>[]> {
+  return page.evaluate((t) => (window as unknown as { benchMessages: Array<{ type: string }> }).benchMessages.filter((m) => m.type === t), type) as Promise<Logged<T>[]>;
+}
+
+/** Click Generate; resolves when #status says Done, with the click -> Done time (ms, page clock). */
+async function clickGenerate(page: Page): Promise<{ clickAt: number; doneAt: number }> {
+  return page.evaluate(() => new Promise<{ clickAt: number; doneAt: number }>((resolve, reject) => {
+    const status = document.getElementById('status')!;
+    const watch = new MutationObserver(() => {
+      const text = status.textContent ?? '';
+      if (/^Done/.test(text)) { watch.disconnect(); resolve({ clickAt, doneAt: performance.now() }); }
+      else if (/failed|error|Cancelled/i.test(text)) { watch.disconnect(); reject(new Error(`generation ended with: ${text}`)); }
+    });
+    watch.observe(status, { childList: true, characterData: true, subtree: true });
+    const clickAt = performance.now();
+    (document.getElementById('generate') as HTMLButtonElement).click();
+  }));
+}
+
+async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'name' | 'nodeMs' | 'nodeThreads' | 'loadBefore' | 'loadAfter'>> {
+  const page = await browser.context.newPage();
+  const errors: string[] = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  await page.addInitScript(recordWorkerMessages);
+  const opened = Date.now();
+  await page.goto(`${url}#prompt=${encodeURIComponent(PROMPT)}&duration=${SECONDS}&sampler=dpm&steps=10&seed=${SEED}&backend=wasm`);
+  await page.waitForFunction(() => ['ready', 'missing', 'failed'].includes((window as any).tricmotion?.model?.state), null, { timeout: 300_000 });
+  const pageLoadMs = Date.now() - opened;
+  const state = await page.evaluate(() => (window as any).tricmotion.model.state as string);
+  if (state !== 'ready') throw new Error(`the model did not load: ${await page.locator('#notices').textContent()}`);
+  const [loaded] = await messages(page, 'loaded');
+  if (loaded.backend !== 'wasm') throw new Error(`the page runs on ${loaded.backend}, not wasm`);
+  const worker = page.workers().find((w) => w.url().includes('generator.worker'));
+  if (!worker) throw new Error(`no generator worker among ${page.workers().map((w) => w.url()).join(', ')}`);
+  const sessions = await worker.evaluate((name) => (performance.getEntriesByName(name).at(-1) as PerformanceMark | undefined)?.detail, SESSIONS_MARK) as SessionsMark | undefined;
+  if (!sessions) throw new Error(`the worker set no ${SESSIONS_MARK} mark`);
+
+  const clicks: Click[] = [];
+  for (const [label, sampler, steps] of [['dpm-10 first click', 'dpm', 10], ['dpm-10', 'dpm', 10], ['ddpm-50', 'ddpm', 50]] as const) {
+    await page.selectOption('#sampler', sampler);
+    const { clickAt, doneAt } = await clickGenerate(page);
+    const denoiseMs = await worker.evaluate((name) => performance.getEntriesByName(name).map((e) => e.duration), DENOISE_MEASURE);
+    const started = (await messages(page, 'started')).at(-1)!;
+    const done = (await messages(page, 'done')).at(-1)!;
+    const firstStep = (await messages(page, 'step')).find((m) => m.id === done.id && m.i === 0)!;
+    if (done.stepMs.length !== denoiseMs.length) throw new Error(`${label}: ${done.stepMs.length} steps but ${denoiseMs.length} denoiser measures`);
+    clicks.push({ label, sampler, steps: done.stepMs.length, clickToMotionMs: doneAt - clickAt, clickToStartedMs: started.at - clickAt, clickToFirstPreviewMs: firstStep.at - clickAt,
+      textMs: done.textMs, denoiseMs, tokens: started.kept, frames: done.frames });
+  }
+  const coi = await page.evaluate(() => self.crossOriginIsolated);
+  const model = await page.evaluate(() => (window as any).tricmotion.model.meta.model as { name: string; D: number; blocks: number });
+  if (errors.length) throw new Error(`page errors: ${errors.join(' | ')}`);
+  await page.close();
+  return { model: model.name, params: `D=${model.D}, ${model.blocks} blocks`, workerLoadMs: loaded.loadMs, pageLoadMs, wasmThreads: sessions.wasmThreads, crossOriginIsolated: coi, clicks };
+}
+
+/** onnxruntime-node on the same denoiser.onnx, B = 2, T and L as the page ran them; ms per call. */
+async function benchNode(dir: string, tokens: number, threads: number): Promise<number[]> {
+  const meta = parseMeta(JSON.parse(readFileSync(join(dir, 'meta.json'), 'utf8')));
+  const den = await ortNode.InferenceSession.create(join(dir, 'denoiser.onnx'), { graphOptimizationLevel: 'all', intraOpNumThreads: threads, interOpNumThreads: 1 });
+  const model = sessionModel(ortNode as unknown as OrtLike, meta, null as never, den as never);
+  const { frames, padded: T } = clipFrames(meta, SECONDS);
+  const C = meta.meta.text.dim;
+  const rng = new GaussianRNG(SEED);
+  const batch: DenoiserBatch = {
+    B: 2, T, L: tokens,
+    x_t: Float32Array.from(rng.normal(2 * T * meta.joints * 12)),
+    t: [meta.schedule.T >> 1, meta.schedule.T >> 1],
+    words: Float32Array.from(rng.normal(2 * tokens * C)),
+    word_mask: new Uint8Array(2 * tokens).fill(1),
+    sentence: Float32Array.from(rng.normal(2 * C)),
+    frame_mask: Uint8Array.from({ length: 2 * T }, (_, i) => Number(i % T < frames)),
+  };
+  const ms: number[] = [];
+  for (let i = 0; i < NODE_WARMUP + NODE_CALLS; i++) {
+    const t0 = performance.now();
+    await model.denoise(batch);
+    if (i >= NODE_WARMUP) ms.push(performance.now() - t0);
+  }
+  await den.release();
+  return ms;
+}
+
+const f0 = (x: number) => x.toFixed(0);
+
+function report(results: Result[]): void {
+  const head = ['config', 'load ms (worker / page)', 'text encode ms', 'denoiser ms/step (B=2, T=196)', 'click->motion dpm-10 (9.8 s)', 'click->motion ddpm-50 (9.8 s)', 'onnxruntime-node ms/step (same model, same T)'];
+  const rows = results.map((r) => {
+    const [cold, dpm, ddpm] = r.clicks;
+    return [`${r.name} (${r.params})`, `${f0(r.workerLoadMs)} / ${f0(r.pageLoadMs)}`, f0(median(r.clicks.map((c) => c.textMs))),
+      f0(median([...dpm.denoiseMs, ...ddpm.denoiseMs])), `${f0(dpm.clickToMotionMs)} (first click ${f0(cold.clickToMotionMs)})`,
+      f0(ddpm.clickToMotionMs), `${f0(median(r.nodeMs))} (${r.nodeThreads} threads)`];
+  });
+  console.log(`\n| ${head.join(' | ')} |\n|${head.map(() => '---').join('|')}|`);
+  for (const row of rows) console.log(`| ${row.join(' | ')} |`);
+  console.log();
+  for (const r of results) {
+    console.log(`${r.name}: model "${r.model}"; WASM threads ${r.wasmThreads} (crossOriginIsolated ${r.crossOriginIsolated}); load average (1, 5, 15 min) ${r.loadBefore} before, ${r.loadAfter} after`);
+    for (const c of r.clicks) {
+      console.log(`  ${c.label.padEnd(18)} ${c.steps} steps, ${c.frames} frames, ${c.tokens} tokens: click->motion ${f0(c.clickToMotionMs)} ms, click->worker started ${f0(c.clickToStartedMs)} ms, click->first preview ${f0(c.clickToFirstPreviewMs)} ms, ` +
+        `text ${f0(c.textMs)} ms, denoiser median ${f0(median(c.denoiseMs))} ms (min ${f0(Math.min(...c.denoiseMs))}, max ${f0(Math.max(...c.denoiseMs))})`);
+    }
+    console.log(`  onnxruntime-node   ${NODE_CALLS} calls after ${NODE_WARMUP} warm-up: median ${f0(median(r.nodeMs))} ms (min ${f0(Math.min(...r.nodeMs))}, max ${f0(Math.max(...r.nodeMs))}), ${r.nodeThreads} intra-op threads`);
+  }
+  console.log('denoiser ms/step: median over the warm DPM and the DDPM runs of the worker\'s timed denoiser calls (tensors in and out included)');
+}
+
+async function main(): Promise<void> {
+  const { values } = parseArgs({ args: process.argv.slice(1).filter((a) => a !== '--'), options: {
+    'demo-checkpoint': { type: 'string' },
+    models: { type: 'string', multiple: true },
+  } });
+  const tmp = mkdtempSync(join(tmpdir(), 'tricmotion-bench-'));
+  try {
+    const models: [string, string][] = values.models?.length
+      ? values.models.map((m) => { const [name, dir] = m.split('='); if (!dir || !existsSync(join(dir, 'meta.json'))) throw new Error(`--models ${m}: want NAME=DIR with DIR/meta.json`); return [name, dir]; })
+      : [['demo', exportModel(values['demo-checkpoint'] ?? newestCheckpoint(`${REPO}runs/demo/checkpoints`), join(tmp, 'demo'))],
+         ['base', exportModel(untrainedCheckpoint('base', join(tmp, 'base-run')), join(tmp, 'base'))]];
+    const dist = join(tmp, 'dist');
+    run('npx', ['vite', 'build', '--config', 'web/vite.config.ts', '--outDir', dist, '--emptyOutDir', '--logLevel', 'warn']);
+    const browser = await launch();
+    const results: Result[] = [];
+    try {
+      for (const [name, dir] of models) {
+        const server = await serve(dist, { '/models/': [dir] });
+        const loadBefore = load();
+        try {
+          console.log(`benchmarking ${name} (${dir}) ...`);
+          const page = await benchPage(browser, server.url);
+          const nodeMs = await benchNode(dir, page.clicks[0].tokens, page.wasmThreads);
+          results.push({ name, ...page, nodeMs, nodeThreads: page.wasmThreads, loadBefore, loadAfter: load() });
+        } finally {
+          await server.close();
+        }
+      }
+    } finally {
+      await browser.close();
+    }
+    report(results);
+    console.log(`\nuptime: ${run('uptime', []).trim()}  (${readFileSync('/proc/cpuinfo', 'utf8').match(/^processor/gm)?.length} CPUs)`);
+  } finally {
+    rmSync(tmp, { recursive: true, force: true });
+  }
+}
+
+await main();
