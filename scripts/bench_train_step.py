@@ -46,11 +46,11 @@ from tricmotion.model.tij import TIJ
 from tricmotion.model.tme import TME
 from tricmotion.train import dist as D
 from tricmotion.train.loop import (WarmupSchedule, TrainStep, build_model, caption_bank, data_version, load_data,
-                                   make_batch, make_optimizer, null_text, seed_everything)
+                                   make_batch, make_optimizer, null_text, perceptual_encoder, seed_everything)
 from tricmotion.train.sampler import batch_indices, crop_rng
 
 COMPONENTS = {TME: "TME", STM: "STM", HFA: "HFA", SFus: "S-Fus", ConcatFusion: "S-Fus", TIJ: "TIJ", CCMD: "CCMD"}
-ORDER = ["TME", "STM", "HFA", "S-Fus", "TIJ", "CCMD", "embed/head", "loss/optimizer"]
+ORDER = ["TME", "STM", "HFA", "S-Fus", "TIJ", "CCMD", "embed/head", "L_p encoder", "loss/optimizer"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,7 +106,8 @@ class Setup:
         if v.compile:  # the blocks (the model's own input checks stay eager: they read tensor values)
             for block in self.model.blocks:
                 block.compile()
-        self.step = TrainStep(self.model, self.model, opt, sched, make_schedule(cfg.diffusion), null, cfg)
+        self.step = TrainStep(self.model, self.model, opt, sched, make_schedule(cfg.diffusion), null, cfg,
+                              perceptual_encoder(cfg.train, device))
         self.wall: list[float] = []
         self.cpu: list[float] = []
         self.samples: list[int] = []
@@ -125,11 +126,12 @@ class Setup:
         self.wall, self.cpu, self.samples = [], [], []
 
 
-def annotate(model: torch.nn.Module) -> list:
-    """Forward hooks opening/closing a profiler range named after each TriC component."""
+def annotate(root: torch.nn.Module, label_of) -> list:
+    """Forward hooks opening/closing a profiler range "tric::<label>" around every submodule of
+    `root` for which label_of(module) gives a label."""
     handles = []
-    for module in model.modules():
-        label = COMPONENTS.get(type(module))
+    for module in root.modules():
+        label = label_of(module)
         if label is None:
             continue
         stack = []
@@ -172,7 +174,10 @@ def module_split(prof) -> dict[str, float]:
 
 
 def profile_split(setup: Setup, batches, steps: int) -> dict[str, float]:
-    handles = annotate(setup.model)
+    handles = annotate(setup.model, lambda m: COMPONENTS.get(type(m)))
+    encoder = setup.step.loss_args["encoder"]
+    if encoder is not None:
+        handles += annotate(encoder, lambda m: "L_p encoder" if m is encoder else None)
     fwd = setup.model.forward
 
     def wrapped(*args, **kwargs):
@@ -247,8 +252,9 @@ def bench(name: str, args) -> None:
     batches, source = make_batches(cfg, max(2, args.steps), B, device)
     null = null_text()
     vs = variants(cfg, args.ladder, args.compile)
+    lp = f"L_p on ({cfg.train.perceptual_encoder})" if perceptual_encoder(cfg.train, device) else "no L_p"
     print(f"\n== {name}: D={cfg.model.D} J={cfg.model.J} s={cfg.model.s} heads={cfg.model.heads} "
-          f"ff={cfg.model.ff}, batch {B}; data: {source}")
+          f"ff={cfg.model.ff}, batch {B}, {lp}; data: {source}")
     setups = [Setup(cfg, v, null, device) for v in vs]
     load_before = load_avg()
     for s in setups:  # warm-up (and compile) steps

@@ -63,7 +63,7 @@ class TrainConfig:
     perceptual_encoder: str | None = None         # path of a frozen motion encoder; None: no L_p
     precision: str = "bf16"         # autocast dtype of the forward pass ("fp32": none)
     compile: bool = False           # torch.compile the denoiser
-    threads: int = 0                # torch intra-op threads per process; 0 = leave PyTorch's default
+    threads: int = 0                # torch threads per process; 0 = this process's CPUs / ranks on the machine
     seed: int = 0
     checkpoint_every: int = 1000    # steps between checkpoints (and one at the end)
     keep_checkpoints: int = 3       # newest checkpoints kept on disk

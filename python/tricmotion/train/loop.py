@@ -13,6 +13,7 @@ import hashlib
 import importlib.metadata
 import json
 import math
+import os
 import random
 import time
 from contextlib import nullcontext
@@ -92,6 +93,17 @@ def caption_bank(data: MotionData, version: str, d: D.Dist) -> CaptionBank:
     return bank
 
 
+def perceptual_encoder(tc: TrainConfig, device: torch.device) -> MotionEncoder | None:
+    """The frozen motion encoder of L_p (a relative path is relative to the repository), or None
+    when the config has none or lambda_p = 0."""
+    if not tc.perceptual_encoder or tc.lambda_p <= 0:
+        return None
+    from tricmotion.evaluator import load_motion_encoder
+
+    path = Path(tc.perceptual_encoder)
+    return freeze(load_motion_encoder(path if path.is_absolute() else paths.REPO_ROOT / path).to(device))
+
+
 def null_text() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     from tricmotion.text import TextEncoder
 
@@ -104,7 +116,7 @@ def make_batch(dataset: MotionDataset, bank: CaptionBank, indices: np.ndarray, m
     x0 (B,T,22,12) normalised, frame_mask (B,T), words (B,L,C), word_mask (B,L), sentence (B,C)."""
     b = collate([dataset[int(i)] for i in indices], multiple=multiple)
     words, word_mask, sentence = bank.lookup(b["caption"])
-    batch = {"x0": features_to_2d(torch.from_numpy(b["motion"])), "frame_mask": torch.from_numpy(b["mask"]),
+    batch = {"x0": torch.from_numpy(features_to_2d(b["motion"])), "frame_mask": torch.from_numpy(b["mask"]),
              "words": words, "word_mask": word_mask, "sentence": sentence}
     return {k: v.to(device, non_blocking=True) for k, v in batch.items()}
 
@@ -207,6 +219,14 @@ def checksum(model: torch.nn.Module) -> str:
     return h.hexdigest()[:16]
 
 
+def cpu_threads(d: D.Dist) -> int:
+    """Threads per process when the config says 0: the CPUs this process may run on, shared by the
+    ranks of this machine (torchrun's LOCAL_WORLD_SIZE). On 2 cores: 2 threads alone, 1 per rank
+    under `torchrun --nproc_per_node 2` (the faster way to use 2 cores, see bench_train_step.py)."""
+    local = int(os.environ.get("LOCAL_WORLD_SIZE", "1"))
+    return max(1, len(os.sched_getaffinity(0)) // local)
+
+
 def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
     random.seed(seed)
@@ -225,8 +245,7 @@ def train(cfg: RunConfig, run_dir: str | Path, resume: bool = False, progress: b
 
 def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dist) -> dict:
     tc = cfg.train
-    if tc.threads:
-        torch.set_num_threads(tc.threads)
+    torch.set_num_threads(tc.threads or cpu_threads(d))
     if tc.batch_size % d.world:
         raise ValueError(f"train.batch_size {tc.batch_size} must be divisible by the {d.world} ranks")
     cfg = cfg.with_changes("data", root=str(Path(cfg.data.root or paths.cache_dir() / "dataset").resolve()))
@@ -235,10 +254,7 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
     dataset = MotionDataset(data, max_frames=cfg.model.max_frames, seed=tc.seed)
     bank = caption_bank(data, version, d)
     null = tuple(t.to(d.device) for t in null_text())
-    encoder = None
-    if tc.perceptual_encoder and tc.lambda_p > 0:
-        from tricmotion.evaluator import load_motion_encoder
-        encoder = freeze(load_motion_encoder(tc.perceptual_encoder).to(d.device))
+    encoder = perceptual_encoder(tc, d.device)
 
     seed_everything(tc.seed)  # the same initial weights on every rank (DDP broadcasts them too)
     model = build_model(cfg, d.device)

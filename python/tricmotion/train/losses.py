@@ -52,7 +52,8 @@ def slot_mask(device=None) -> torch.Tensor:
 def masked_mse(pred: torch.Tensor, target: torch.Tensor, frame_mask: torch.Tensor) -> torch.Tensor:
     """Mean squared error over real frames and used slots. pred, target (B,T,22,12); frame_mask (B,T) bool."""
     if pred.shape != target.shape or pred.ndim != 4 or pred.shape[-2:] != (22, 12):
-        raise ValueError(f"masked_mse: pred {tuple(pred.shape)} and target {tuple(target.shape)} must both be (B,T,22,12)")
+        raise ValueError(f"masked_mse: pred {tuple(pred.shape)} and target {tuple(target.shape)} "
+                         "must both be (B,T,22,12)")
     if frame_mask.shape != pred.shape[:2]:
         raise ValueError(f"masked_mse: frame_mask {tuple(frame_mask.shape)} must be (B,T) = {tuple(pred.shape[:2])}")
     w = frame_mask.to(torch.float32)[:, :, None, None] * slot_mask(pred.device)  # (B,T,22,12)

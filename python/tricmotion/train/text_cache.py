@@ -16,6 +16,7 @@ import re
 from pathlib import Path
 from typing import Callable, Sequence
 
+import numpy as np
 import torch
 
 from tricmotion.train.checkpoint import atomic_save
@@ -31,6 +32,9 @@ class CaptionBank:
             raise ValueError("CaptionBank: offsets/sentence do not match the number of captions")
         self.captions, self.tokens, self.offsets, self.sentence = captions, tokens, offsets, sentence
         self.index = {c: i for i, c in enumerate(captions)}
+        # numpy views for the per-step lookup (cheaper than many small torch ops)
+        self._tokens, self._offsets = tokens.numpy(), offsets.numpy()
+        self._sentence = sentence.float().numpy()
 
     @property
     def dim(self) -> int:
@@ -61,17 +65,16 @@ class CaptionBank:
     def lookup(self, captions: Sequence[str]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """-> words (B,L,C) float32 zero-padded, mask (B,L) bool, sentence (B,C) float32; L = longest."""
         try:
-            ids = [self.index[c] for c in captions]
+            ids = np.array([self.index[c] for c in captions])
         except KeyError as err:
             raise ValueError(f"caption not in the caption bank (was the cache built for this data?): {err}") from None
-        starts, stops = self.offsets[ids], self.offsets[[i + 1 for i in ids]]
-        L = int((stops - starts).max())
-        words = torch.zeros(len(ids), L, self.dim)
-        mask = torch.zeros(len(ids), L, dtype=torch.bool)
-        for b, (a, z) in enumerate(zip(starts.tolist(), stops.tolist())):
-            words[b, :z - a] = self.tokens[a:z].float()
-            mask[b, :z - a] = True
-        return words, mask, self.sentence[ids].float()
+        starts, stops = self._offsets[ids], self._offsets[ids + 1]
+        lengths = stops - starts
+        words = np.zeros((len(ids), int(lengths.max()), self.dim), np.float32)
+        for b, (a, z) in enumerate(zip(starts, stops)):
+            words[b, :z - a] = self._tokens[a:z]                                    # float16 -> float32
+        mask = np.arange(words.shape[1])[None, :] < lengths[:, None]
+        return torch.from_numpy(words), torch.from_numpy(mask), torch.from_numpy(self._sentence[ids])
 
     def state(self) -> dict:
         return {"captions": json.dumps(self.captions), "tokens": self.tokens, "offsets": self.offsets,
