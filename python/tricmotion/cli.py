@@ -11,6 +11,7 @@ COMMAND_MODULES = (
     "tricmotion.export",
     "tricmotion.train.cli",
     "tricmotion.sample",
+    "tricmotion.evaluate",
 )
 
 

@@ -1,0 +1,164 @@
+"""`tricmotion eval`: sample a trained denoiser on the test split and score it with the `eval` evaluator.
+
+    tricmotion eval --checkpoint runs/demo/checkpoints/step_000002000.pt --sampler dpm --steps 10 \
+        --guidance 4 --out runs/demo/eval-dpm10
+
+One generation per test clip: a caption of that clip (seeded choice) and the clip's length (at most
+196 frames), sampled in batches with classifier-free guidance, the noise from tricmotion.rng (seed +
+batch index). MultiModality: --mm-captions C test captions x --mm-repeats R generations each (the
+T2M code uses 100 x 30; we default to 16 x 10 to fit a CPU). Then the T2M protocol of
+tricmotion.evaluator.protocol (20 repetitions, pools of 32 distinct groups, GT row on top) writes
+OUT.json and OUT.md (the paper's table layout).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tricmotion import paths
+
+
+def sample_batch(model, text, captions: list[str], lengths: list[int], sampler: str, steps: int,
+                 guidance: float, seed: int, schedule, s: int) -> list[np.ndarray]:
+    """Generate one motion per caption -> normalised (length_i, 263) features."""
+    import torch
+
+    from tricmotion.diffusion import SAMPLERS, cfg_model_fn
+    from tricmotion.motion import features_from_2d
+    from tricmotion.rng import GaussianRNG
+    from tricmotion.text import TextEncoder
+
+    B = len(captions)
+    T = -(-max(lengths) // (2 * s)) * (2 * s)
+    frame_mask = np.zeros((B, T), bool)
+    for b, n in enumerate(lengths):
+        frame_mask[b, :n] = True
+    words, word_mask, sentence = text.encode(captions)
+    null_words, null_mask, null_sentence = TextEncoder.null(1, words.shape[1])
+    rng = GaussianRNG(seed)
+    x = rng.normal((B, T, 22, 12)).astype(np.float64)
+    extra = {"words": words, "word_mask": word_mask, "sentence": sentence,
+             "frame_mask": torch.from_numpy(frame_mask), "null_words": null_words,
+             "null_word_mask": null_mask, "null_sentence": null_sentence}
+    fn = cfg_model_fn(model, guidance)
+
+    def model_fn(x_t, t_batch):
+        out = fn(torch.from_numpy(x_t), torch.from_numpy(np.asarray(t_batch)), **extra)
+        return {"x0": out["x0"].numpy()}
+
+    out = SAMPLERS[sampler](model_fn, x, schedule, steps=steps, noise_fn=rng.normal, frame_mask=frame_mask,
+                            disable=True)
+    feats = features_from_2d(np.asarray(out, np.float32))                     # (B, T, 263), normalised
+    return [feats[b, :n] for b, n in enumerate(lengths)]
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+    from tqdm import tqdm
+
+    from tricmotion.data.dataset import load_split
+    from tricmotion.diffusion import SAMPLERS, cosine_schedule
+    from tricmotion.evaluator.embed import Evaluator
+    from tricmotion.evaluator.protocol import evaluate_motions, markdown_table, write_report
+    from tricmotion.text import TextEncoder
+    from tricmotion.train import checkpoint as ckpt
+    from tricmotion.train.loop import TEXT_MAX_TOKENS, load_trained
+
+    if args.sampler not in SAMPLERS:
+        print(f"error: --sampler must be one of {', '.join(SAMPLERS)}", file=sys.stderr)
+        return 2
+    for name, path in (("checkpoint", args.checkpoint), ("evaluator", args.evaluator)):
+        if not Path(path).is_file():
+            print(f"error: {name} {path} does not exist"
+                  + (" (train it: tricmotion evaluator train --name eval)" if name == "evaluator" else ""),
+                  file=sys.stderr)
+            return 2
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    model, cfg = load_trained(args.checkpoint)
+    state = ckpt.load_checkpoint(args.checkpoint)
+    root = Path(args.data or cfg.data.root or paths.cache_dir() / "dataset")
+    test = load_split(root, "test")
+    if test.info.get("data_version") and test.info["data_version"] != state["data_version"]:
+        print(f"error: {root} is data version {test.info['data_version']}, the checkpoint was trained on "
+              f"{state['data_version']}", file=sys.stderr)
+        return 2
+    from tricmotion.evaluator.protocol import DIVERSITY_PAIRS, MM_PAIRS
+    if args.mm_captions and args.mm_repeats < MM_PAIRS:
+        print(f"error: --mm-repeats must be at least {MM_PAIRS} (MultiModality's pairs)", file=sys.stderr)
+        return 2
+    if args.limit is not None and args.limit < DIVERSITY_PAIRS:
+        print(f"error: --limit must be at least {DIVERSITY_PAIRS} (Diversity's pairs)", file=sys.stderr)
+        return 2
+    if args.sampler == "ddpm" and args.steps != cfg.diffusion.steps:
+        print(f"error: ddpm walks the whole chain: --steps must be {cfg.diffusion.steps}", file=sys.stderr)
+        return 2
+    schedule = cosine_schedule(cfg.diffusion.steps)
+    text = TextEncoder(max_tokens=TEXT_MAX_TOKENS)
+    rng = np.random.default_rng(args.seed)
+    clips = test.clips
+    if args.limit:  # a random subset, so it still spans the groups
+        clips = [clips[i] for i in sorted(rng.choice(len(clips), size=min(args.limit, len(clips)), replace=False))]
+    captions = [c.captions[int(rng.integers(len(c.captions)))] for c in clips]
+    lengths = [min(c.length, cfg.model.max_frames) for c in clips]
+    order = np.argsort(lengths, kind="stable")  # similar lengths per batch: less padding
+    jobs = [order[i:i + args.batch] for i in range(0, len(order), args.batch)]
+    mm_idx = rng.choice(len(clips), size=min(args.mm_captions, len(clips)), replace=False) if args.mm_captions else []
+    mm_jobs = [[int(i)] * args.mm_repeats for i in mm_idx]
+
+    t0 = time.time()
+    gen: list[np.ndarray | None] = [None] * len(clips)
+    mm: list[list[np.ndarray]] = []
+    with tqdm(total=len(jobs) + len(mm_jobs), desc=f"sampling {args.sampler}-{args.steps}", unit="batch") as bar:
+        for k, idx in enumerate(jobs):
+            outs = sample_batch(model, text, [captions[i] for i in idx], [lengths[i] for i in idx], args.sampler,
+                                args.steps, args.guidance, args.seed * 100_003 + k, schedule, cfg.model.s)
+            for i, o in zip(idx, outs):
+                gen[i] = o
+            bar.update(1)
+        for k, idx in enumerate(mm_jobs):
+            mm.append(sample_batch(model, text, [captions[i] for i in idx], [lengths[i] for i in idx], args.sampler,
+                                   args.steps, args.guidance, args.seed * 100_003 + 50_000 + k, schedule,
+                                   cfg.model.s))
+            bar.update(1)
+    sample_s = time.time() - t0
+    name = f"TriC {Path(args.checkpoint).parent.parent.name} ({args.sampler}-{args.steps}, g={args.guidance:g})"
+    meta = {"checkpoint": str(args.checkpoint), "step": int(state["step"]), "data_version": state["data_version"],
+            "sampler": args.sampler, "steps": args.steps, "guidance": args.guidance, "seed": args.seed,
+            "evaluator": str(args.evaluator), "generations": len(clips),
+            "multimodality": [len(mm_jobs), args.mm_repeats], "sampling_seconds": round(sample_s, 1)}
+    t1 = time.time()
+    result = evaluate_motions(Evaluator.from_checkpoint(args.evaluator), gen, lengths, captions,
+                              [c.group for c in clips], test, name=name, out=None,
+                              repetitions=args.repetitions, seed=args.seed, mm_motions=mm or None, meta=meta)
+    result["meta"]["scoring_seconds"] = round(time.time() - t1, 1)
+    write_report(result, args.out)
+    print(markdown_table(result))
+    print(f"sampling {sample_s:.0f} s, scoring {result['meta']['scoring_seconds']:.0f} s; "
+          f"wrote {Path(args.out).with_suffix('.json')} and .md")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("eval", help="sample a checkpoint on the test split and score it (T2M protocol)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--checkpoint", required=True, help="a training checkpoint (runs/NAME/checkpoints/*.pt)")
+    p.add_argument("--data", help="dataset folder (default: the checkpoint's, else cache/dataset)")
+    p.add_argument("--evaluator", default=str(paths.cache_dir() / "evaluators" / "eval" / "best.pt"),
+                   help="the `eval` evaluator checkpoint (default cache/evaluators/eval/best.pt)")
+    p.add_argument("--sampler", default="dpm", help="ddpm | ddim | dpm (default dpm)")
+    p.add_argument("--steps", type=int, default=10, help="sampling steps (ddpm: 50)")
+    p.add_argument("--guidance", type=float, default=4.0)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--batch", type=int, default=32, help="generations per forward batch")
+    p.add_argument("--repetitions", type=int, default=20)
+    p.add_argument("--mm-captions", type=int, default=16, help="captions for MultiModality (0: skip it)")
+    p.add_argument("--mm-repeats", type=int, default=10, help="generations per MultiModality caption")
+    p.add_argument("--limit", type=int, help="only N random test clips (a quick look; not comparable)")
+    p.add_argument("--threads", type=int, default=0, help="torch threads (0: PyTorch's default)")
+    p.add_argument("--out", required=True, help="output path without suffix: writes OUT.json and OUT.md")
+    p.set_defaults(func=run)

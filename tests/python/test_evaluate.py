@@ -1,0 +1,48 @@
+"""`tricmotion eval`: batched guided sampling for the test split, and its bad-input errors."""
+import importlib.util
+
+import numpy as np
+import pytest
+
+from tricmotion.cli import main
+from tricmotion.diffusion import cosine_schedule
+from tricmotion.evaluate import sample_batch
+from tricmotion.paths import REPO_ROOT
+from tricmotion.text import TextEncoder
+from tricmotion.train.loop import load_trained
+
+spec = importlib.util.spec_from_file_location("dump_golden_export", REPO_ROOT / "scripts" / "dump_golden_export.py")
+helpers = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(helpers)
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("eval")
+    data = helpers.write_dataset(tmp / "data")
+    return helpers.untrained_checkpoint(tmp / "run", data), data
+
+
+def test_sample_batch_gives_one_finite_motion_per_caption_at_its_length(checkpoint):
+    ckpt, _ = checkpoint
+    model, cfg = load_trained(ckpt)
+    text = TextEncoder()
+    lengths = [20, 45]
+    outs = sample_batch(model, text, ["a person walks forward", "a person waves"], lengths, "dpm", 3, 4.0, 0,
+                        cosine_schedule(cfg.diffusion.steps), cfg.model.s)
+    assert [o.shape for o in outs] == [(20, 263), (45, 263)]
+    assert all(np.isfinite(o).all() for o in outs)
+    again = sample_batch(model, text, ["a person walks forward", "a person waves"], lengths, "dpm", 3, 4.0, 0,
+                         cosine_schedule(cfg.diffusion.steps), cfg.model.s)
+    np.testing.assert_array_equal(outs[1], again[1])  # seeded: the same motion twice
+
+
+def test_bad_inputs_exit_2_with_a_message(checkpoint, tmp_path, capsys):
+    ckpt, data = checkpoint
+    assert main(["eval", "--checkpoint", str(tmp_path / "none.pt"), "--out", str(tmp_path / "o")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["eval", "--checkpoint", str(ckpt), "--sampler", "euler", "--out", str(tmp_path / "o")]) == 2
+    assert "--sampler must be one of" in capsys.readouterr().err
+    missing_eval = ["--evaluator", str(tmp_path / "eval.pt")]
+    assert main(["eval", "--checkpoint", str(ckpt), *missing_eval, "--out", str(tmp_path / "o")]) == 2
+    assert "tricmotion evaluator train --name eval" in capsys.readouterr().err
