@@ -174,7 +174,7 @@ def test_score_set_on_an_ideal_evaluator():
     wrong = with_wrong_captions(MotionSet([np.zeros((4, 263))] * len(groups), [str(i) for i in range(len(groups))],
                                           groups), rng(2))
     for i, cap in enumerate(wrong.captions):                          # caption i came from a clip of another group
-        assert groups[int(cap)] != groups[i]
+        assert groups[int(cap)] != groups[i] and wrong.groups[i] == groups[int(cap)]
 
 
 def test_markdown_table_has_the_papers_layout():

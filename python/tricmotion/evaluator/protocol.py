@@ -132,15 +132,19 @@ def make_pools(groups: Sequence, rng: np.random.Generator, size: int = POOL_SIZE
 
 
 def with_wrong_captions(motion_set: MotionSet, rng: np.random.Generator) -> MotionSet:
-    """Each motion paired with the caption of a random item of another group (a chance-level row)."""
+    """Each motion paired with the caption of a random item of another group (a chance-level row).
+    The set's groups become those of the captions' clips, as a MotionSet's groups always are, so pools
+    still hold 32 distinct captions."""
     groups = np.asarray(motion_set.groups)
-    wrong = []
+    captions, caption_groups = [], []
     for i in range(len(groups)):
         others = np.flatnonzero(groups != groups[i])
         if len(others) == 0:
             raise ValueError("a wrong-text row needs at least two groups")
-        wrong.append(motion_set.captions[int(rng.choice(others))])
-    return MotionSet(motion_set.motions, wrong, motion_set.groups)
+        j = int(rng.choice(others))
+        captions.append(motion_set.captions[j])
+        caption_groups.append(motion_set.groups[j])
+    return MotionSet(motion_set.motions, captions, caption_groups)
 
 
 def with_mean_pose(motion_set: MotionSet) -> MotionSet:

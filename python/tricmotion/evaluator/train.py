@@ -208,7 +208,8 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
     best = load_checkpoint(out_dir / "best.pt")
     model.load_state_dict(best["model"])
     report = {"name": cfg["name"], "checkpoint": str(out_dir / "best.pt"), "best_epoch": best["epoch"],
-              "epochs_run": state["epoch"], "early_stopped": stopped, "data_version": data_version,
+              "epochs_run": state["epoch"],
+              "early_stopped": stopped and state["epoch"] < s.max_epochs, "data_version": data_version,
               "train_s": round(state["train_s"], 1),
               "wall_s": round(state["wall_s"], 1), "threads": threads,
               "note": "R@k at label level: a hit if one of the k nearest has the query's group (or a group "
