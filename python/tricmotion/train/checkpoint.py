@@ -4,9 +4,9 @@ A checkpoint is a dict of tensors and plain Python values only (str, int, float,
 dicts); anything else (the config, RNG states of Python and numpy) is stored as a JSON string:
     format, step, model, ema (or None), optimizer, scheduler, config (RunConfig JSON), data_version,
     text_encoder, world_size, rng (one entry per rank: {"python", "numpy" (JSON), "torch" (uint8
-    tensor), "cuda" (list of uint8 tensors)}).
-The data order needs no state: it is a pure function of (seed, step, rank, world size); see
-sampler.py.
+    tensor), "cuda" (list of uint8 tensors)}), data_order.
+The data order needs no state: it is a pure function of (seed, step, rank, world size, length
+window), see sampler.py; data_order records those (next_step is the 0-based batch index to draw next).
 
 Files: <run>/checkpoints/step_<step>.pt (the newest `keep` are kept) and <run>/config.json.
 """

@@ -201,10 +201,17 @@ class TrainStep:
 
 # ---- the run -----------------------------------------------------------------------------------
 
+# Fields that may change between a run and its resumption: they do not change what is computed
+# (the data itself is checked by its version; threads may change the last bits of CPU sums).
+RESUME_MAY_CHANGE = {"train": ("steps", "checkpoint_every", "keep_checkpoints", "threads"), "data": ("root",)}
+
+
 def _check_resumable(saved: RunConfig, cfg: RunConfig) -> None:
-    """A run resumes only under the config it started with (train.steps may grow)."""
+    """A run resumes only under the config it started with, but for RESUME_MAY_CHANGE."""
     a, b = saved.to_dict(), cfg.to_dict()
-    a["train"].pop("steps"), b["train"].pop("steps")
+    for section, keys in RESUME_MAY_CHANGE.items():
+        for k in keys:
+            a[section].pop(k), b[section].pop(k)
     diff = [f"{s}.{k}: {a[s].get(k)!r} -> {b[s].get(k)!r}" for s in a for k in set(a[s]) | set(b[s])
             if a[s].get(k) != b[s].get(k)]
     if diff:
@@ -322,6 +329,8 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
                         "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                         "config": cfg.to_json(), "data_version": version, "text_encoder": text_encoder_id(),
                         "world_size": d.world, "rng": rngs,
+                        "data_order": {"stateless": "sampler.batch_indices", "seed": tc.seed, "next_step": step,
+                                       "length_window": tc.length_window, "world_size": d.world},
                     }, keep=tc.keep_checkpoints)
                     log.message(f"step {step}: checkpoint {path}")
     finally:
