@@ -64,8 +64,9 @@ class Variant:
     compile: bool = False
 
 
-def variants(cfg: RunConfig, ladder: bool, compile_: bool) -> list[Variant]:
+def variants(cfg: RunConfig, ladder: bool, compile_: bool, threads: int = 0) -> list[Variant]:
     tc, default_threads = cfg.train, torch.get_num_threads()
+    tc = dataclasses.replace(tc, threads=threads or tc.threads)
     naive = Variant(f"naive (fp32, eager, defaults: {default_threads} thr, dropout 0.1)", "fp32", 0.1, False,
                     default_threads, False)
     opt = Variant(f"optimised ({tc.precision}, dropout {cfg.model.dropout}, fused AdamW, "
@@ -251,7 +252,7 @@ def bench(name: str, args) -> None:
     device = torch.device("cpu")
     batches, source = make_batches(cfg, max(2, args.steps), B, device)
     null = null_text()
-    vs = variants(cfg, args.ladder, args.compile)
+    vs = variants(cfg, args.ladder, args.compile, args.threads)
     lp = f"L_p on ({cfg.train.perceptual_encoder})" if perceptual_encoder(cfg.train, device) else "no L_p"
     print(f"\n== {name}: D={cfg.model.D} J={cfg.model.J} s={cfg.model.s} heads={cfg.model.heads} "
           f"ff={cfg.model.ff}, batch {B}, {lp}; data: {source}")
@@ -294,6 +295,7 @@ def main() -> None:
     p.add_argument("--profile-steps", type=int, default=2, help="profiled steps per variant (0 = no profile)")
     p.add_argument("--ladder", action="store_true", help="also time each optimisation on its own")
     p.add_argument("--compile", action="store_true", help="also time torch.compile of the blocks")
+    p.add_argument("--threads", type=int, default=0, help="threads of the optimised step (default: the config's)")
     args = p.parse_args()
     print(f"torch {torch.__version__}, {os.cpu_count()} CPUs, default threads {torch.get_num_threads()}")
     for name in args.configs:

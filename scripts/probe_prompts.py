@@ -4,7 +4,7 @@
 
 For each probe prompt it samples `--samples` motions (DPM-Solver++ 2M, the config's guidance) and
 prints, next to the same statistics of the training clips whose captions contain the probe's
-keyword: root speed (m/s), forward travel along the first frame's facing (+Z, m), the highest wrist
+keyword: root speed (m/s), forward speed along the first frame's facing (+Z, m/s), the highest wrist
 above the head (m; > 0 = a hand above the head), the lowest pelvis height (m; squats) and the
 highest foot (m; kicks, jumps). A model that has learnt nothing gives the same numbers for every
 prompt; one that has learnt the labels separates walk from run, forward from backward, and
@@ -38,12 +38,13 @@ J = {name: i for i, name in enumerate(JOINT_NAMES)}
 
 
 def stats(joints: np.ndarray) -> np.ndarray:
-    """(T, 22, 3) -> [speed m/s, forward travel m, wrist over head m, min pelvis height m, max foot m]."""
+    """(T, 22, 3) -> [speed m/s, forward speed m/s, wrist over head m, min pelvis height m, max foot m]."""
     root = joints[:, J["pelvis"]]
     step = np.linalg.norm(np.diff(root[:, [0, 2]], axis=0), axis=-1)
     wrists = np.maximum(joints[:, J["l_wrist"], 1], joints[:, J["r_wrist"], 1])
     feet = np.maximum(joints[:, J["l_foot"], 1], joints[:, J["r_foot"], 1])
-    return np.array([step.mean() * FPS, root[-1, 2] - root[0, 2], (wrists - joints[:, J["head"], 1]).max(),
+    forward = (root[-1, 2] - root[0, 2]) * FPS / (len(root) - 1)
+    return np.array([step.mean() * FPS, forward, (wrists - joints[:, J["head"], 1]).max(),
                      root[:, 1].min(), feet.max()])
 
 
@@ -61,7 +62,7 @@ def main() -> None:
     schedule = make_schedule(cfg.diffusion)
     fn = cfg_model_fn(model, cfg.diffusion.guidance)
     T, n = cfg.model.pad_frames(args.frames), args.frames
-    cols = "speed  fwd   wrist>head  pelvis_min  foot_max"
+    cols = "speed   fwd  wrist>head pelvis_min foot_max"
     print(f"{args.checkpoint}: guidance {cfg.diffusion.guidance}, {args.samples} samples x {n} frames\n"
           f"{'prompt':<34} {'':<7} {cols}")
     for prompt, key in PROBES:

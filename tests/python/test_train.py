@@ -340,7 +340,7 @@ def test_config_change_refuses_to_resume(env, tmp_path):
 def test_ddp_two_cpu_ranks_stay_in_sync(env, tmp_path):
     cfg = tiny_config(env["data"], steps=4, batch_size=8, checkpoint_every=2)
     cfg.save(tmp_path / "cfg.json")
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29731",
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
            "-m", "tricmotion", "train", "--config", str(tmp_path / "cfg.json"), "--out", str(tmp_path / "run"),
            "--no-progress"]
     res = subprocess.run(cmd, env={**os.environ, "OMP_NUM_THREADS": "1"}, capture_output=True, text=True,
