@@ -24,8 +24,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import torch
-import torch.nn.functional as F
 from scipy.ndimage import gaussian_filter1d
 
 from .quaternion import qbetween, qinv, qmul, qrot, quat_to_cont6d
@@ -214,41 +212,54 @@ def joints_to_features(joints: np.ndarray, feet_threshold: float = 0.002) -> np.
     return features.astype(np.float32)
 
 
-def features_to_joints_torch(features: torch.Tensor) -> torch.Tensor:
-    """HumanML3D's recover_from_ric, differentiable. (..., T, 263) -> (..., T, 22, 3)
+def _recover_from_ric(features, xp):
+    """HumanML3D's recover_from_ric for numpy (xp=np) or torch (xp=torch). (..., T, 263) -> (..., T, 22, 3)
 
     The root yaw integrates the angular velocity (frame 0: no yaw), the root XZ integrates the
     linear velocity turned back by the yaw of the frame it arrives at, the height is read directly.
+    Written with the calls numpy and torch share (cumsum/stack/concatenate with axis=), so that
+    the sampling CLI recovers joints without torch and the training losses differentiate through
+    the same code.
     """
-    if features.ndim < 2 or features.shape[-1] != FEATURE_DIM:
-        raise ValueError(f"features must be (..., T, {FEATURE_DIM}), got {tuple(features.shape)}")
-    half_yaw = torch.cumsum(F.pad(features[..., :-1, 0], (1, 0)), dim=-1)          # (..., T)
-    cos, sin = torch.cos(2 * half_yaw)[..., None], torch.sin(2 * half_yaw)[..., None]
+    zero = xp.zeros_like(features[..., :1, :])                                     # (..., 1, 263)
+    prev = xp.concatenate([zero, features[..., :-1, :]], axis=-2)                  # frame t-1's values
+    half_yaw = xp.cumsum(prev[..., 0], axis=-1)                                     # (..., T)
+    cos, sin = xp.cos(2 * half_yaw)[..., None], xp.sin(2 * half_yaw)[..., None]
 
-    def unturn(x: torch.Tensor, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def unturn(x, z):
         """Rotate (x, z) by minus the yaw, about Y."""
         return x * cos - z * sin, x * sin + z * cos
 
-    step = F.pad(features[..., :-1, 1:3], (0, 0, 1, 0))                            # (..., T, 2)
-    dx, dz = unturn(step[..., :1], step[..., 1:])
-    root_x, root_z = torch.cumsum(dx, dim=-2), torch.cumsum(dz, dim=-2)            # (..., T, 1)
+    dx, dz = unturn(prev[..., 1:2], prev[..., 2:3])                                 # (..., T, 1)
+    root_x, root_z = xp.cumsum(dx, axis=-2), xp.cumsum(dz, axis=-2)
 
-    ric = features[..., RIC].unflatten(-1, (NUM_JOINTS - 1, 3))                     # (..., T, 21, 3)
+    ric = features[..., RIC].reshape(*features.shape[:-1], NUM_JOINTS - 1, 3)      # (..., T, 21, 3)
     x, z = unturn(ric[..., 0], ric[..., 2])
-    joints = torch.stack([x + root_x, ric[..., 1], z + root_z], dim=-1)
-    root = torch.cat([root_x, features[..., 3:4], root_z], dim=-1)[..., None, :]
-    return torch.cat([root, joints], dim=-2)
+    joints = xp.stack([x + root_x, ric[..., 1], z + root_z], axis=-1)
+    root = xp.concatenate([root_x, features[..., 3:4], root_z], axis=-1)[..., None, :]
+    return xp.concatenate([root, joints], axis=-2)
+
+
+def _check_features(features) -> None:
+    if features.ndim < 2 or features.shape[-1] != FEATURE_DIM:
+        raise ValueError(f"features must be (..., T, {FEATURE_DIM}), got {tuple(features.shape)}")
+
+
+def features_to_joints_torch(features):
+    """HumanML3D's recover_from_ric, differentiable (torch). (..., T, 263) -> (..., T, 22, 3)"""
+    import torch
+
+    _check_features(features)
+    return _recover_from_ric(features, torch)
 
 
 def features_to_joints(features: np.ndarray) -> np.ndarray:
-    """HumanML3D's recover_from_ric (numpy, float64 inside). (..., T, 263) -> (..., T, 22, 3) float32"""
+    """HumanML3D's recover_from_ric (numpy, float64 inside; no torch). (..., T, 263) -> (..., T, 22, 3) float32"""
     features = np.asarray(features)
-    if features.ndim < 2 or features.shape[-1] != FEATURE_DIM:
-        raise ValueError(f"features must be (..., T, {FEATURE_DIM}), got {features.shape}")
+    _check_features(features)
     if not np.isfinite(features).all():
         raise ValueError("features contain NaN or inf")
-    joints = features_to_joints_torch(torch.from_numpy(features.astype(np.float64)))
-    return joints.numpy().astype(np.float32)
+    return _recover_from_ric(features.astype(np.float64), np).astype(np.float32)
 
 
 # ---------------------------------------------------------------------------------- 2D layout

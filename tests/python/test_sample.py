@@ -247,14 +247,14 @@ def test_sample_module_imports_without_torch():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
-@pytest.mark.xfail(strict=True, reason="tricmotion.motion imports torch at module level and its numpy "
-                   "features_to_joints runs the torch version: the ONNX path is not torch-free yet")
 def test_onnx_pipeline_runs_without_torch(model_dir):
+    """The default path of `tricmotion sample` (ONNX files -> joints) never imports torch."""
     code = ("import sys; sys.modules['torch'] = None\n"
             "from tricmotion.sample import OnnxModel, generate\n"
             f"m = OnnxModel({str(model_dir)!r})\n"
             "generate(m, m.tokenize('a person jumps').ids, 2.0, 'dpm', 2, 4.0, 0)\n")
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True).returncode == 0
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
 
 
 # ---- the checkpoint path ---------------------------------------------------------------------------
