@@ -1,4 +1,5 @@
-"""Training curves of a run: every loss term of runs/NAME/log.csv per step, as runs/NAME/curves.png.
+"""Training curves of a run: every loss term of runs/NAME/log.csv per step, and the validation metrics
+of runs/NAME/val.csv when it exists (scripts/val_curve.py), as runs/NAME/curves.png.
 
     python scripts/plot_training.py runs/demo [--smooth 25]
 """
@@ -28,7 +29,14 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+    val = []
+    if (args.run / "val.csv").is_file():
+        with open(args.run / "val.csv") as f:
+            val = list(csv.DictReader(f))
+    n = 3 if val else 2
+    fig, axes = plt.subplots(n, 1, figsize=(8, 6 + 2.5 * (n - 2)), sharex=True,
+                             gridspec_kw={"height_ratios": [3, 1, 2][:n]})
+    ax, ax2 = axes[0], axes[1]
     kernel = np.ones(args.smooth) / args.smooth
     for k in terms:
         y = np.array([float(r[k]) for r in rows])
@@ -40,7 +48,16 @@ def main() -> None:
     ax.set_title(f"{args.run.name}: {int(step[-1])} steps")
     ax2.plot(step, [float(r["lr"]) for r in rows], color="#444")
     ax2.set_ylabel("lr")
-    ax2.set_xlabel("step")
+    if val:
+        ax3 = axes[2]
+        vs = [int(r["step"]) for r in val]
+        ax3.plot(vs, [float(r["val_top1"]) for r in val], "o-", color="C0", label="val R@1 (eval evaluator)")
+        ax3.plot(vs, [float(r["val_simple"]) for r in val], "s-", color="C1", label="val x0 loss")
+        ax3.plot(vs, [float(r["val_fid"]) for r in val], "^-", color="C3", label="val FID")
+        ax3.set_ylabel("validation")
+        ax3.legend(fontsize=7)
+        ax3.grid(alpha=0.3)
+    axes[-1].set_xlabel("step")
     fig.tight_layout()
     out = args.run / "curves.png"
     fig.savefig(out, dpi=100)
