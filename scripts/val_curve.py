@@ -1,10 +1,10 @@
 """Validation metrics of a run's saved checkpoints, as runs/NAME/val.csv (plot_training.py draws it).
 
-    python scripts/val_curve.py runs/demo [--clips 128] [--sampler dpm --steps 10] [--threads 1]
+    python scripts/val_curve.py runs/demo [--every 500] [--clips 128] [--sampler dpm --steps 10]
 
-For every checkpoint in runs/NAME/snapshots/ and runs/NAME/checkpoints/ (the EMA weights when the run
-keeps them), on the same `--clips` random clips of the val split (seeded; first 196 frames, first
-caption):
+For every checkpoint at a multiple of --every steps in runs/NAME/snapshots/ and runs/NAME/checkpoints/
+(the EMA weights when the run keeps them), on the same `--clips` random clips of the val split
+(seeded; first 196 frames, first caption):
   val_simple  the x0 loss of the training objective (masked MSE, text on, no L_fcf / L_p) averaged over
               the fixed timesteps --timesteps with fixed noise: the same inputs for every checkpoint;
   val_top1, val_fid, val_mm_dist
@@ -81,6 +81,7 @@ def score(evaluator, gen: list, captions: list[str], groups: list[str], val, rep
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("run", type=Path, help="a run folder (config.json, checkpoints/, snapshots/)")
+    p.add_argument("--every", type=int, default=500, help="only checkpoints at multiples of this step")
     p.add_argument("--clips", type=int, default=128, help="val clips (seeded random subset)")
     p.add_argument("--sampler", default="dpm")
     p.add_argument("--steps", type=int, default=10)
@@ -103,7 +104,7 @@ def main() -> None:
     from tricmotion.train.loop import TEXT_MAX_TOKENS, load_trained
 
     torch.set_num_threads(args.threads)
-    found = checkpoints(args.run)
+    found = {k: v for k, v in checkpoints(args.run).items() if k % args.every == 0}
     if not found:
         raise SystemExit(f"no checkpoints in {args.run}/checkpoints or {args.run}/snapshots")
     out = args.run / "val.csv"
