@@ -336,6 +336,23 @@ def test_config_change_refuses_to_resume(env, tmp_path):
     assert summary["steps_run"] == 1
 
 
+def test_resume_with_more_steps_moves_the_end_of_the_lr_schedule(env, tmp_path):
+    """--steps on resume: the cosine ends at the new total (LambdaLR's saved state must not keep the old one)."""
+    from tricmotion.train.loop import WarmupSchedule, train
+    cfg = tiny_config(env["data"], steps=2, batch_size=4, checkpoint_every=2, warmup_steps=1,
+                      lr_schedule="cosine", min_lr_ratio=0.1)
+    train(cfg, tmp_path / "run", progress=False)
+    longer = cfg.with_changes("train", steps=6)
+    train(longer, tmp_path / "run", resume=True, progress=False)
+    rows = (tmp_path / "run" / "log.csv").read_text().strip().splitlines()
+    header = rows[0].split(",")
+    lrs = {int(r.split(",")[0]): float(r.split(",")[header.index("lr")]) for r in rows[1:]}
+    expected = WarmupSchedule(1, 6, "cosine", 0.1)
+    for step in (3, 4, 5, 6):   # the LR logged at a step is the one its update used: factor(step - 1)
+        assert lrs[step] == pytest.approx(cfg.train.lr * expected(step - 1), rel=1e-5), step  # CSV: 6 digits
+    assert lrs[6] < lrs[3]
+
+
 @pytest.mark.slow
 def test_ddp_two_cpu_ranks_stay_in_sync(env, tmp_path):
     cfg = tiny_config(env["data"], steps=4, batch_size=8, checkpoint_every=2)

@@ -284,6 +284,15 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
+        # LambdaLR's state holds the schedule object's fields, the old train.steps included: the
+        # schedule must follow this run's train.steps (a changed --steps moves where the cosine ends)
+        saved_total = sched.lr_lambdas[0].total
+        sched.lr_lambdas[0] = WarmupSchedule(tc.warmup_steps, tc.steps, tc.lr_schedule, tc.min_lr_ratio)
+        for group, base in zip(opt.param_groups, sched.base_lrs):   # the next update's LR, from it
+            group["lr"] = base * sched.lr_lambdas[0](sched.last_epoch)
+        if saved_total != tc.steps and d.main:
+            print(f"--steps {tc.steps}: the {tc.lr_schedule} LR schedule now ends at step {tc.steps} "
+                  f"(it was planned for {saved_total})")
         if ema is not None:
             ema.load_state_dict(state["ema"])
         if state["world_size"] == d.world:
