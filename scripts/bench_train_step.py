@@ -49,6 +49,8 @@ from tricmotion.train.loop import (WarmupSchedule, TrainStep, build_model, capti
                                    make_batch, make_optimizer, null_text, perceptual_encoder, seed_everything)
 from tricmotion.train.sampler import batch_indices, crop_rng
 
+# PyTorch's own thread count, read before any variant sets its own (they change the process-wide value)
+DEFAULT_THREADS = torch.get_num_threads()
 COMPONENTS = {TME: "TME", STM: "STM", HFA: "HFA", SFus: "S-Fus", ConcatFusion: "S-Fus", TIJ: "TIJ", CCMD: "CCMD"}
 ORDER = ["TME", "STM", "HFA", "S-Fus", "TIJ", "CCMD", "embed/head", "L_p encoder", "loss/optimizer"]
 
@@ -65,7 +67,7 @@ class Variant:
 
 
 def variants(cfg: RunConfig, ladder: bool, compile_: bool, threads: int = 0) -> list[Variant]:
-    tc, default_threads = cfg.train, torch.get_num_threads()
+    tc, default_threads = cfg.train, DEFAULT_THREADS
     tc = dataclasses.replace(tc, threads=threads or tc.threads)
     naive = Variant(f"naive (fp32, eager, defaults: {default_threads} thr, dropout 0.1)", "fp32", 0.1, False,
                     default_threads, False)
