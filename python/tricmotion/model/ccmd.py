@@ -55,8 +55,8 @@ class Disentangler(nn.Module):
     """TDE = W_do E - W_do C for one domain.
 
     Computed as W_do(((F * w_e) P_e^T + b_e - (F * w_c) P_c^T - b_c) * F)
-             = W_do((F (diag(w_e) P_e^T - diag(w_c) P_c^T) + b_e - b_c) * F):
-    one batched matmul with a per-sample (D, D) matrix instead of two projections and four
+             = W_do(([F, F] [diag(w_e) P_e^T; -diag(w_c) P_c^T] + b_e - b_c) * F):
+    one batched matmul with a per-sample (2D, D) matrix instead of two projections and four
     token-sized products (CCMD was the costliest part of a training step before this). Same map as
     the literal form (tested); the pooling is shared by both modules (same F)."""
 
@@ -70,10 +70,14 @@ class Disentangler(nn.Module):
         """f (B, M, N, D) -> TDE (B, M, N, D)"""
         pooled = masked_pool(f, motion_mask)
         fe, fc = self.factual, self.counterfactual
-        w = (fe.weight(pooled)[:, :, None] * fe.proj.weight.T
-             - fc.weight(pooled)[:, :, None] * fc.proj.weight.T)              # (B, D, D)
+        # [F, F] [w_e * P_e^T; -w_c * P_c^T]: the difference of the two maps as one (2D, D) matrix per
+        # sample. (Subtracting the two (D, D) matrices first is the same map, but its backward gave
+        # NaN under torch.compile with bf16 autocast.)
+        gates = torch.cat([fe.weight(pooled), -fc.weight(pooled)], dim=1)       # (B, 2D)
+        w = gates[:, :, None] * torch.cat([fe.proj.weight.T, fc.proj.weight.T])  # (B, 2D, D)
         flat = f.flatten(1, 2)                                                 # (B, M*N, D)
-        g = torch.baddbmm((fe.proj.bias - fc.proj.bias).to(flat.dtype), flat, w.to(flat.dtype))
+        g = torch.baddbmm((fe.proj.bias - fc.proj.bias).to(flat.dtype), torch.cat([flat, flat], dim=-1),
+                          w.to(flat.dtype))
         return self.w_do(g.view_as(f) * f)
 
 
