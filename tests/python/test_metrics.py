@@ -209,3 +209,15 @@ def test_retrieval_chance_matches_random_rankings():
         assert np.mean([h[k] for h in hits]) == pytest.approx(chance[k], abs=0.02)
     assert metrics.retrieval_chance(np.arange(10), np.arange(10), ks=(1, 5)) == {"R@1": pytest.approx(0.1),
                                                                                "R@5": pytest.approx(0.5)}
+
+
+def test_markdown_table_says_when_the_generations_are_a_subset():
+    """--limit: the footer names both sets (GT row: the whole split; generated rows: the subset)."""
+    import json
+    from pathlib import Path
+
+    report = json.loads((Path(__file__).resolve().parents[2] / "docs" / "evals"
+                         / "demo-ddpm50-limit300-step3500.json").read_text())
+    assert "300 generations (a subset" in markdown_table(report)
+    report["meta"]["generations"] = report["protocol"]["test_clips"]
+    assert "subset" not in markdown_table(report)

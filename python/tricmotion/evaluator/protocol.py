@@ -268,7 +268,10 @@ def markdown_table(result: dict) -> str:
     lines.append("")
     lines.append(f"{p['repetitions']} repetitions, mean ± 95% interval; pools of {p['pool_size']} distinct "
                  f"groups; Diversity over {p['diversity_pairs']} pairs; {p['test_clips']} test clips "
-                 f"in {p['test_groups']} groups.")
+                 f"in {p['test_groups']} groups (the GT row's set).")
+    generations = result.get("meta", {}).get("generations")
+    if generations is not None and generations != p["test_clips"]:
+        lines.append(f"The generated rows: {generations} generations (a subset of the test clips).")
     return "\n".join(lines) + "\n"
 
 
