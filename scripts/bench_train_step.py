@@ -5,8 +5,10 @@
 
 naive     : the same model and loss, fp32, eager, PyTorch defaults (AdamW without fused kernel,
             default thread count), dropout 0.1 (ModelConfig's default) on.
-optimised : what `tricmotion train` runs for that config (TrainStep): bf16 autocast (AMX), the
-            config's dropout, fused AdamW, the config's thread count (and torch.compile if set).
+optimised : what `tricmotion train` runs for that config (TrainStep): the config's precision
+            (bf16-pure: a bf16 working copy with fp32 master weights; bf16: autocast), the config's
+            dropout, fused AdamW, length-bucketed batches, the config's thread count (and
+            torch.compile if set); --threads overrides the thread count.
 The variants' steps are interleaved (A B A B ...) so a change in machine load hits all of them
 alike; the median step time is reported, with the load average before and after.
 --ladder adds the single changes in between (which optimisation buys what); --compile adds the
@@ -45,8 +47,9 @@ from tricmotion.model.stm import STM
 from tricmotion.model.tij import TIJ
 from tricmotion.model.tme import TME
 from tricmotion.train import dist as D
-from tricmotion.train.loop import (WarmupSchedule, TrainStep, build_model, caption_bank, data_version, load_data,
-                                   make_batch, make_optimizer, null_text, perceptual_encoder, seed_everything)
+from tricmotion.train.loop import (WarmupSchedule, TrainStep, build_model, caption_bank, data_version,
+                                   forward_module, load_data, make_batch, make_optimizer, null_text,
+                                   perceptual_encoder, seed_everything)
 from tricmotion.train.sampler import batch_indices, crop_rng
 
 # PyTorch's own thread count, read before any variant sets its own (they change the process-wide value)
@@ -58,7 +61,7 @@ ORDER = ["TME", "STM", "HFA", "S-Fus", "TIJ", "CCMD", "embed/head", "L_p encoder
 @dataclasses.dataclass(frozen=True)
 class Variant:
     name: str
-    precision: str        # "fp32" | "bf16"
+    precision: str        # "fp32" | "bf16" | "bf16-pure" (train/precision.py)
     dropout: float
     fused_adamw: bool
     threads: int
@@ -75,16 +78,21 @@ def variants(cfg: RunConfig, ladder: bool, compile_: bool, threads: int = 0) -> 
                   f"{tc.threads or default_threads} thr, buckets)", tc.precision, cfg.model.dropout, True,
                   tc.threads or default_threads, tc.length_window > 1, tc.compile)
     out = [naive]
-    if ladder:
-        step = dataclasses.replace(naive, name="  1 thread", threads=1)
-        out.append(step)
+    if ladder:  # one change at a time, at the optimised step's thread count
+        step = naive
+        if opt.threads != naive.threads:
+            step = dataclasses.replace(step, name=f"  {opt.threads} thread(s)", threads=opt.threads)
+            out.append(step)
         step = dataclasses.replace(step, name="  + fused AdamW", fused_adamw=True)
         out.append(step)
         step = dataclasses.replace(step, name="  + bf16 autocast", precision="bf16")
         out.append(step)
         step = dataclasses.replace(step, name=f"  + dropout {opt.dropout}", dropout=opt.dropout)
         out.append(step)
-        out.append(dataclasses.replace(step, name="  + length buckets", bucketed=True))
+        step = dataclasses.replace(step, name="  + length buckets", bucketed=True)
+        out.append(step)
+        if opt.precision != step.precision:
+            out.append(dataclasses.replace(step, name=f"  + {opt.precision}", precision=opt.precision))
         out.append(dataclasses.replace(opt, name=f"optimised at {3 - opt.threads} thread(s)", threads=3 - opt.threads))
     out.append(opt)
     if compile_ and not opt.compile:
@@ -106,11 +114,12 @@ class Setup:
         else:
             opt = torch.optim.AdamW(self.model.parameters(), lr=cfg.train.lr)
         sched = torch.optim.lr_scheduler.LambdaLR(opt, WarmupSchedule(0, 1, "constant", 1.0))
+        working, self.fwd = forward_module(self.model, cfg.train)   # fwd: the bf16 copy for bf16-pure
         if v.compile:  # the blocks (the model's own input checks stay eager: they read tensor values)
-            for block in self.model.blocks:
+            for block in self.fwd.blocks:
                 block.compile()
-        self.step = TrainStep(self.model, self.model, opt, sched, make_schedule(cfg.diffusion), null, cfg,
-                              perceptual_encoder(cfg.train, device))
+        self.step = TrainStep(self.fwd, self.model, opt, sched, make_schedule(cfg.diffusion), null, cfg,
+                              perceptual_encoder(cfg.train, device), working=working)
         self.wall: list[float] = []
         self.cpu: list[float] = []
         self.samples: list[int] = []
@@ -177,23 +186,23 @@ def module_split(prof) -> dict[str, float]:
 
 
 def profile_split(setup: Setup, batches, steps: int) -> dict[str, float]:
-    handles = annotate(setup.model, lambda m: COMPONENTS.get(type(m)))
+    handles = annotate(setup.fwd, lambda m: COMPONENTS.get(type(m)))
     encoder = setup.step.loss_args["encoder"]
     if encoder is not None:
         handles += annotate(encoder, lambda m: "L_p encoder" if m is encoder else None)
-    fwd = setup.model.forward
+    fwd = setup.fwd.forward
 
     def wrapped(*args, **kwargs):
         with record_function("tric_model"):
             return fwd(*args, **kwargs)
 
-    setup.model.forward = wrapped
+    setup.fwd.forward = wrapped
     try:
         with profile(activities=[ProfilerActivity.CPU]) as prof:
             for k in range(steps):
                 setup(batches, 10_000 + k)
     finally:
-        del setup.model.forward
+        del setup.fwd.forward
         for h in handles:
             h.remove()
     split = module_split(prof)

@@ -15,7 +15,7 @@ from pathlib import Path
 from tricmotion.diffusion.schedule import DiffusionConfig
 from tricmotion.model.config import ModelConfig
 
-PRECISIONS = ("fp32", "bf16")
+PRECISIONS = ("fp32", "bf16", "bf16-pure")   # train/precision.py says what each runs
 LR_SCHEDULES = ("constant", "cosine")
 
 
@@ -61,7 +61,7 @@ class TrainConfig:
     lambda_p: float = 10.0
     fcf_weights: tuple[float, ...] | None = None  # None: w_j = j / (1 + ... + J), {.1,.2,.3,.4} for J=4
     perceptual_encoder: str | None = None         # path of a frozen motion encoder; None: no L_p
-    precision: str = "bf16"         # autocast dtype of the forward pass ("fp32": none)
+    precision: str = "bf16"         # "fp32", "bf16" (autocast) or "bf16-pure" (train/precision.py)
     compile: bool = False           # torch.compile the denoiser
     threads: int = 0                # torch threads per process; 0 = this process's CPUs / ranks on the machine
     seed: int = 0

@@ -417,3 +417,85 @@ def test_tiny_overfits_eight_clips_and_samples_their_root_paths(env, tmp_path):
     # steps: the two walks 0.998 and 0.997, the wave 0.898, the spin 0.823 (all four above 0.9 would
     # need longer training than this test can afford), so: at least two of the four, and none lost.
     assert sum(r > 0.9 for r in rs.values()) >= 2 and min(rs.values()) > 0.7, rs
+
+
+# ---- precision ---------------------------------------------------------------------------------
+
+def _random_batch(B=3, T=32, L=5, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    mask = torch.ones(B, T, dtype=torch.bool)
+    mask[0, 20:] = False
+    word_mask = torch.ones(B, L, dtype=torch.bool)
+    word_mask[1, 3:] = False
+    return {"x0": torch.randn(B, T, 22, 12, generator=g), "frame_mask": mask,
+            "words": torch.randn(B, L, 384, generator=g), "word_mask": word_mask,
+            "sentence": torch.randn(B, 384, generator=g)}
+
+
+def _tiny_step(precision, seed=0):
+    """A TrainStep of the tiny model (fresh weights, seed 0) under `precision`, and its model."""
+    from tricmotion.diffusion.schedule import make_schedule
+    from tricmotion.text import TextEncoder
+    from tricmotion.train.loop import TrainStep, build_model, forward_module, make_optimizer
+    cfg = RunConfig.load(CONFIGS / "tiny.json").with_changes("train", precision=precision)
+    torch.manual_seed(seed)
+    model = build_model(cfg, torch.device("cpu")).train()
+    opt = make_optimizer(model, cfg.train)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: 1.0)
+    working, fwd = forward_module(model, cfg.train)
+    step = TrainStep(fwd, model, opt, sched, make_schedule(cfg.diffusion), TextEncoder.null(1, 1), cfg,
+                     working=working)
+    return step, model, working
+
+
+def test_bf16_pure_updates_fp32_masters_and_keeps_the_bf16_copy_equal_to_them():
+    step, model, working = _tiny_step("bf16-pure")
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    assert all(p.dtype == torch.float32 for p in model.parameters())
+    assert all(p.dtype == torch.bfloat16 for p in working.module.parameters())
+    values = step(_random_batch(), 1)
+    assert np.isfinite(values["loss"]) and values["grad_norm"] > 0
+    assert all(p.dtype == torch.float32 for p in model.parameters())          # masters stay fp32
+    moved = [k for k, v in model.state_dict().items() if not torch.equal(v, before[k])]
+    assert len(moved) > 0.9 * len(before)                                      # the masters were updated
+    for m, w in working.pairs:
+        assert torch.equal(w, m.detach().to(torch.bfloat16))                   # the copy follows them
+        assert w.grad is None                                                  # its gradients are released
+    assert all(p.grad is not None and p.grad.dtype == torch.float32 for p in model.parameters())
+
+
+def test_bf16_gradients_are_close_to_fp32():
+    """The same weights, batch, timesteps and noise: the gradient under bf16 and bf16-pure points
+    where fp32's does (scripts/grad_fidelity.py prints these figures for real checkpoints)."""
+    grads = {}
+    for precision in ("fp32", "bf16", "bf16-pure"):
+        step, model, working = _tiny_step(precision)
+        torch.manual_seed(123)
+        step(_random_batch(seed=1), 1)                                         # p.grad: this step's gradient
+        grads[precision] = torch.cat([p.grad.double().flatten() for p in model.parameters()])
+    for precision in ("bf16", "bf16-pure"):
+        cos = torch.nn.functional.cosine_similarity(grads[precision], grads["fp32"], dim=0)
+        assert cos > 0.99, (precision, float(cos))
+    assert not torch.equal(grads["bf16-pure"], grads["fp32"])                   # it did run in bf16
+
+
+def test_train_step_refuses_a_precision_without_its_working_copy():
+    from tricmotion.train.loop import TrainStep
+    step, model, working = _tiny_step("bf16-pure")
+    with pytest.raises(ValueError, match="WorkingCopy"):
+        TrainStep(model, model, step.opt, step.sched, step.schedule, step.null,
+                  RunConfig.load(CONFIGS / "tiny.json").with_changes("train", precision="bf16-pure"))
+
+
+def test_bf16_pure_resume_gives_the_same_weights_and_precision_may_change_on_resume(env, tmp_path):
+    from tricmotion.train.loop import train
+    cfg = tiny_config(env["data"], steps=4, batch_size=4, checkpoint_every=2, precision="bf16-pure")
+    train(cfg, tmp_path / "straight", progress=False)
+    train(cfg.with_changes("train", steps=2), tmp_path / "split", progress=False)
+    train(cfg, tmp_path / "split", resume=True, progress=False)
+    a, b = _final_state(tmp_path / "straight"), _final_state(tmp_path / "split")
+    for k, v in a["model"].items():
+        assert v.dtype == torch.float32 and torch.equal(b["model"][k], v), k
+    summary = train(cfg.with_changes("train", steps=5, precision="fp32"), tmp_path / "split", resume=True,
+                    progress=False)
+    assert summary["steps_run"] == 1

@@ -56,7 +56,7 @@ class TriCMotion(nn.Module):
         cls = self.cls_proj(sentence)                                          # (B, D)
         special = torch.stack([self.time_embed(t), cls], dim=1)               # (B, 2, D)
         h = torch.cat([special[:, None].expand(-1, M, -1, -1), tokens], dim=2)
-        h = h + self.pos(h.shape[2])                                           # (B, M, R, D)
+        h = h + self.pos(h.shape[2]).to(h.dtype)                               # (B, M, R, D)
 
         key_mask = torch.cat([torch.ones_like(motion_valid[:, :2]), motion_valid], dim=1)   # (B, R)
         cond = Conditioning(

@@ -16,7 +16,6 @@ import math
 import os
 import random
 import time
-from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +30,7 @@ from tricmotion.motion import features_to_2d
 from tricmotion.train import checkpoint as ckpt
 from tricmotion.train import dist as D
 from tricmotion.train.log import RunLog
+from tricmotion.train.precision import WorkingCopy, autocast
 from tricmotion.train.losses import MotionEncoder, diffusion_losses, drop_text, fcf_layer_weights, freeze
 from tricmotion.train.sampler import batch_indices, crop_rng
 from tricmotion.train.text_cache import CaptionBank, cache_path, load_or_build
@@ -118,7 +118,9 @@ def make_batch(dataset: MotionDataset, bank: CaptionBank, indices: np.ndarray, m
     words, word_mask, sentence = bank.lookup(b["caption"])
     batch = {"x0": torch.from_numpy(features_to_2d(b["motion"])), "frame_mask": torch.from_numpy(b["mask"]),
              "words": words, "word_mask": word_mask, "sentence": sentence}
-    return {k: v.to(device, non_blocking=True) for k, v in batch.items()}
+    # contiguous: features_to_2d's fancy indexing leaves frames innermost in memory, and every op on
+    # x0 and x_t (randn_like above all: 8x) ran slower on that layout
+    return {k: v.contiguous().to(device, non_blocking=True) for k, v in batch.items()}
 
 
 # ---- one optimisation step ---------------------------------------------------------------------
@@ -127,6 +129,13 @@ def build_model(cfg: RunConfig, device: torch.device) -> torch.nn.Module:
     from tricmotion.model import TriCMotion
 
     return TriCMotion(cfg.model).to(device)
+
+
+def forward_module(model: torch.nn.Module, tc: TrainConfig) -> tuple[WorkingCopy | None, torch.nn.Module]:
+    """(working copy or None, the module that runs forward/backward) for tc.precision: the bf16
+    copy for "bf16-pure", the model itself otherwise. Build it after loading a checkpoint."""
+    working = WorkingCopy(model) if tc.precision == "bf16-pure" else None
+    return working, (working.module if working is not None else model)
 
 
 def make_optimizer(model: torch.nn.Module, tc: TrainConfig) -> torch.optim.Optimizer:
@@ -160,25 +169,29 @@ class EMA:
 class TrainStep:
     """forward (under autocast) + loss + backward + clip + AdamW + LR schedule (+ EMA) for one batch.
 
-    `net` is what runs the forward (the model, its DDP wrapper, or a compiled one); `model` owns the
-    parameters. Returns every loss term, the grad norm and the LR as floats."""
+    `net` is what runs the forward (the model, its bf16 working copy, their DDP wrapper, or a
+    compiled one); `model` owns the parameters the optimiser updates. With precision "bf16-pure"
+    `working` is the bf16 copy `net` runs (precision.py). Returns every loss term, the grad norm
+    and the LR as floats."""
 
     def __init__(self, net, model: torch.nn.Module, opt: torch.optim.Optimizer, sched, schedule: dict,
-                 null: tuple, cfg: RunConfig, encoder: MotionEncoder | None = None, ema: EMA | None = None):
+                 null: tuple, cfg: RunConfig, encoder: MotionEncoder | None = None, ema: EMA | None = None,
+                 working: WorkingCopy | None = None):
         tc = cfg.train
         self.net, self.model, self.opt, self.sched, self.schedule, self.ema = net, model, opt, sched, schedule, ema
+        self.working, self.precision = working, tc.precision
+        if (tc.precision == "bf16-pure") != (working is not None):
+            raise ValueError(f"precision {tc.precision!r}: a WorkingCopy is needed for (and only for) bf16-pure")
         self.null, self.cfg_drop, self.grad_clip = null, cfg.diffusion.cfg_drop, tc.grad_clip
         self.loss_args = dict(lambda_fcf=tc.lambda_fcf, fcf_weights=fcf_layer_weights(cfg.model.J, tc.fcf_weights),
                               lambda_p=tc.lambda_p, encoder=encoder)
         self.device_type = next(model.parameters()).device.type
-        self.bf16 = tc.precision == "bf16"
 
     def __call__(self, batch: dict, step: int) -> dict[str, float]:
         batch = dict(batch)
         batch["words"], batch["word_mask"], batch["sentence"] = drop_text(
             batch["words"], batch["word_mask"], batch["sentence"], self.null, self.cfg_drop)
-        autocast = torch.autocast(self.device_type, dtype=torch.bfloat16) if self.bf16 else nullcontext()
-        with autocast:
+        with autocast(self.precision, self.device_type):
             terms = diffusion_losses(self.net, batch, self.schedule, **self.loss_args)
         loss = terms["loss"]
         if not torch.isfinite(loss):
@@ -186,11 +199,15 @@ class TrainStep:
                                      f"({ {k: float(v) for k, v in terms.items()} }); lower train.lr?")
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
+        if self.working is not None:
+            self.working.grads_to_master()
         params = [p for p in self.model.parameters() if p.grad is not None]
         grad_norm = (torch.nn.utils.clip_grad_norm_(params, self.grad_clip) if self.grad_clip > 0
                      else torch.zeros(()))
         lr = self.opt.param_groups[0]["lr"]
         self.opt.step()
+        if self.working is not None:
+            self.working.refresh()
         self.sched.step()
         if self.ema is not None:
             self.ema.update(self.model)
@@ -202,8 +219,10 @@ class TrainStep:
 # ---- the run -----------------------------------------------------------------------------------
 
 # Fields that may change between a run and its resumption: they do not change what is computed
-# (the data itself is checked by its version; threads may change the last bits of CPU sums).
-RESUME_MAY_CHANGE = {"train": ("steps", "checkpoint_every", "keep_checkpoints", "threads"), "data": ("root",)}
+# (the data itself is checked by its version; threads may change the last bits of CPU sums, the
+# precision its rounding: scripts/grad_fidelity.py measures by how much).
+RESUME_MAY_CHANGE = {"train": ("steps", "checkpoint_every", "keep_checkpoints", "threads", "precision"),
+                     "data": ("root",)}
 
 
 def _check_resumable(saved: RunConfig, cfg: RunConfig) -> None:
@@ -310,15 +329,16 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
     if d.main:
         run_dir.mkdir(parents=True, exist_ok=True)
         cfg.save(run_dir / "config.json")
-    net = DDP(model, find_unused_parameters=tc.lambda_fcf == 0) if d.world > 1 else model
+    working, fwd = forward_module(model, tc)
+    net = DDP(fwd, find_unused_parameters=tc.lambda_fcf == 0) if d.world > 1 else fwd
     if tc.compile:
         net = torch.compile(net)
-    step_fn = TrainStep(net, model, opt, sched, make_schedule(cfg.diffusion), null, cfg, encoder, ema)
+    step_fn = TrainStep(net, model, opt, sched, make_schedule(cfg.diffusion), null, cfg, encoder, ema, working)
     multiple = 2 * cfg.model.s
     lengths = np.array([min(c.length, cfg.model.max_frames) for c in data.clips])
     log = RunLog(run_dir, start, tc.steps, enabled=d.main, bar=progress)
 
-    model.train()
+    model.train(), fwd.train()
     t_start, values = time.perf_counter(), {}
     try:
         for step in range(start + 1, tc.steps + 1):
