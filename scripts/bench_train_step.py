@@ -9,8 +9,12 @@ optimised : what `tricmotion train` runs for that config (TrainStep): the config
             (bf16-pure: a bf16 working copy with fp32 master weights; bf16: autocast), the config's
             dropout, fused AdamW, length-bucketed batches, the config's thread count (and
             torch.compile if set); --threads overrides the thread count.
+DDP       : with --ranks 2, the optimised step as `torchrun --nproc_per_node 2 -m tricmotion train`
+            runs it: 2 processes of 1 thread, each on half of the batch, gradients all-reduced
+            (gloo). Measured on the 2-core box, it is no faster than one process of 2 threads.
 The variants' steps are interleaved (A B A B ...) so a change in machine load hits all of them
-alike; the median step time is reported, with the load average before and after.
+alike; throughput is clips / time summed over the timed steps (every variant sees the same --steps
+batches), with the load average before and after.
 --ladder adds the single changes in between (which optimisation buys what); --compile adds the
 optimised step under torch.compile (first step = compile time, reported separately).
 The per-module split comes from torch.profiler over --profile-steps steps of each variant: every
@@ -25,7 +29,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import multiprocessing as mp
 import os
+import socket
 import statistics
 import time
 from collections import defaultdict
@@ -33,6 +39,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import torch.distributed as dist
+from torch.nn.parallel import DistributedDataParallel as DDP
 from torch.profiler import ProfilerActivity, profile, record_function
 
 from tricmotion import paths
@@ -67,9 +75,10 @@ class Variant:
     threads: int
     bucketed: bool        # length-bucketed batches (sampler.py) instead of random ones
     compile: bool = False
+    ranks: int = 1        # > 1: DDP over that many processes (gloo), each on its share of the batch
 
 
-def variants(cfg: RunConfig, ladder: bool, compile_: bool, threads: int = 0) -> list[Variant]:
+def variants(cfg: RunConfig, ladder: bool, compile_: bool, threads: int = 0, ranks: int = 0) -> list[Variant]:
     tc, default_threads = cfg.train, DEFAULT_THREADS
     tc = dataclasses.replace(tc, threads=threads or tc.threads)
     naive = Variant(f"naive (fp32, eager, defaults: {default_threads} thr, dropout 0.1)", "fp32", 0.1, False,
@@ -95,6 +104,9 @@ def variants(cfg: RunConfig, ladder: bool, compile_: bool, threads: int = 0) -> 
             out.append(dataclasses.replace(step, name=f"  + {opt.precision}", precision=opt.precision))
         out.append(dataclasses.replace(opt, name=f"optimised at {3 - opt.threads} thread(s)", threads=3 - opt.threads))
     out.append(opt)
+    if ranks > 1:
+        out.append(dataclasses.replace(opt, name=f"optimised, DDP {ranks} ranks x 1 thread (torchrun)",
+                                       threads=1, ranks=ranks))
     if compile_ and not opt.compile:
         out.append(dataclasses.replace(opt, name="optimised + torch.compile (blocks)", compile=True))
     return out
@@ -103,7 +115,7 @@ def variants(cfg: RunConfig, ladder: bool, compile_: bool, threads: int = 0) -> 
 class Setup:
     """One variant's model, optimiser and TrainStep (same initial weights for every variant)."""
 
-    def __init__(self, cfg: RunConfig, v: Variant, null, device):
+    def __init__(self, cfg: RunConfig, v: Variant, null, device, ddp: bool = False):
         self.v = v
         cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, dropout=v.dropout))
         cfg = cfg.with_changes("train", precision=v.precision)
@@ -118,7 +130,8 @@ class Setup:
         if v.compile:  # the blocks (the model's own input checks stay eager: they read tensor values)
             for block in self.fwd.blocks:
                 block.compile()
-        self.step = TrainStep(self.fwd, self.model, opt, sched, make_schedule(cfg.diffusion), null, cfg,
+        net = DDP(self.fwd) if ddp else self.fwd
+        self.step = TrainStep(net, self.model, opt, sched, make_schedule(cfg.diffusion), null, cfg,
                               perceptual_encoder(cfg.train, device), working=working)
         self.wall: list[float] = []
         self.cpu: list[float] = []
@@ -136,6 +149,44 @@ class Setup:
 
     def reset(self) -> None:
         self.wall, self.cpu, self.samples = [], [], []
+
+
+def ddp_times(cfg: RunConfig, v: Variant, batches: dict, steps: int) -> tuple[list[float], list[float]]:
+    """Time variant v as torchrun would run it: v.ranks processes (gloo, v.threads threads each),
+    each stepping on its share of every batch (rank r takes rows r, r + ranks, ...; the padded length
+    stays the whole batch's, so this is if anything slow), gradients all-reduced by DDP.
+    Returns rank 0's wall times and the CPU times of all ranks added up, per step."""
+    ctx = mp.get_context("spawn")
+    queue = ctx.SimpleQueue()
+    with socket.socket() as sock:  # a free port for the process group
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    procs = [ctx.Process(target=_ddp_rank, args=(r, port, cfg, v, batches, steps, queue)) for r in range(v.ranks)]
+    for proc in procs:
+        proc.start()
+    results = dict(queue.get() for _ in procs)
+    for proc in procs:
+        proc.join()
+    if any(proc.exitcode for proc in procs):
+        raise RuntimeError(f"a DDP rank failed (exit codes {[proc.exitcode for proc in procs]})")
+    return results[0][0], [sum(cs) for cs in zip(*(results[r][1] for r in range(v.ranks)))]
+
+
+def _ddp_rank(rank: int, port: int, cfg: RunConfig, v: Variant, batches: dict, steps: int, queue) -> None:
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port))
+    dist.init_process_group("gloo", rank=rank, world_size=v.ranks)
+    try:
+        shard = {kind: [{k: t[rank::v.ranks] for k, t in b.items()} for b in bs] for kind, bs in batches.items()}
+        setup = Setup(cfg, v, null_text(), torch.device("cpu"), ddp=True)
+        for k in range(2):  # warm-up
+            setup(shard, k)
+        setup.reset()
+        for k in range(steps):
+            dist.barrier()  # the ranks start each step together
+            setup(shard, k)
+        queue.put((rank, (setup.wall, setup.cpu)))
+    finally:
+        dist.destroy_process_group()
 
 
 def annotate(root: torch.nn.Module, label_of) -> list:
@@ -263,11 +314,11 @@ def bench(name: str, args) -> None:
     device = torch.device("cpu")
     batches, source = make_batches(cfg, max(2, args.steps), B, device)
     null = null_text()
-    vs = variants(cfg, args.ladder, args.compile, args.threads)
+    vs = variants(cfg, args.ladder, args.compile, args.threads, args.ranks)
     lp = f"L_p on ({cfg.train.perceptual_encoder})" if perceptual_encoder(cfg.train, device) else "no L_p"
     print(f"\n== {name}: D={cfg.model.D} J={cfg.model.J} s={cfg.model.s} heads={cfg.model.heads} "
           f"ff={cfg.model.ff}, batch {B}, {lp}; data: {source}")
-    setups = [Setup(cfg, v, null, device) for v in vs]
+    setups = [Setup(cfg, v, null, device) for v in vs if v.ranks == 1]
     load_before = load_avg()
     for s in setups:  # warm-up (and compile) steps
         dt = s(batches, 0)
@@ -278,17 +329,26 @@ def bench(name: str, args) -> None:
     for k in range(args.steps):
         for s in setups:
             s(batches, k)
+    for v in vs:  # DDP variants: their own processes, after the others
+        if v.ranks > 1:
+            s = Setup.__new__(Setup)
+            s.v, (s.wall, s.cpu) = v, ddp_times(cfg, v, batches, args.steps)
+            s.samples = [b["x0"].shape[0] for b in batches["bucketed"][:args.steps]]
+            setups.append(s)
     load_after = load_avg()
     print(f"   load average (1/5/15 min) before {load_before}, after {load_after}; {args.steps} interleaved "
-          f"steps each. samples/s = clips / median wall time; CPU = clips / median process CPU time")
-    rate = lambda s, ts: statistics.median(s.samples) / statistics.median(ts)  # noqa: E731
+          f"steps each (DDP variants after the rest). samples/s = clips / wall time, over all timed steps "
+          f"(their lengths vary with the buckets: a median would favour whichever is typical); CPU = clips / "
+          f"process CPU time (of all ranks)")
+    rate = lambda s, ts: sum(s.samples) / sum(ts)  # noqa: E731
     base_wall, base_cpu = rate(setups[0], setups[0].wall), rate(setups[0], setups[0].cpu)
     for s in setups:
         wall, cpu = rate(s, s.wall), rate(s, s.cpu)
-        print(f"   {s.v.name:<64} {statistics.median(s.wall) * 1000:7.0f} ms/step {wall:7.2f} samples/s "
+        print(f"   {s.v.name:<64} {statistics.mean(s.wall) * 1000:7.0f} ms/step {wall:7.2f} samples/s "
               f"x{wall / base_wall:5.2f}   CPU {cpu:7.2f} samples/CPU-s x{cpu / base_cpu:5.2f}")
     if args.profile_steps:
-        for s in (setups[0], setups[-1] if not setups[-1].v.compile else setups[-2]):
+        single = [s for s in setups if s.v.ranks == 1 and not s.v.compile]
+        for s in (single[0], single[-1]):
             split = profile_split(s, batches, args.profile_steps)
             total = sum(split.values())
             print(f"   per-module split, {s.v.name} (torch.profiler, self CPU ms per step, "
@@ -307,6 +367,9 @@ def main() -> None:
     p.add_argument("--ladder", action="store_true", help="also time each optimisation on its own")
     p.add_argument("--compile", action="store_true", help="also time torch.compile of the blocks")
     p.add_argument("--threads", type=int, default=0, help="threads of the optimised step (default: the config's)")
+    p.add_argument("--ranks", type=int, default=0,
+                   help="also time the optimised step as DDP over this many 1-thread processes, as "
+                        "`torchrun --nproc_per_node N` runs it (0 = off)")
     args = p.parse_args()
     print(f"torch {torch.__version__}, {os.cpu_count()} CPUs, default threads {torch.get_num_threads()}")
     for name in args.configs:

@@ -95,13 +95,14 @@ def caption_bank(data: MotionData, version: str, d: D.Dist) -> CaptionBank:
 
 def perceptual_encoder(tc: TrainConfig, device: torch.device) -> MotionEncoder | None:
     """The frozen motion encoder of L_p (a relative path is relative to the repository), or None
-    when the config has none or lambda_p = 0."""
+    when the config has none or lambda_p = 0; in bf16 for precision "bf16-pure"."""
     if not tc.perceptual_encoder or tc.lambda_p <= 0:
         return None
     from tricmotion.evaluator import load_motion_encoder
 
     path = Path(tc.perceptual_encoder)
-    return freeze(load_motion_encoder(path if path.is_absolute() else paths.REPO_ROOT / path).to(device))
+    encoder = freeze(load_motion_encoder(path if path.is_absolute() else paths.REPO_ROOT / path).to(device))
+    return encoder.to(torch.bfloat16) if tc.precision == "bf16-pure" else encoder   # frozen: no master copy
 
 
 def null_text() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -248,7 +249,7 @@ def checksum(model: torch.nn.Module) -> str:
 def cpu_threads(d: D.Dist) -> int:
     """Threads per process when the config says 0: the CPUs this process may run on, shared by the
     ranks of this machine (torchrun's LOCAL_WORLD_SIZE). On 2 cores: 2 threads alone, 1 per rank
-    under `torchrun --nproc_per_node 2` (the faster way to use 2 cores, see bench_train_step.py)."""
+    under `torchrun --nproc_per_node 2` (not faster there: `bench_train_step.py --ranks 2`)."""
     local = int(os.environ.get("LOCAL_WORLD_SIZE", "1"))
     return max(1, len(os.sched_getaffinity(0)) // local)
 
@@ -332,6 +333,9 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
     working, fwd = forward_module(model, tc)
     net = DDP(fwd, find_unused_parameters=tc.lambda_fcf == 0) if d.world > 1 else fwd
     if tc.compile:
+        if working is not None and d.device.type == "cpu":
+            raise ValueError("train.compile with precision bf16-pure gives NaN losses on the CPU (torch.compile's "
+                             "CPU backend; measured in bench_train_step.py): use precision bf16 to compile")
         net = torch.compile(net)
     step_fn = TrainStep(net, model, opt, sched, make_schedule(cfg.diffusion), null, cfg, encoder, ema, working)
     multiple = 2 * cfg.model.s
