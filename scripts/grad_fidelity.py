@@ -73,16 +73,15 @@ def main() -> None:
         model.load_state_dict(state["model"])
     batches, data = make_batches(cfg, args.batches, args.batch or cfg.train.batch_size, torch.device("cpu"))
     null = null_text()
-    encoders = {q: perceptual_encoder(dataclasses.replace(cfg.train, precision=q), torch.device("cpu"))
-                for q in PRECISIONS}   # bf16-pure runs L_p's frozen encoder in bf16 too
+    encoder = perceptual_encoder(cfg.train, torch.device("cpu"))
     print(f"{source}; data: {data}; dropout off")
     others = [q for q in PRECISIONS if q != "fp32"]
     rows = {q: [] for q in others}
     for k, batch in enumerate(batches["bucketed"]):
-        loss32, g32 = gradient(model, "fp32", batch, k, cfg, null, encoders["fp32"])
+        loss32, g32 = gradient(model, "fp32", batch, k, cfg, null, encoder)
         line = f"  batch {k} ({batch['x0'].shape[1]} frames): loss fp32 {loss32:.5f}"
         for q in others:
-            loss, g = gradient(model, q, batch, k, cfg, null, encoders[q])
+            loss, g = gradient(model, q, batch, k, cfg, null, encoder)
             cos = float(torch.nn.functional.cosine_similarity(g, g32, dim=0))
             rel = float((g - g32).norm() / g32.norm())
             rows[q].append((cos, rel, abs(loss - loss32)))

@@ -95,14 +95,14 @@ def caption_bank(data: MotionData, version: str, d: D.Dist) -> CaptionBank:
 
 def perceptual_encoder(tc: TrainConfig, device: torch.device) -> MotionEncoder | None:
     """The frozen motion encoder of L_p (a relative path is relative to the repository), or None
-    when the config has none or lambda_p = 0; in bf16 for precision "bf16-pure"."""
+    when the config has none or lambda_p = 0. It stays fp32 under bf16-pure too (autocast runs its
+    matmuls in bf16; bf16 weights bought nothing there, measured)."""
     if not tc.perceptual_encoder or tc.lambda_p <= 0:
         return None
     from tricmotion.evaluator import load_motion_encoder
 
     path = Path(tc.perceptual_encoder)
-    encoder = freeze(load_motion_encoder(path if path.is_absolute() else paths.REPO_ROOT / path).to(device))
-    return encoder.to(torch.bfloat16) if tc.precision == "bf16-pure" else encoder   # frozen: no master copy
+    return freeze(load_motion_encoder(path if path.is_absolute() else paths.REPO_ROOT / path).to(device))
 
 
 def null_text() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
