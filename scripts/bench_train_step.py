@@ -108,7 +108,9 @@ def variants(cfg: RunConfig, ladder: bool, compile_: bool, threads: int = 0, ran
         out.append(dataclasses.replace(opt, name=f"optimised, DDP {ranks} ranks x 1 thread (torchrun)",
                                        threads=1, ranks=ranks))
     if compile_ and not opt.compile:
-        out.append(dataclasses.replace(opt, name="optimised + torch.compile (blocks)", compile=True))
+        # under bf16-pure weights the compiled blocks give NaN losses on CPU: compile runs with autocast
+        out.append(dataclasses.replace(opt, name="optimised, bf16 autocast + torch.compile (blocks)", compile=True,
+                                       precision="bf16"))
     return out
 
 

@@ -499,3 +499,18 @@ def test_bf16_pure_resume_gives_the_same_weights_and_precision_may_change_on_res
     summary = train(cfg.with_changes("train", steps=5, precision="fp32"), tmp_path / "split", resume=True,
                     progress=False)
     assert summary["steps_run"] == 1
+
+
+def test_make_batch_gives_contiguous_model_inputs(env):
+    """features_to_2d's fancy indexing leaves frames innermost; the batch must not (every op on x0 and
+    x_t, randn_like above all, ran several times slower on that layout)."""
+    from tricmotion.data.dataset import MotionDataset
+    from tricmotion.train import dist as D
+    from tricmotion.train.loop import caption_bank, data_version, load_data, make_batch
+    cfg = tiny_config(env["data"])
+    data = load_data(cfg)
+    bank = caption_bank(data, data_version(data), D.Dist(0, 1, 0, torch.device("cpu")))
+    batch = make_batch(MotionDataset(data, max_frames=cfg.model.max_frames, seed=0), bank, np.arange(4),
+                       2 * cfg.model.s, torch.device("cpu"))
+    assert batch["x0"].shape[0] == 4 and batch["x0"].shape[1] % (2 * cfg.model.s) == 0
+    assert all(v.is_contiguous() for v in batch.values()), {k: v.stride() for k, v in batch.items()}
