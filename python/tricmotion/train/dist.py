@@ -5,6 +5,7 @@ CPU. Without them this is a world of one and nothing is initialised.
 """
 from __future__ import annotations
 
+import gc
 import os
 from dataclasses import dataclass
 
@@ -53,6 +54,14 @@ def gather_objects(d: Dist, obj) -> list:
     return out
 
 
-def teardown(d: Dist) -> None:
+def teardown(d: Dist, clean: bool = True) -> None:
+    """Leave the process group. After a clean run: wait for every rank, and free what still holds
+    the group (DDP's reducer sits in reference cycles) while it is alive; otherwise gloo's worker
+    threads may still hold work at interpreter exit and the rank dies with SIGABRT ("terminate called
+    without an active exception", seen once in 8 runs of the DDP test). After an error, no barrier:
+    the other ranks may be gone."""
     if d.world > 1 and dist.is_initialized():
+        if clean:
+            dist.barrier()
+        gc.collect()
         dist.destroy_process_group()

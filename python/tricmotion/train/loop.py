@@ -264,10 +264,13 @@ def train(cfg: RunConfig, run_dir: str | Path, resume: bool = False, progress: b
     """Train `cfg` into `run_dir` (config.json, log.csv, checkpoints/, summary.json, tensorboard/).
     Under torchrun every rank calls this; rank 0 writes. Returns the summary."""
     d = D.setup()
+    clean = False
     try:
-        return _train(cfg, Path(run_dir), resume, progress, d)
+        summary = _train(cfg, Path(run_dir), resume, progress, d)
+        clean = True
+        return summary
     finally:
-        D.teardown(d)
+        D.teardown(d, clean)
 
 
 def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dist) -> dict:
