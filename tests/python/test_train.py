@@ -514,3 +514,10 @@ def test_make_batch_gives_contiguous_model_inputs(env):
                        2 * cfg.model.s, torch.device("cpu"))
     assert batch["x0"].shape[0] == 4 and batch["x0"].shape[1] % (2 * cfg.model.s) == 0
     assert all(v.is_contiguous() for v in batch.values()), {k: v.stride() for k, v in batch.items()}
+
+
+def test_compile_with_bf16_pure_is_refused_on_cpu_with_the_reason(env, tmp_path):
+    from tricmotion.train.loop import train
+    cfg = tiny_config(env["data"], steps=2, batch_size=4, precision="bf16-pure", compile=True)
+    with pytest.raises(ValueError, match="bf16-pure gives NaN"):
+        train(cfg, tmp_path / "run", progress=False)
