@@ -36,6 +36,7 @@ import statistics
 import time
 from collections import defaultdict
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import torch
@@ -138,6 +139,7 @@ class Setup:
         self.wall: list[float] = []
         self.cpu: list[float] = []
         self.samples: list[int] = []
+        self.frames: list[int] = []   # padded length of each timed batch
 
     def __call__(self, batches: dict, k: int) -> float:
         batch = batches["bucketed" if self.v.bucketed else "random"][k % len(batches["random"])]
@@ -147,10 +149,11 @@ class Setup:
         self.wall.append(time.perf_counter() - t0)
         self.cpu.append(time.process_time() - c0)
         self.samples.append(batch["x0"].shape[0])
+        self.frames.append(batch["x0"].shape[1])
         return self.wall[-1]
 
     def reset(self) -> None:
-        self.wall, self.cpu, self.samples = [], [], []
+        self.wall, self.cpu, self.samples, self.frames = [], [], [], []
 
 
 def ddp_times(cfg: RunConfig, v: Variant, batches: dict, steps: int) -> tuple[list[float], list[float]]:
@@ -166,11 +169,11 @@ def ddp_times(cfg: RunConfig, v: Variant, batches: dict, steps: int) -> tuple[li
     procs = [ctx.Process(target=_ddp_rank, args=(r, port, cfg, v, batches, steps, queue)) for r in range(v.ranks)]
     for proc in procs:
         proc.start()
-    results = dict(queue.get() for _ in procs)
-    for proc in procs:
+    for proc in procs:  # join first: a rank that died never writes, and reading would wait forever
         proc.join()
     if any(proc.exitcode for proc in procs):
         raise RuntimeError(f"a DDP rank failed (exit codes {[proc.exitcode for proc in procs]})")
+    results = dict(queue.get() for _ in procs)  # a few floats per rank: the pipe never fills
     return results[0][0], [sum(cs) for cs in zip(*(results[r][1] for r in range(v.ranks)))]
 
 
@@ -333,10 +336,9 @@ def bench(name: str, args) -> None:
             s(batches, k)
     for v in vs:  # DDP variants: their own processes, after the others
         if v.ranks > 1:
-            s = Setup.__new__(Setup)
-            s.v, (s.wall, s.cpu) = v, ddp_times(cfg, v, batches, args.steps)
-            s.samples = [b["x0"].shape[0] for b in batches["bucketed"][:args.steps]]
-            setups.append(s)
+            wall, cpu = ddp_times(cfg, v, batches, args.steps)
+            setups.append(SimpleNamespace(v=v, wall=wall, cpu=cpu,
+                                          samples=[b["x0"].shape[0] for b in batches["bucketed"][:args.steps]]))
     load_after = load_avg()
     print(f"   load average (1/5/15 min) before {load_before}, after {load_after}; {args.steps} interleaved "
           f"steps each (DDP variants after the rest). samples/s = clips / wall time, over all timed steps "
@@ -348,9 +350,14 @@ def bench(name: str, args) -> None:
         wall, cpu = rate(s, s.wall), rate(s, s.cpu)
         print(f"   {s.v.name:<64} {statistics.mean(s.wall) * 1000:7.0f} ms/step {wall:7.2f} samples/s "
               f"x{wall / base_wall:5.2f}   CPU {cpu:7.2f} samples/CPU-s x{cpu / base_cpu:5.2f}")
+    single = [s for s in setups if s.v.ranks == 1 and not s.v.compile]
+    opt = single[-1]
+    if len(set(opt.frames)) > 1:  # where the optimised step's time goes: fixed cost vs per frame
+        per_frame, fixed = np.polyfit(opt.frames, opt.wall, 1)
+        print(f"   {opt.v.name}: step time = {fixed * 1000:.0f} ms + {per_frame * 1000:.2f} ms per padded frame "
+              f"(least squares over its {len(opt.wall)} timed steps, {min(opt.frames)}-{max(opt.frames)} frames)")
     if args.profile_steps:
-        single = [s for s in setups if s.v.ranks == 1 and not s.v.compile]
-        for s in (single[0], single[-1]):
+        for s in (single[0], opt):
             split = profile_split(s, batches, args.profile_steps)
             total = sum(split.values())
             print(f"   per-module split, {s.v.name} (torch.profiler, self CPU ms per step, "
@@ -373,6 +380,8 @@ def main() -> None:
                    help="also time the optimised step as DDP over this many 1-thread processes, as "
                         "`torchrun --nproc_per_node N` runs it (0 = off)")
     args = p.parse_args()
+    if args.steps < 1 or args.batch < 0 or args.ranks < 0 or args.threads < 0 or args.profile_steps < 0:
+        p.error("--steps must be >= 1; --batch, --ranks, --threads and --profile-steps >= 0")
     print(f"torch {torch.__version__}, {os.cpu_count()} CPUs, default threads {torch.get_num_threads()}")
     for name in args.configs:
         bench(name, args)

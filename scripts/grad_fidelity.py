@@ -59,13 +59,18 @@ def main() -> None:
     p.add_argument("--batches", type=int, default=4)
     p.add_argument("--batch", type=int, default=0, help="batch size (default: the config's)")
     args = p.parse_args()
+    if args.batches < 1 or args.batch < 0:
+        p.error("--batches must be >= 1 and --batch >= 0 (0 = the config's batch size)")
     torch.set_num_threads(max(1, torch.get_num_threads()))
-    if args.checkpoint:
-        state = ckpt.load_checkpoint(args.checkpoint)
-        cfg, source = RunConfig.from_json(state["config"]), f"{args.checkpoint} (step {state['step']})"
-    else:
-        cfg, state = RunConfig.load(paths.REPO_ROOT / "configs" / f"{args.config}.json"), None
-        source = f"configs/{args.config}.json, fresh weights (seed 0)"
+    try:
+        if args.checkpoint:
+            state = ckpt.load_checkpoint(args.checkpoint)
+            cfg, source = RunConfig.from_json(state["config"]), f"{args.checkpoint} (step {state['step']})"
+        else:
+            cfg, state = RunConfig.load(paths.REPO_ROOT / "configs" / f"{args.config}.json"), None
+            source = f"configs/{args.config}.json, fresh weights (seed 0)"
+    except (FileNotFoundError, ValueError) as e:
+        p.error(str(e))
     cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, dropout=0.0))
     torch.manual_seed(0)
     model = build_model(cfg, torch.device("cpu")).train()

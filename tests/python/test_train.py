@@ -519,5 +519,6 @@ def test_make_batch_gives_contiguous_model_inputs(env):
 def test_compile_with_bf16_pure_is_refused_on_cpu_with_the_reason(env, tmp_path):
     from tricmotion.train.loop import train
     cfg = tiny_config(env["data"], steps=2, batch_size=4, precision="bf16-pure", compile=True)
-    with pytest.raises(ValueError, match="bf16-pure gives NaN"):
+    with pytest.raises(ValueError, match="bf16-pure gave NaN"):
         train(cfg, tmp_path / "run", progress=False)
+    assert not (tmp_path / "run").exists()                       # refused before anything is written

@@ -275,6 +275,9 @@ def train(cfg: RunConfig, run_dir: str | Path, resume: bool = False, progress: b
 
 def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dist) -> dict:
     tc = cfg.train
+    if tc.compile and tc.precision == "bf16-pure" and d.device.type == "cpu":   # before anything is written
+        raise ValueError("train.compile with precision bf16-pure gave NaN losses on the CPU (torch.compile's CPU "
+                         "backend, torch 2.15): use precision bf16 to compile, or compile false")
     torch.set_num_threads(tc.threads or cpu_threads(d))
     if tc.batch_size % d.world:
         raise ValueError(f"train.batch_size {tc.batch_size} must be divisible by the {d.world} ranks")
@@ -336,16 +339,14 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
     working, fwd = forward_module(model, tc)
     net = DDP(fwd, find_unused_parameters=tc.lambda_fcf == 0) if d.world > 1 else fwd
     if tc.compile:
-        if working is not None and d.device.type == "cpu":
-            raise ValueError("train.compile with precision bf16-pure gives NaN losses on the CPU (torch.compile's "
-                             "CPU backend; measured in bench_train_step.py): use precision bf16 to compile")
         net = torch.compile(net)
     step_fn = TrainStep(net, model, opt, sched, make_schedule(cfg.diffusion), null, cfg, encoder, ema, working)
     multiple = 2 * cfg.model.s
     lengths = np.array([min(c.length, cfg.model.max_frames) for c in data.clips])
     log = RunLog(run_dir, start, tc.steps, enabled=d.main, bar=progress)
 
-    model.train(), fwd.train()
+    model.train()
+    fwd.train()
     t_start, values = time.perf_counter(), {}
     try:
         for step in range(start + 1, tc.steps + 1):

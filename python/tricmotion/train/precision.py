@@ -9,9 +9,9 @@
                   the EMA and what checkpoints save. After backward its gradients become the
                   masters' (fp32), AdamW updates the masters, the working copy is refreshed from
                   them. What FSDP's MixedPrecision(param_dtype=bf16) does, on one process.
-On a 2-core AMX CPU "bf16-pure" saves the per-call casts, which cost more than the matmuls they
-feed at our widths (scripts/bench_train_step.py measures all three; scripts/grad_fidelity.py
-compares their gradients with fp32's).
+On the 2-core AMX CPU "bf16-pure" saves autocast's per-call casts: 4-6% of the step over
+"bf16" (`scripts/bench_train_step.py --ladder` times each); `scripts/grad_fidelity.py` compares
+their gradients with fp32's.
 """
 from __future__ import annotations
 
@@ -50,6 +50,6 @@ class WorkingCopy:
 
     @torch.no_grad()
     def refresh(self) -> None:
-        """The working weights = bf16(master weights), after every optimiser step and on resume."""
+        """The working weights = bf16(master weights), after every optimiser step."""
         for m, w in self.pairs:
             w.copy_(m)
