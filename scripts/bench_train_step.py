@@ -11,7 +11,7 @@ optimised : what `tricmotion train` runs for that config (TrainStep): the config
             torch.compile if set); --threads overrides the thread count.
 DDP       : with --ranks 2, the optimised step as `torchrun --nproc_per_node 2 -m tricmotion train`
             runs it: 2 processes of 1 thread, each on half of the batch, gradients all-reduced
-            (gloo). Measured on the 2-core box, it is no faster than one process of 2 threads.
+            (gloo). On the 2-core box it was within run-to-run noise of one process of 2 threads.
 The variants' steps are interleaved (A B A B ...) so a change in machine load hits all of them
 alike; throughput is clips / time summed over the timed steps (every variant sees the same --steps
 batches), with the load average before and after.

@@ -249,7 +249,7 @@ def checksum(model: torch.nn.Module) -> str:
 def cpu_threads(d: D.Dist) -> int:
     """Threads per process when the config says 0: the CPUs this process may run on, shared by the
     ranks of this machine (torchrun's LOCAL_WORLD_SIZE). On 2 cores: 2 threads alone, 1 per rank
-    under `torchrun --nproc_per_node 2` (not faster there: `bench_train_step.py --ranks 2`)."""
+    under `torchrun --nproc_per_node 2` (no clear gain there: `bench_train_step.py --ranks 2`)."""
     local = int(os.environ.get("LOCAL_WORLD_SIZE", "1"))
     return max(1, len(os.sched_getaffinity(0)) // local)
 
