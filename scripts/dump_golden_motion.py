@@ -10,9 +10,11 @@ shape given next to them.
             "frames": F,
             "features": [F*263 floats]      (F, 263) HumanML3D feature vectors (not normalised)
             "layout2d": [F*22*12 floats]    tricmotion.motion.features_to_2d(features), (F, 22, 12)
-            "joints": [F*22*3 floats]}],    tricmotion.motion.features_to_joints(features), (F, 22, 3) float32
+            "joints": [F*22*3 floats],      tricmotion.motion.features_to_joints(features), (F, 22, 3) float32
+            "fitted": [F*22*3 floats]}],    tricmotion.motion.fit_bones(joints, offsets), (F, 22, 3) float32
  "mean": [263 floats], "std": [263 floats]  HumanML3D's Mean/Std (tests/fixtures/humanml3d), to test
                                             (x - mean) / std and back
+ "parents": [22 ints], "offsets": [22*3 floats]   the t2m skeleton's rest offsets (as meta.json's skeleton)
 }
 "fixture": the first 12 frames of tests/fixtures/humanml3d/new_joint_vecs/000000.npy.
 "perturbed": the same frames plus 0.3 * std * N(0, 1) noise from GaussianRNG(7) (large root turns and
@@ -22,7 +24,8 @@ import json
 
 import numpy as np
 
-from tricmotion.motion import features_to_2d, features_to_joints
+from tricmotion.motion import features_to_2d, features_to_joints, fit_bones, target_bone_lengths
+from tricmotion.skeleton import PARENTS, RAW_OFFSETS
 from tricmotion.paths import FIXTURES, REPO_ROOT
 from tricmotion.rng import GaussianRNG
 
@@ -34,9 +37,14 @@ def _floats(a) -> list[float]:
     return [float(v) for v in np.asarray(a, dtype=np.float64).ravel()]
 
 
+OFFSETS = RAW_OFFSETS * target_bone_lengths()[:, None]
+
+
 def case(name: str, features: np.ndarray) -> dict:
+    joints = features_to_joints(features)
     return {"name": name, "frames": int(features.shape[0]), "features": _floats(features),
-            "layout2d": _floats(features_to_2d(features)), "joints": _floats(features_to_joints(features))}
+            "layout2d": _floats(features_to_2d(features)), "joints": _floats(joints),
+            "fitted": _floats(fit_bones(joints, OFFSETS))}
 
 
 def main() -> None:
@@ -48,7 +56,8 @@ def main() -> None:
     golden = {"format": "tricmotion-golden-motion/1",
               "source": "tests/fixtures/humanml3d/new_joint_vecs/000000.npy (research use only)",
               "cases": [case("fixture", features), case("perturbed", features + 0.3 * std * noise)],
-              "mean": _floats(mean), "std": _floats(std)}
+              "mean": _floats(mean), "std": _floats(std),
+              "parents": [int(p) for p in PARENTS], "offsets": _floats(OFFSETS)}
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(golden, separators=(",", ":"), allow_nan=False) + "\n")
     print(f"wrote {OUT.relative_to(REPO_ROOT)} ({OUT.stat().st_size / 1024:.0f} KiB)")

@@ -20,12 +20,12 @@ import torch
 from tricmotion.data.dataset import load_split
 from tricmotion.evaluator import protocol
 from tricmotion.evaluator.embed import Evaluator
-from tricmotion.paths import cache_dir
+from tricmotion.paths import EVAL_EVALUATOR, cache_dir
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--checkpoint", default=str(cache_dir() / "evaluators" / "eval" / "best.pt"))
+    p.add_argument("--checkpoint", default=str(EVAL_EVALUATOR))
     p.add_argument("--data", default=str(cache_dir() / "dataset"))
     p.add_argument("--repetitions", type=int, default=protocol.REPETITIONS)
     p.add_argument("--threads", type=int, default=2)

@@ -12,6 +12,7 @@ COMMAND_MODULES = (
     "tricmotion.train.cli",
     "tricmotion.sample",
     "tricmotion.evaluate",
+    "tricmotion.action_check",
 )
 
 

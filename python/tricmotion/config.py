@@ -55,6 +55,9 @@ class TrainConfig:
     min_lr_ratio: float = 0.1
     grad_clip: float = 1.0          # max global grad norm; 0 = off
     length_window: int = 16         # length bucketing: batches per sorted window (sampler.py); 1 = off
+    group_tau: float = 1.0          # p(action label) ~ n_label^tau (sampler.py): 1 = every clip alike, 0 = every label
+    init: str | None = None         # start from this checkpoint's weights (step 0 of this run; a relative
+                                    # path is relative to the repository); None: random initialisation
     ema_decay: float = 0.0          # EMA of the weights for sampling; 0 = off
     # L = L_simple + lambda_fcf * sum_j w_j L_fcf,j + lambda_p * L_p (DESIGN.md; see losses.py)
     lambda_fcf: float = 1.0
@@ -77,6 +80,11 @@ class TrainConfig:
             _finite(self, name)
         if self.lr <= 0:
             raise ValueError(f"TrainConfig.lr must be > 0, got {self.lr}")
+        if isinstance(self.group_tau, bool) or not isinstance(self.group_tau, (int, float)) \
+                or not 0.0 <= self.group_tau <= 1.0:
+            raise ValueError(f"TrainConfig.group_tau must be a number in [0, 1], got {self.group_tau!r}")
+        if self.init is not None and (not isinstance(self.init, str) or not self.init.strip()):
+            raise ValueError(f"TrainConfig.init must be a checkpoint path or null, got {self.init!r}")
         if not 0.0 <= self.ema_decay < 1.0:
             raise ValueError(f"TrainConfig.ema_decay must be in [0, 1), got {self.ema_decay}")
         betas = tuple(self.betas)

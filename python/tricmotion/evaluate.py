@@ -8,7 +8,10 @@ One generation per test clip: a caption of that clip (seeded choice) and the cli
 batch index). MultiModality: --mm-captions C test captions x --mm-repeats R generations each (the
 T2M code uses 100 x 30; we default to 16 x 10 to fit a CPU). Then the T2M protocol of
 tricmotion.evaluator.protocol (20 repetitions, pools of 32 distinct groups, GT row on top) writes
-OUT.json and OUT.md (the paper's table layout).
+OUT.json and OUT.md (the paper's table layout), with, next to the GT row, every action label counted
+once (per-label top-1, their macro mean, FID on a label-balanced draw) and the kinematic
+plausibility of the generated joints against the same test clips' (evaluator/kinematics.py): the
+joints as the model gives them and after fit_bones (what the page, the BVH and the CLI show).
 """
 from __future__ import annotations
 
@@ -54,6 +57,27 @@ def sample_batch(model, text, captions: list[str], lengths: list[int], sampler: 
                             disable=True)
     feats = features_from_2d(np.asarray(out, np.float32))                     # (B, T, 263), normalised
     return [feats[b, :n] for b, n in enumerate(lengths)]
+
+
+def run_name(checkpoint: str | Path) -> str:
+    """runs/NAME/checkpoints/step_N.pt -> NAME; any other file -> its stem (checkpoints/demo/release.pt -> release)."""
+    path = Path(checkpoint)
+    return path.parent.parent.name if path.parent.name in ("checkpoints", "snapshots") else path.stem
+
+
+def kinematics_rows(test, clips, gen: list[np.ndarray], lengths: list[int], name: str) -> dict[str, dict]:
+    """Kinematic plausibility of GT (the same clips and lengths), the generated joints as recovered
+    from the features, and those joints on the skeleton's bones (fit_bones)."""
+    from tricmotion.evaluator.checks import CHECKS_FILE, load_checks
+    from tricmotion.evaluator.kinematics import plausibility
+    from tricmotion.motion import features_to_joints, fit_bones
+
+    checks = load_checks(CHECKS_FILE)[0] if CHECKS_FILE.is_file() else {}
+    in_place = [checks[c.action].in_place if c.action in checks else False for c in clips]
+    real = [features_to_joints(c.features[:n]) for c, n in zip(clips, lengths)]
+    raw = [features_to_joints(test.denormalize(g)) for g in gen]
+    rows = {"GT": real, f"{name}, joints as predicted": raw, f"{name}, on the skeleton (fit_bones)": [fit_bones(j) for j in raw]}
+    return {k: {**plausibility(v, in_place), "clips": len(v)} for k, v in rows.items()}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -126,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
                                    cfg.model.s))
             bar.update(1)
     sample_s = time.time() - t0
-    name = f"TriC {Path(args.checkpoint).parent.parent.name} ({args.sampler}-{args.steps}, g={args.guidance:g})"
+    name = f"TriC {run_name(args.checkpoint)} ({args.sampler}-{args.steps}, g={args.guidance:g})"
     meta = {"checkpoint": str(args.checkpoint), "step": int(state["step"]), "data_version": state["data_version"],
             "sampler": args.sampler, "steps": args.steps, "guidance": args.guidance, "seed": args.seed,
             "evaluator": str(args.evaluator), "generations": len(clips),
@@ -134,8 +158,10 @@ def run(args: argparse.Namespace) -> int:
     t1 = time.time()
     result = evaluate_motions(Evaluator.from_checkpoint(args.evaluator), gen, lengths, captions,
                               [c.group for c in clips], test, name=name, out=None,
-                              repetitions=args.repetitions, seed=args.seed, mm_motions=mm or None, meta=meta)
+                              repetitions=args.repetitions, seed=args.seed, mm_motions=mm or None, meta=meta,
+                              actions=[c.action for c in clips])
     result["meta"]["scoring_seconds"] = round(time.time() - t1, 1)
+    result["kinematics"] = kinematics_rows(test, clips, gen, lengths, name)
     write_report(result, args.out)
     print(markdown_table(result))
     print(f"sampling {sample_s:.0f} s, scoring {result['meta']['scoring_seconds']:.0f} s; "
@@ -148,8 +174,8 @@ def register(sub) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", required=True, help="a training checkpoint (runs/NAME/checkpoints/*.pt)")
     p.add_argument("--data", help="dataset folder (default: the checkpoint's, else cache/dataset)")
-    p.add_argument("--evaluator", default=str(paths.cache_dir() / "evaluators" / "eval" / "best.pt"),
-                   help="the `eval` evaluator checkpoint (default cache/evaluators/eval/best.pt)")
+    p.add_argument("--evaluator", default=str(paths.EVAL_EVALUATOR),
+                   help=f"the `eval` evaluator checkpoint (default the committed {paths.EVAL_EVALUATOR.relative_to(paths.REPO_ROOT)})")
     p.add_argument("--sampler", default="dpm", help="ddpm | ddim | dpm (default dpm)")
     p.add_argument("--steps", type=int, default=10, help="sampling steps (ddpm: 50)")
     p.add_argument("--guidance", type=float, default=4.0)

@@ -113,14 +113,70 @@ def _unit(v: np.ndarray, what: str) -> np.ndarray:
     return v / norm
 
 
+def _rebuild(root: np.ndarray, joints: np.ndarray, directions: np.ndarray | None = None) -> np.ndarray:
+    """`root` (T, 1, 3) plus every bone of `joints` (T, 22, 3) along its own direction (or the given
+    unit `directions` (T, 21, 3)) at the target length, accumulated from the root outward."""
+    if directions is None:
+        directions = _unit(joints[:, 1:] - joints[:, PARENTS[1:]], "bone")        # (T, 21, 3)
+    bones = np.concatenate([np.zeros_like(directions[:, :1]), directions], axis=1) * target_bone_lengths()[:, None]
+    return root + ANCESTORS @ bones
+
+
 def uniform_skeleton(joints: np.ndarray) -> np.ndarray:
     """Every bone keeps its direction and takes the target length; the root path is scaled by the
     ratio of target to source leg length (frame 0). (T, 22, 3) -> (T, 22, 3)"""
-    directions = _unit(joints[:, 1:] - joints[:, PARENTS[1:]], "bone")            # (T, 21, 3)
     target = target_bone_lengths()
     scale = target[list(LEG_JOINTS)].sum() / bone_lengths(joints[0])[list(LEG_JOINTS)].sum()
-    bones = np.concatenate([np.zeros_like(directions[:, :1]), directions], axis=1) * target[:, None]
-    return scale * joints[:, :1] + ANCESTORS @ bones
+    return _rebuild(scale * joints[:, :1], joints)
+
+
+def fit_bones(joints: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarray:
+    """Generated joints on the skeleton: each bone keeps its direction (parent to child) and takes
+    the skeleton's length, from the root (which stays) outward; a zero-length bone takes its rest
+    direction. The model's joints come from predicted root-relative positions, whose bone lengths
+    wander (a forearm of 0.16 to 0.46 m where the skeleton's is 0.26); after this every frame has
+    the skeleton's bones, as a BVH does. offsets (22, 3): the skeleton's rest offsets (a model
+    bundle's skeleton.offsets), default RAW_OFFSETS x the target bone lengths.
+    (T, 22, 3) -> (T, 22, 3) float32. web/src/core/motion.ts fitBones is the same function."""
+    joints = np.asarray(joints, np.float64)
+    if joints.ndim != 3 or joints.shape[1:] != (NUM_JOINTS, 3):
+        raise ValueError(f"joints must be (T, {NUM_JOINTS}, 3), got {joints.shape}")
+    offsets = RAW_OFFSETS * target_bone_lengths()[:, None] if offsets is None else np.asarray(offsets, np.float64)
+    if offsets.shape != (NUM_JOINTS, 3):
+        raise ValueError(f"offsets must be ({NUM_JOINTS}, 3), got {offsets.shape}")
+    lengths = np.linalg.norm(offsets, axis=-1)                                     # (22,)
+    rest = offsets[1:] / np.maximum(lengths[1:, None], 1e-12)
+    v = joints[:, 1:] - joints[:, PARENTS[1:]]
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    directions = np.where(norm > 1e-9, v / np.maximum(norm, 1e-12), rest)          # (T, 21, 3)
+    bones = np.concatenate([np.zeros_like(directions[:, :1]), directions], axis=1) * lengths[:, None]
+    return (joints[:, :1] + ANCESTORS @ bones).astype(np.float32)
+
+
+def features_to_joints_fk(features: np.ndarray) -> np.ndarray:
+    """Joints by forward kinematics of the 6D rotation features on the skeleton's bones, the root
+    from the root features (the other reading of a 263-vector; HumanML3D's recover_from_rot):
+    bone j's world rotation is that of ROTATION_PARENT[j] (the root's yaw for a chain's first bone)
+    times its local rotation, its direction that rotation applied to RAW_OFFSETS[j]. Bone lengths
+    are exact by construction; where the predicted rotations disagree with the predicted positions,
+    the joints land elsewhere than features_to_joints'. (T, 263) -> (T, 22, 3) float32"""
+    from .quaternion import cont6d_to_matrix
+
+    features = np.asarray(features, np.float64)
+    _check_features(features)
+    T = features.shape[0]
+    root = _recover_from_ric(features, np)[:, :1]                                  # (T, 1, 3)
+    half_yaw = np.cumsum(np.concatenate([[0.0], features[:-1, 0]]))              # as _recover_from_ric
+    c, s = np.cos(2 * half_yaw), np.sin(2 * half_yaw)
+    yaw = np.zeros((T, 3, 3))            # world -> the root's frame: glob[0] of joints_to_features, a quirk kept
+    yaw[:, 0, 0], yaw[:, 0, 2], yaw[:, 1, 1], yaw[:, 2, 0], yaw[:, 2, 2] = c, s, 1.0, -s, c
+    local = cont6d_to_matrix(features[:, ROT].reshape(T, NUM_JOINTS - 1, 6))       # (T, 21, 3, 3)
+    world = np.zeros((T, NUM_JOINTS, 3, 3))
+    world[:, 0] = yaw
+    for j in range(1, NUM_JOINTS):                                                 # parents come first
+        world[:, j] = world[:, ROTATION_PARENT[j]] @ local[:, j - 1]
+    directions = np.einsum("tjab,jb->tja", world[:, 1:], RAW_OFFSETS[1:])
+    return _rebuild(root, np.zeros((T, NUM_JOINTS, 3)), directions).astype(np.float32)
 
 
 def _forward(across: np.ndarray) -> np.ndarray:

@@ -16,3 +16,9 @@ def cache_dir() -> Path:
 
 
 FIXTURES = REPO_ROOT / "tests" / "fixtures"
+
+# Committed training state (docs/training-state.md): the evaluators and the demo model's release checkpoint.
+CHECKPOINTS = REPO_ROOT / "checkpoints"
+EVAL_EVALUATOR = CHECKPOINTS / "evaluators" / "eval.pt"
+PERCEP_EVALUATOR = CHECKPOINTS / "evaluators" / "percep.pt"
+RELEASE_CHECKPOINT = CHECKPOINTS / "demo" / "release.pt"

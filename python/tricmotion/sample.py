@@ -27,7 +27,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable, Protocol, Sequence
 
@@ -64,6 +64,7 @@ class ModelSpec:
     max_tokens: int              # [CLS] and [SEP] included
     joint_names: tuple[str, ...]
     parents: tuple[int, ...]
+    offsets: np.ndarray | None = None   # (22, 3) rest offsets, metres: the joints are put on these bones (fit_bones)
 
 
 @dataclass(frozen=True)
@@ -182,7 +183,21 @@ def read_meta(path: Path) -> tuple[dict, ModelSpec]:
         max_tokens=_field(meta, "text.max_tokens", int, lambda v: v >= 2, "an integer >= 2"),
         joint_names=tuple(names), parents=tuple(parents))
     _field(meta, "text.dim", int, pos_int, "an integer >= 1")
+    if meta["skeleton"].get("offsets") is not None:
+        spec = replace(spec, offsets=_offsets(meta["skeleton"]["offsets"], NUM_JOINTS))
     return meta, spec
+
+
+def _offsets(values, n: int) -> np.ndarray:
+    """skeleton.offsets: n rows of 3 finite numbers, every bone but the root's of non-zero length."""
+    ok = isinstance(values, list) and len(values) == n and all(
+        isinstance(r, list) and len(r) == 3 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in r)
+        for r in values)
+    a = np.asarray(values, np.float64) if ok else None
+    if a is None or not np.isfinite(a).all() or not (np.linalg.norm(a[1:], axis=1) > 0).all():
+        raise ValueError(f"meta.json: skeleton.offsets must be {n} rows of 3 finite numbers (every bone longer "
+                         f"than 0), got {json.dumps(values)[:80]}")
+    return a
 
 
 # ---- the exported model on onnxruntime -------------------------------------------------------------
@@ -283,8 +298,8 @@ class CheckpointModel:
     def __init__(self, path: str | Path, data_root: str | Path | None = None):
         import torch
 
-        from tricmotion.motion import FEATURE_DIM
-        from tricmotion.skeleton import JOINT_NAMES, PARENTS
+        from tricmotion.motion import FEATURE_DIM, target_bone_lengths
+        from tricmotion.skeleton import JOINT_NAMES, PARENTS, RAW_OFFSETS
         from tricmotion.text import TextEncoder
         from tricmotion.train import checkpoint as ckpt
         from tricmotion.train.loop import TEXT_MAX_TOKENS, load_trained
@@ -322,7 +337,8 @@ class CheckpointModel:
         self.spec = ModelSpec(name=f"checkpoint {Path(path).name}", fps=20.0, max_frames=m.max_frames,
                               frame_multiple=2 * m.s, chain=cfg.diffusion.steps, mean=mean, std=std,
                               max_tokens=TEXT_MAX_TOKENS, joint_names=JOINT_NAMES,
-                              parents=tuple(int(p) for p in PARENTS))
+                              parents=tuple(int(p) for p in PARENTS),
+                              offsets=RAW_OFFSETS * target_bone_lengths()[:, None])
         self.null = TextEncoder.null(1, 1)
 
     def tokenize(self, prompt: str) -> Tokens:
@@ -399,7 +415,7 @@ def generate(model: Model, ids: list[int], seconds: float, sampler: str, steps: 
              callback: Callable[[dict], None] | None = None, progress: bool = False) -> Generation:
     """One prompt's token ids -> motion (see the module docstring). callback gets the sampler's
     dict (i, t, x, denoised (1, T, 22, 12), alpha) at every step; progress shows a bar."""
-    from tricmotion.motion import features_from_2d, features_to_joints
+    from tricmotion.motion import features_from_2d, features_to_joints, fit_bones
 
     spec = model.spec
     check_settings(spec, seconds, sampler, steps, guidance, seed)
@@ -429,6 +445,8 @@ def generate(model: Model, ids: list[int], seconds: float, sampler: str, steps: 
     joints = features_to_joints(features_from_2d(x2d) * spec.std + spec.mean)
     if not np.isfinite(joints).all():
         raise RuntimeError("the model produced non-finite joint positions")
+    if spec.offsets is not None:
+        joints = fit_bones(joints, spec.offsets)
     return Generation(joints, frames, T, x2d, np.stack(alphas), timesteps)
 
 

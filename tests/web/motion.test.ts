@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, layoutSlots, normalise, recoverJoints } from '../../web/src/core/motion';
+import { featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, fitBones, layoutSlots, normalise, recoverJoints } from '../../web/src/core/motion';
 import { readJson } from './fixtures';
 
 const golden = readJson('golden/motion.json');
@@ -32,6 +32,18 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
     it(`${c.name}: features -> joints (recover_from_ric) to 1e-5 relative`, () => {
       const joints = featuresToJoints(c.features, c.frames, J);
       expect(relErr(joints, c.joints)).toBeLessThan(1e-5);
+    });
+
+    it(`${c.name}: joints -> the skeleton's bones (fit_bones) to 1e-6 relative, every bone at its length`, () => {
+      const offsets = Array.from({ length: J }, (_, j) => golden.offsets.slice(3 * j, 3 * j + 3));
+      const fitted = fitBones(c.joints, c.frames, golden.parents, offsets);
+      expect(relErr(fitted, c.fitted)).toBeLessThan(1e-6);
+      for (let f = 0; f < c.frames; f++)
+        for (let j = 1; j < J; j++) {
+          const p = golden.parents[j], o = f * J * 3;
+          const len = Math.hypot(fitted[o + 3 * j] - fitted[o + 3 * p], fitted[o + 3 * j + 1] - fitted[o + 3 * p + 1], fitted[o + 3 * j + 2] - fitted[o + 3 * p + 2]);
+          expect(Math.abs(len - Math.hypot(...offsets[j]))).toBeLessThan(1e-6);
+        }
     });
   }
 

@@ -37,6 +37,14 @@ class Clip:
     def length(self) -> int:
         return int(self.features.shape[0])
 
+    @property
+    def action(self) -> str:
+        """The action label: "source/content" ("bandai/walk", "hdm05/squat", "cmu/run/jog"), one for
+        every style of an action (a group is content x style); the group where the data has no labels
+        (a real HumanML3D copy: the clip id). Balanced sampling and the per-label metrics count these."""
+        source, content = self.labels.get("source"), self.labels.get("content")
+        return f"{source}/{content}" if source and content else self.group
+
 
 @dataclass
 class MotionData:

@@ -33,23 +33,40 @@ def distance_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(sq, 0.0))
 
 
+def retrieval_ranks(motion_emb: np.ndarray, text_emb: np.ndarray, pools: np.ndarray) -> np.ndarray:
+    """(P, S): for each pooled motion, how many captions of its pool are strictly nearer to it than its
+    own (0 = a top-1 hit). `pools` (P, S) holds row indices of the embeddings."""
+    m, t = _check_pair(motion_emb, text_emb)
+    pools = np.asarray(pools)
+    if pools.ndim != 2 or pools.shape[0] == 0 or pools.shape[1] < 1:
+        raise ValueError(f"pools must be a non-empty (P, S) index array, got {pools.shape}")
+    if pools.min() < 0 or pools.max() >= len(m):
+        raise ValueError(f"pool indices must lie in [0, {len(m)}), got [{pools.min()}, {pools.max()}]")
+    ranks = np.empty(pools.shape, np.int64)
+    for p, pool in enumerate(pools):
+        dist = distance_matrix(m[pool], t[pool])                    # (S motions, S captions)
+        true = dist[np.arange(len(pool)), np.arange(len(pool))]    # (S,)
+        ranks[p] = (dist < true[:, None]).sum(1)
+    return ranks
+
+
 def r_precision(motion_emb: np.ndarray, text_emb: np.ndarray, pools: np.ndarray, top_k: int = 3) -> np.ndarray:
     """R-Precision top-1..top_k. `pools` (P, S) holds row indices: within a pool, each motion ranks the
     S captions of the pool by distance, and scores a hit at k if its own caption is among the k nearest.
     Returns (top_k,) hit rates over every motion of every pool."""
-    m, t = _check_pair(motion_emb, text_emb)
     pools = np.asarray(pools)
-    if pools.ndim != 2 or pools.shape[0] == 0 or pools.shape[1] < top_k:
+    if pools.ndim != 2 or pools.shape[1] < top_k:
         raise ValueError(f"pools must be a non-empty (P, S) index array with S >= {top_k}, got {pools.shape}")
-    if pools.min() < 0 or pools.max() >= len(m):
-        raise ValueError(f"pool indices must lie in [0, {len(m)}), got [{pools.min()}, {pools.max()}]")
-    hits = np.zeros(top_k)
-    for pool in pools:
-        dist = distance_matrix(m[pool], t[pool])                    # (S motions, S captions)
-        true = dist[np.arange(len(pool)), np.arange(len(pool))]    # (S,)
-        rank = (dist < true[:, None]).sum(1)                       # captions strictly nearer than the true one
-        hits += np.array([(rank < k).sum() for k in range(1, top_k + 1)])
-    return hits / pools.size
+    ranks = retrieval_ranks(motion_emb, text_emb, pools)
+    return np.array([(ranks < k).mean() for k in range(1, top_k + 1)])
+
+
+def per_label_top1(ranks: np.ndarray, pools: np.ndarray, labels) -> dict[str, float]:
+    """Top-1 hit rate of each label over the pooled items (ranks and pools from retrieval_ranks);
+    labels (N,) gives each embedding row's label. Labels with no pooled item are absent."""
+    labels = np.asarray(labels)[np.asarray(pools).reshape(-1)]
+    hits = (np.asarray(ranks).reshape(-1) == 0)
+    return {str(k): float(hits[labels == k].mean()) for k in np.unique(labels)}
 
 
 def mm_dist(motion_emb: np.ndarray, text_emb: np.ndarray) -> float:

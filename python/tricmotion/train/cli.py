@@ -1,4 +1,7 @@
-"""`tricmotion train --config configs/X.json [--data DIR] [--out runs/NAME] [--resume] [--steps N]`
+"""`tricmotion train --config configs/X.json [--data DIR] [--out runs/NAME] [--resume [CKPT]] [--steps N]`
+
+Continue the shipped demo model's training on a fresh clone (its full state is committed):
+    tricmotion train --config configs/demo.json --out runs/demo --resume checkpoints/demo/release.pt --steps N
 
 Under torchrun the same command trains with DDP:
     torchrun --nproc_per_node 2 -m tricmotion train --config configs/demo.json --out runs/demo
@@ -11,6 +14,16 @@ from pathlib import Path
 from tricmotion import paths
 
 
+def repo_relative(path: str) -> str:
+    """A path given on the command line, relative to the repository when inside it (configs and
+    checkpoints record it, and a clone elsewhere must read the same file)."""
+    full = Path(path).resolve()
+    try:
+        return str(full.relative_to(paths.REPO_ROOT))
+    except ValueError:
+        return str(full)
+
+
 def run(args: argparse.Namespace) -> int:
     from tricmotion.config import RunConfig
     from tricmotion.train.loop import train
@@ -20,8 +33,11 @@ def run(args: argparse.Namespace) -> int:
         cfg = cfg.with_changes("data", root=str(Path(args.data).resolve()))
     if args.steps is not None:
         cfg = cfg.with_changes("train", steps=args.steps)
+    if args.init is not None:
+        cfg = cfg.with_changes("train", init=repo_relative(args.init))
+    resume = repo_relative(args.resume) if isinstance(args.resume, str) else args.resume
     out = Path(args.out) if args.out else paths.REPO_ROOT / "runs" / Path(args.config).stem
-    summary = train(cfg, out, resume=args.resume, progress=not args.no_progress)
+    summary = train(cfg, out, resume=resume, progress=not args.no_progress, until=args.until)
     if summary is not None:
         print(f"trained to step {summary['step']} in {summary['seconds']} s: {out}")
     return 0
@@ -33,7 +49,11 @@ def register(sub) -> None:
     p.add_argument("--config", required=True, help="a configs/*.json file (model, diffusion, train, data)")
     p.add_argument("--data", help="dataset folder in HumanML3D's layout (default: the config's, else cache/dataset)")
     p.add_argument("--out", help="run folder (default: runs/<config name>)")
-    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --out")
-    p.add_argument("--steps", type=int, help="total steps (overrides train.steps)")
+    p.add_argument("--resume", nargs="?", const=True, default=False, metavar="CHECKPOINT",
+                   help="continue from the newest checkpoint in --out, or from CHECKPOINT (e.g. the committed "
+                        "checkpoints/demo/release.pt) into --out")
+    p.add_argument("--init", help="start a new run from this checkpoint's weights (overrides train.init)")
+    p.add_argument("--steps", type=int, help="total steps (overrides train.steps; the LR schedule ends there)")
+    p.add_argument("--until", type=int, help="end this leg at step N (checkpointed); the schedule keeps train.steps")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (the CSV log is still written)")
     p.set_defaults(func=run)

@@ -32,7 +32,7 @@ from tricmotion.train import dist as D
 from tricmotion.train.log import RunLog
 from tricmotion.train.precision import WorkingCopy, autocast
 from tricmotion.train.losses import MotionEncoder, diffusion_losses, drop_text, fcf_layer_weights, freeze
-from tricmotion.train.sampler import batch_indices, crop_rng
+from tricmotion.train.sampler import batch_indices, crop_rng, label_shares, label_weights
 from tricmotion.train.text_cache import CaptionBank, cache_path, load_or_build
 
 TEXT_MAX_TOKENS = 77  # MiniLM prompts are truncated to this many tokens ([CLS], [SEP] included)
@@ -101,8 +101,11 @@ def perceptual_encoder(tc: TrainConfig, device: torch.device) -> MotionEncoder |
         return None
     from tricmotion.evaluator import load_motion_encoder
 
-    path = Path(tc.perceptual_encoder)
-    return freeze(load_motion_encoder(path if path.is_absolute() else paths.REPO_ROOT / path).to(device))
+    path = repo_path(tc.perceptual_encoder)
+    if not path.is_file():
+        raise FileNotFoundError(f"train.perceptual_encoder {tc.perceptual_encoder} does not exist (the committed one "
+                                f"is checkpoints/evaluators/percep.pt; or: tricmotion evaluator train --name percep)")
+    return freeze(load_motion_encoder(path).to(device))
 
 
 def null_text() -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -221,8 +224,8 @@ class TrainStep:
 
 # Fields that may change between a run and its resumption: they do not change what is computed
 # (the data itself is checked by its version; threads may change the last bits of CPU sums, the
-# precision its rounding: scripts/grad_fidelity.py measures by how much).
-RESUME_MAY_CHANGE = {"train": ("steps", "checkpoint_every", "keep_checkpoints", "threads", "precision"),
+# precision its rounding: scripts/grad_fidelity.py measures by how much; init only acts at step 0).
+RESUME_MAY_CHANGE = {"train": ("steps", "checkpoint_every", "keep_checkpoints", "threads", "precision", "init"),
                      "data": ("root",)}
 
 
@@ -260,20 +263,46 @@ def seed_everything(seed: int) -> None:
     np.random.seed(seed)
 
 
-def train(cfg: RunConfig, run_dir: str | Path, resume: bool = False, progress: bool = True) -> dict:
+def repo_path(path: str | Path) -> Path:
+    """A config's path: absolute as given, else relative to the repository (configs name committed files)."""
+    path = Path(path)
+    return path if path.is_absolute() else paths.REPO_ROOT / path
+
+
+def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cfg: RunConfig, version: str) -> int:
+    """train.init: load a checkpoint's weights (and EMA) into a new run; returns the step it was at.
+    Only the model must match: the optimiser, schedule and RNG start afresh."""
+    state = ckpt.load_checkpoint(repo_path(path))
+    saved = RunConfig.from_json(state["config"])
+    if saved.model != cfg.model:
+        raise ValueError(f"train.init {path}: its model config differs from this run's")
+    if state.get("data_version") not in (None, version):
+        raise ValueError(f"train.init {path} was trained on data {state['data_version']}, this data is {version}")
+    model.load_state_dict(state["model"])
+    if ema is not None:
+        ema.load_state_dict(state["ema"] if state.get("ema") is not None else state["model"])
+    return int(state.get("step", 0))
+
+
+def train(cfg: RunConfig, run_dir: str | Path, resume: bool | str | Path = False, progress: bool = True,
+          until: int | None = None) -> dict:
     """Train `cfg` into `run_dir` (config.json, log.csv, checkpoints/, summary.json, tensorboard/).
-    Under torchrun every rank calls this; rank 0 writes. Returns the summary."""
+    resume: True continues from the newest checkpoint in run_dir, a path from that checkpoint (a
+    committed release checkpoint, say) into run_dir. until: end this leg at that step (with a
+    checkpoint) while the LR schedule stays planned for train.steps. Under torchrun every rank calls
+    this; rank 0 writes. Returns the summary."""
     d = D.setup()
     clean = False
     try:
-        summary = _train(cfg, Path(run_dir), resume, progress, d)
+        summary = _train(cfg, Path(run_dir), resume, progress, d, until)
         clean = True
         return summary
     finally:
         D.teardown(d, clean)
 
 
-def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dist) -> dict:
+def _train(cfg: RunConfig, run_dir: Path, resume: bool | str | Path, progress: bool, d: D.Dist,
+           until: int | None = None) -> dict:
     tc = cfg.train
     if tc.compile and tc.precision == "bf16-pure" and d.device.type == "cpu":   # before anything is written
         raise ValueError("train.compile with precision bf16-pure gave NaN losses on the CPU (torch.compile's CPU "
@@ -288,6 +317,8 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
     bank = caption_bank(data, version, d)
     null = tuple(t.to(d.device) for t in null_text())
     encoder = perceptual_encoder(tc, d.device)
+    actions = [c.action for c in data.clips]
+    weights = label_weights(actions, tc.group_tau) if tc.group_tau < 1 else None
 
     seed_everything(tc.seed)  # the same initial weights on every rank (DDP broadcasts them too)
     model = build_model(cfg, d.device)
@@ -298,8 +329,13 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
     seed_everything(tc.seed * 1000 + 1 + d.rank)  # each rank its own noise / dropout stream
 
     start = 0
-    latest = ckpt.latest_checkpoint(run_dir) if resume else None
-    if resume and latest is None and d.main:
+    if isinstance(resume, (str, Path)) and not isinstance(resume, bool):
+        latest = repo_path(resume)
+        if not latest.is_file():
+            raise FileNotFoundError(f"--resume {resume}: no such checkpoint")
+    else:
+        latest = ckpt.latest_checkpoint(run_dir) if resume else None
+    if resume is True and latest is None and d.main:
         print(f"--resume: no checkpoint in {run_dir}, starting from step 0")
     if latest is not None:
         state = ckpt.load_checkpoint(latest, map_location=d.device)
@@ -330,8 +366,19 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
             print(f"resumed from {latest} (step {start})")
     elif not resume and ckpt.list_checkpoints(run_dir):
         raise ValueError(f"{run_dir} already holds checkpoints: pass --resume, or choose a new --out")
+    elif tc.init:
+        at = init_weights(model, ema, tc.init, cfg, version)
+        if d.main:
+            print(f"train.init: weights of {tc.init} (its step {at}); this run counts from step 0")
+    if weights is not None and d.main and start == 0:
+        shares = sorted(label_shares(actions, tc.group_tau).items(), key=lambda kv: -kv[1])
+        print(f"label-balanced sampling, tau {tc.group_tau:g}: {len(shares)} labels; largest "
+              + ", ".join(f"{k} {v:.1%}" for k, v in shares[:3]) + f"; smallest {shares[-1][0]} {shares[-1][1]:.2%}")
     if start >= tc.steps:
         raise ValueError(f"the run is already at step {start} >= train.steps {tc.steps}: raise --steps to go on")
+    end = tc.steps if until is None else until
+    if not start < end <= tc.steps:
+        raise ValueError(f"--until {until}: must lie after the run's step {start} and at most train.steps {tc.steps}")
 
     if d.main:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -343,21 +390,21 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
     step_fn = TrainStep(net, model, opt, sched, make_schedule(cfg.diffusion), null, cfg, encoder, ema, working)
     multiple = 2 * cfg.model.s
     lengths = np.array([min(c.length, cfg.model.max_frames) for c in data.clips])
-    log = RunLog(run_dir, start, tc.steps, enabled=d.main, bar=progress)
+    log = RunLog(run_dir, start, end, enabled=d.main, bar=progress)
 
     model.train()
     fwd.train()
     t_start, values = time.perf_counter(), {}
     try:
-        for step in range(start + 1, tc.steps + 1):
+        for step in range(start + 1, end + 1):
             t0 = time.perf_counter()
             dataset.rng = crop_rng(tc.seed, step, d.rank)
             idx = batch_indices(len(dataset), tc.batch_size, step - 1, tc.seed, d.rank, d.world,
-                                lengths, tc.length_window)
+                                lengths, tc.length_window, weights)
             values = step_fn(make_batch(dataset, bank, idx, multiple, d.device), step)
             values["samples_per_s"] = tc.batch_size / (time.perf_counter() - t0)
             log.step(step, values)
-            if step % tc.checkpoint_every == 0 or step == tc.steps:
+            if step % tc.checkpoint_every == 0 or step == end:
                 rngs = D.gather_objects(d, ckpt.rng_state())
                 if d.main:
                     path = ckpt.save_checkpoint(run_dir, {
@@ -367,14 +414,15 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool, progress: bool, d: D.Dis
                         "config": cfg.to_json(), "data_version": version, "text_encoder": text_encoder_id(),
                         "world_size": d.world, "rng": rngs,
                         "data_order": {"stateless": "sampler.batch_indices", "seed": tc.seed, "next_step": step,
-                                       "length_window": tc.length_window, "world_size": d.world},
+                                       "length_window": tc.length_window, "group_tau": tc.group_tau,
+                                       "world_size": d.world},
                     }, keep=tc.keep_checkpoints)
                     log.message(f"step {step}: checkpoint {path}")
     finally:
         log.close()
 
     checksums = D.gather_objects(d, checksum(model))
-    summary = {"step": tc.steps, "steps_run": tc.steps - start, "seconds": round(time.perf_counter() - t_start, 2),
+    summary = {"step": end, "steps_run": end - start, "planned_steps": tc.steps, "seconds": round(time.perf_counter() - t_start, 2),
                "last": values, "world_size": d.world, "rank_checksums": checksums, "data_version": version}
     if d.main:
         (run_dir / "summary.json").write_text(json.dumps(summary, indent=1))

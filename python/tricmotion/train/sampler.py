@@ -14,6 +14,13 @@ Rank r of W takes every W-th clip of the global batch from position r (as torch'
 DistributedSampler shards), so ranks never share a clip in a step and see similar lengths.
 Nothing here has state: a resumed run continues the order exactly, with no state to save.
 `crop_rng` likewise gives each (step, rank) its own generator for the random crop and caption.
+
+Label-balanced sampling (`group_tau` < 1, with each clip's action label): label g, holding n_g clips,
+is drawn with probability proportional to n_g^tau, and a clip of it uniformly, i.e. clip i of label
+g(i) with weight n_g(i)^(tau - 1). tau = 1 is the plain stream above (every clip once per epoch);
+tau = 0 gives every label the same share, however few clips it has. The balanced stream is drawn
+with replacement, window by window: window w's K G clips come from default_rng([seed, w, 3]) (then
+bucketed by length as above; with K = 1 each batch is its own window).
 """
 from __future__ import annotations
 
@@ -31,10 +38,32 @@ def _stream(n: int, seed: int, start: int, stop: int) -> np.ndarray:
     return out
 
 
+def label_weights(labels, tau: float) -> np.ndarray:
+    """Per-clip sampling probabilities (n,) for p(label) proportional to n_label^tau (module docstring)."""
+    if not 0.0 <= tau <= 1.0:
+        raise ValueError(f"group_tau must lie in [0, 1], got {tau}")
+    _, inverse, counts = np.unique(np.asarray(labels), return_inverse=True, return_counts=True)
+    w = counts[inverse].astype(np.float64) ** (tau - 1.0)
+    return w / w.sum()
+
+
+def label_shares(labels, tau: float) -> dict[str, float]:
+    """The share of draws each label gets under `tau` (what a run's config means, in numbers)."""
+    names, inverse = np.unique(np.asarray(labels), return_inverse=True)
+    share = np.bincount(inverse, weights=label_weights(labels, tau))
+    return dict(zip(names.tolist(), share.tolist()))
+
+
+def _balanced(weights: np.ndarray, seed: int, window_index: int, size: int) -> np.ndarray:
+    return np.random.default_rng([seed, window_index, 3]).choice(len(weights), size=size, p=weights)
+
+
 def batch_indices(n: int, batch_size: int, step: int, seed: int, rank: int = 0, world: int = 1,
-                  lengths: np.ndarray | None = None, window: int = 1) -> np.ndarray:
+                  lengths: np.ndarray | None = None, window: int = 1,
+                  weights: np.ndarray | None = None) -> np.ndarray:
     """Clip indices of rank's share of global batch `step`: (batch_size // world,) int64.
-    lengths (n,) and window K > 1 switch on length bucketing (module docstring)."""
+    lengths (n,) and window K > 1 switch on length bucketing; weights (n,) (label_weights) switch
+    on label-balanced draws (module docstring)."""
     if n < 1:
         raise ValueError("batch_indices: the dataset is empty")
     if world < 1 or not 0 <= rank < world:
@@ -46,14 +75,18 @@ def batch_indices(n: int, batch_size: int, step: int, seed: int, rank: int = 0, 
     if window < 1:
         raise ValueError(f"batch_indices: window must be >= 1, got {window}")
     G = batch_size
+    if weights is not None and np.shape(weights) != (n,):
+        raise ValueError(f"batch_indices: weights must have shape ({n},), got {np.shape(weights)}")
     if window == 1 or lengths is None:
-        batch = _stream(n, seed, step * G, (step + 1) * G)
+        batch = (_stream(n, seed, step * G, (step + 1) * G) if weights is None
+                 else _balanced(weights, seed, step, G))
     else:
         lengths = np.asarray(lengths)
         if lengths.shape != (n,):
             raise ValueError(f"batch_indices: lengths must have shape ({n},), got {lengths.shape}")
         w, j = divmod(step, window)
-        clips = _stream(n, seed, w * window * G, (w + 1) * window * G)
+        clips = (_stream(n, seed, w * window * G, (w + 1) * window * G) if weights is None
+                 else _balanced(weights, seed, w, window * G))
         clips = clips[np.argsort(lengths[clips], kind="stable")]
         order = np.random.default_rng([seed, w, 2]).permutation(window)
         batch = clips[order[j] * G:(order[j] + 1) * G]

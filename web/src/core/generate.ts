@@ -7,7 +7,7 @@
  * setting reproduce a result.
  */
 import { clipFrames, type LoadedMeta } from './meta';
-import { CHANNELS_2D, recoverJoints } from './motion';
+import { CHANNELS_2D, fitBones, recoverJoints } from './motion';
 import { GaussianRNG } from './rng';
 import { guidedX0, sample, samplerTimesteps, type SamplerKind } from './samplers';
 import { motionAlpha, type StepAlpha } from './sfus';
@@ -80,6 +80,9 @@ export async function generate(
   const C = meta.meta.text.dim;
   const { mean, std } = meta.meta.normalisation;
   const { frames, padded: T } = clipFrames(meta, req.duration);
+  // the joints shown and exported stand on the bundle's skeleton when it gives rest offsets (fitBones)
+  const offsets = meta.meta.skeleton.offsets;
+  const onSkeleton = (joints: Float32Array) => (offsets ? fitBones(joints, frames, meta.skeleton.parents, offsets) : joints);
   const perFrame = J * CHANNELS_2D;
 
   const t0 = now();
@@ -134,13 +137,14 @@ export async function generate(
       last = tNow;
       if (hooks.onStep) {
         const x0 = info.denoised.slice(0, frames * perFrame);
-        const joints = recoverJoints(x0, frames, J, mean, std);
+        const joints = onSkeleton(recoverJoints(x0, frames, J, mean, std));
         await hooks.onStep({ i: info.i, total, t: info.t, x0, joints, alpha: info.alpha! });
       }
     },
   });
   const x2d = x.slice(0, frames * perFrame);
-  const joints = recoverJoints(x2d, frames, J, mean, std);
-  if (!joints.every(Number.isFinite)) throw new Error('the model produced non-finite joint positions');
+  const raw = recoverJoints(x2d, frames, J, mean, std);
+  if (!raw.every(Number.isFinite)) throw new Error('the model produced non-finite joint positions');
+  const joints = onSkeleton(raw);
   return { joints, frames, x2d, timings: { textMs, stepMs } };
 }

@@ -159,6 +159,12 @@ export function parseMeta(raw: unknown): LoadedMeta {
     throw new MetaError('skeleton', `is invalid: ${(e as Error).message}`);
   }
   const J = skeleton.parents.length;
+  const offsets = (m.skeleton as { offsets?: unknown }).offsets;
+  if (offsets !== undefined) {
+    const ok = Array.isArray(offsets) && offsets.length === J && offsets.every((r, j) =>
+      Array.isArray(r) && r.length === 3 && r.every((v) => typeof v === 'number' && Number.isFinite(v)) && (j === 0 || Math.hypot(...(r as number[])) > 0));
+    if (!ok) throw new MetaError('skeleton.offsets', `must be ${J} rows of 3 finite numbers, every bone longer than 0`);
+  }
   const d = obj(m.diffusion, 'diffusion');
   const steps = int(d.steps, 'diffusion.steps', 2);
   if (d.schedule !== 'cosine') throw new MetaError('diffusion.schedule', `must be "cosine" (the only schedule the page has), got ${JSON.stringify(d.schedule)}`);

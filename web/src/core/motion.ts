@@ -113,3 +113,38 @@ export function featuresToJoints(features: ArrayLike<number>, frames: number, J:
 export function recoverJoints(x2d: ArrayLike<number>, frames: number, J: number, mean: ArrayLike<number>, std: ArrayLike<number>): Float32Array {
   return featuresToJoints(denormalise(featuresFrom2d(x2d, frames, J), mean, std), frames, J);
 }
+
+/**
+ * Joints on the skeleton's bones (python/tricmotion/motion.py fit_bones; tests/golden/motion.json
+ * ties the two): each bone keeps its direction (parent to child) and takes the length of its rest
+ * offset, from the root (which stays) outward; a zero-length bone takes its rest direction. The
+ * model predicts root-relative positions whose bone lengths wander; after this every frame has the
+ * skeleton's bones, so the BVH export reproduces what the page shows.
+ * joints (frames, J, 3); parents (J,), parents before children; offsets (J, 3) rest offsets in metres.
+ */
+export function fitBones(joints: ArrayLike<number>, frames: number, parents: readonly number[], offsets: readonly (readonly number[])[]): Float32Array {
+  const J = parents.length;
+  if (joints.length !== frames * J * 3) throw new Error(`fitBones: expected ${frames} x ${J} x 3 values, got ${joints.length}`);
+  if (offsets.length !== J) throw new Error(`fitBones: ${offsets.length} offsets for ${J} joints`);
+  const out = new Float32Array(joints.length);
+  const pos = new Float64Array(J * 3);
+  for (let f = 0; f < frames; f++) {
+    const o = f * J * 3;
+    for (let k = 0; k < 3; k++) pos[k] = joints[o + k];
+    for (let j = 1; j < J; j++) {
+      const p = parents[j];
+      const [ox, oy, oz] = offsets[j];
+      const length = Math.hypot(ox, oy, oz);
+      let dx = joints[o + 3 * j] - joints[o + 3 * p];
+      let dy = joints[o + 3 * j + 1] - joints[o + 3 * p + 1];
+      let dz = joints[o + 3 * j + 2] - joints[o + 3 * p + 2];
+      let n = Math.hypot(dx, dy, dz);
+      if (!(n > 1e-9)) [dx, dy, dz, n] = [ox, oy, oz, Math.max(length, 1e-12)];
+      pos[3 * j] = pos[3 * p] + (dx / n) * length;
+      pos[3 * j + 1] = pos[3 * p + 1] + (dy / n) * length;
+      pos[3 * j + 2] = pos[3 * p + 2] + (dz / n) * length;
+    }
+    for (let k = 0; k < 3 * J; k++) out[o + k] = pos[k];
+  }
+  return out;
+}

@@ -1,0 +1,220 @@
+"""`tricmotion checks`: does the model do what users ask, label by label? (evaluator/checks.py)
+
+    tricmotion checks calibrate                       # GT clips -> evaluator/action_checks.json
+    tricmotion checks run --checkpoint checkpoints/demo/release.pt --out docs/evals/checks-release
+
+`calibrate` derives one kinematic check per action label from the built dataset's GT clips and
+writes it with the data version. `run` generates, for every label, each of its user-style prompts
+(evaluator/action_prompts.json) with --seeds seeds at the label's median GT length, puts the joints
+on the skeleton (fit_bones, as the page and the BVH show them) and applies the label's check. A
+prompt passes when at least 2 of 3 seeds pass (a majority of --seeds); a label passes when a
+majority of its prompts pass. Writes OUT.json (every sample's descriptors) and OUT.md (the table).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tricmotion import paths
+
+
+def gt_clips(root: Path):
+    from tricmotion.data.dataset import load_split
+
+    for split in ("train", "val", "test"):
+        data = load_split(root, split)
+        for clip in data.clips:
+            yield clip, split
+
+
+def calibrate(args: argparse.Namespace) -> int:
+    from tricmotion.evaluator import checks
+    from tricmotion.motion import features_to_joints
+    from tricmotion.train.loop import data_version
+    from tricmotion.data.dataset import load_split
+
+    root = Path(args.data or paths.cache_dir() / "dataset")
+    joints, labels, is_test = [], [], []
+    for clip, split in gt_clips(root):
+        joints.append(features_to_joints(clip.features))
+        labels.append(clip.action)
+        is_test.append(split == "test")
+    found = checks.calibrate(joints, labels, is_test)
+    version = data_version(load_split(root, "train"))
+    out = Path(args.out) if args.out else checks.CHECKS_FILE
+    checks.save_checks(found, version, out)
+    weak = [c.label for c in found.values() if c.gt_pass < checks.MIN_GT_PASS]
+    print(f"{len(found)} labels from {len(joints)} GT clips ({version}); wrote {out}")
+    print(f"GT pass {min(c.gt_pass for c in found.values()):.2f} at worst; labels below {checks.MIN_GT_PASS}: "
+          f"{weak or 'none'}; other labels' clips rejected: median "
+          f"{np.median([c.reject for c in found.values()]):.2f}")
+    return 0
+
+
+def generate(model, cfg, text, prompts: list[str], frames: list[int], seed: int, batch: int, guidance: float,
+             sampler: str, steps: int) -> list[np.ndarray]:
+    """Normalised (frames_i, 263) features per prompt, in batches of similar length."""
+    from tricmotion.diffusion import cosine_schedule
+    from tricmotion.evaluate import sample_batch
+
+    schedule = cosine_schedule(cfg.diffusion.steps)
+    order = np.argsort(frames, kind="stable")
+    out: list = [None] * len(prompts)
+    for k in range(0, len(order), batch):
+        idx = order[k:k + batch]
+        feats = sample_batch(model, text, [prompts[i] for i in idx], [frames[i] for i in idx], sampler, steps,
+                             guidance, seed * 100_003 + k, schedule, cfg.model.s)
+        for i, f in zip(idx, feats):
+            out[i] = f
+    return out
+
+
+def run_checks(args: argparse.Namespace) -> int:
+    import torch
+
+    from tricmotion.data.dataset import load_split
+    from tricmotion.evaluator import checks
+    from tricmotion.motion import features_to_joints, fit_bones
+    from tricmotion.text import TextEncoder
+    from tricmotion.train import checkpoint as ckpt
+    from tricmotion.train.loop import TEXT_MAX_TOKENS, load_trained
+
+    if not Path(args.checkpoint).is_file():
+        print(f"error: checkpoint {args.checkpoint} does not exist", file=sys.stderr)
+        return 2
+    if args.seeds < 1:
+        print("error: --seeds must be at least 1", file=sys.stderr)
+        return 2
+    table, version = checks.load_checks(checks.CHECKS_FILE)
+    prompts = checks.load_prompts()
+    if args.labels:
+        unknown = sorted(set(args.labels) - set(table))
+        if unknown:
+            print(f"error: unknown labels {unknown}", file=sys.stderr)
+            return 2
+        table = {k: table[k] for k in args.labels}
+    missing = sorted(set(table) - set(prompts))
+    if missing:
+        print(f"error: no prompts for labels {missing} in {checks.PROMPTS_FILE}", file=sys.stderr)
+        return 2
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    model, cfg = load_trained(args.checkpoint, ema=not args.no_ema)
+    state = ckpt.load_checkpoint(args.checkpoint)
+    if state["data_version"] != version:
+        print(f"note: the checks were calibrated on {version}, the model trained on {state['data_version']}",
+              file=sys.stderr)
+    root = Path(cfg.data.root or paths.cache_dir() / "dataset")
+    norm = load_split(root, "train") if (root / "Mean.npy").is_file() else None
+    if norm is None:
+        print(f"error: the model's dataset ({root}) is needed for its Mean/Std: tricmotion data build",
+              file=sys.stderr)
+        return 2
+    guidance = cfg.diffusion.guidance if args.guidance is None else args.guidance
+    jobs = [(label, p) for label in table for p in prompts[label]]
+    frames = [min(int(round(table[label].seconds * 20)), cfg.model.max_frames) for label, _ in jobs]
+    text = TextEncoder(max_tokens=TEXT_MAX_TOKENS)
+    t0 = time.time()
+    samples = []
+    with torch.no_grad():
+        for seed in range(args.seeds):
+            feats = generate(model, cfg, text, [p for _, p in jobs], frames, seed, args.batch, guidance,
+                             args.sampler, args.steps)
+            for (label, prompt), f in zip(jobs, feats):
+                joints = fit_bones(features_to_joints(norm.denormalize(f)))
+                d = checks.describe(joints)
+                samples.append({"label": label, "prompt": prompt, "seed": seed, "passed": table[label].passes(d),
+                                "failures": table[label].failures(d), "descriptors": d})
+        print(f"{len(samples)} samples in {time.time() - t0:.0f} s", file=sys.stderr)
+    report = summarise(samples, table, args.seeds)
+    report["meta"] = {"checkpoint": str(args.checkpoint), "step": int(state["step"]), "sampler": args.sampler,
+                      "steps": args.steps, "guidance": guidance, "seeds": args.seeds,
+                      "weights": "model" if args.no_ema or state.get("ema") is None else "ema",
+                      "checks_data_version": version, "model_data_version": state["data_version"],
+                      "sampling_seconds": round(time.time() - t0, 1)}
+    report["samples"] = samples
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(json.dumps(report, indent=1, default=float))
+    md = markdown(report, table)
+    out.with_suffix(".md").write_text(md)
+    print(md)
+    return 0
+
+
+def summarise(samples: list[dict], table: dict, seeds: int) -> dict:
+    """Per prompt (passes with a majority of seeds), per label (a majority of its prompts), overall."""
+    need = seeds // 2 + 1
+    labels = {}
+    for label, check in table.items():
+        mine = [s for s in samples if s["label"] == label]
+        by_prompt = {}
+        for s in mine:
+            by_prompt.setdefault(s["prompt"], []).append(s["passed"])
+        prompt_pass = {p: sum(v) >= need for p, v in by_prompt.items()}
+        drift = [s["descriptors"]["drift"] for s in mine]
+        fails = {}
+        for s in mine:
+            for f in s["failures"]:
+                name = f.split(" ")[0]
+                fails[name] = fails.get(name, 0) + 1
+        labels[label] = {"passed": sum(prompt_pass.values()) * 2 > len(prompt_pass),
+                         "prompts_passed": sum(prompt_pass.values()), "prompts": len(prompt_pass),
+                         "sample_pass_rate": float(np.mean([s["passed"] for s in mine])),
+                         "in_place": check.in_place, "median_drift": float(np.median(drift)),
+                         "failing_descriptors": dict(sorted(fails.items(), key=lambda kv: -kv[1]))}
+    in_place = [v["median_drift"] for v in labels.values() if v["in_place"]]
+    return {"labels": labels,
+            "overall": {"labels_passed": sum(v["passed"] for v in labels.values()), "labels": len(labels),
+                        "label_pass_rate": float(np.mean([v["passed"] for v in labels.values()])),
+                        "sample_pass_rate": float(np.mean([s["passed"] for s in samples])),
+                        "in_place_labels": len(in_place),
+                        "in_place_median_drift": float(np.median(in_place)) if in_place else float("nan")}}
+
+
+def markdown(report: dict, table: dict) -> str:
+    from tricmotion.evaluator.checks import describe_interval
+
+    o, m = report["overall"], report["meta"]
+    lines = [f"Action checks: {o['labels_passed']} of {o['labels']} labels pass ({o['label_pass_rate']:.0%}); "
+             f"{o['sample_pass_rate']:.0%} of all samples; in-place labels' median drift "
+             f"{o['in_place_median_drift']:.2f} m ({o['in_place_labels']} labels). "
+             f"{m['checkpoint']} (step {m['step']}, {m['weights']} weights), {m['sampler']}-{m['steps']}, "
+             f"guidance {m['guidance']:g}, {m['seeds']} seeds.", "",
+             "| label | check (from GT) | prompts passed | samples passed | median drift (m) | most failed |",
+             "|---|---|---|---|---|---|"]
+    for label, v in report["labels"].items():
+        check = "; ".join(f"{n} {describe_interval(lo, hi)}" for n, (lo, hi) in table[label].intervals.items())
+        worst = ", ".join(f"{k} {n}" for k, n in list(v["failing_descriptors"].items())[:2]) or "-"
+        lines.append(f"| {label} {'✓' if v['passed'] else '✗'} | {check} | {v['prompts_passed']}/{v['prompts']} | "
+                     f"{v['sample_pass_rate']:.0%} | {v['median_drift']:.2f}{' (in place)' if v['in_place'] else ''} "
+                     f"| {worst} |")
+    return "\n".join(lines) + "\n"
+
+
+def register(sub) -> None:
+    p = sub.add_parser("checks", help="per-label action checks: calibrate them on GT, run them on a model",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    inner = p.add_subparsers(dest="checks_command", metavar="SUBCOMMAND", required=True)
+    c = inner.add_parser("calibrate", help="derive every label's check from the GT clips")
+    c.add_argument("--data", help="dataset folder (default cache/dataset)")
+    c.add_argument("--out", help="checks file (default: the committed python/tricmotion/evaluator/action_checks.json)")
+    c.set_defaults(func=calibrate)
+    r = inner.add_parser("run", help="generate every label's prompts and report the pass rates")
+    r.add_argument("--checkpoint", default=str(paths.RELEASE_CHECKPOINT),
+                   help="a training checkpoint (default the committed checkpoints/demo/release.pt)")
+    r.add_argument("--out", required=True, help="output path without suffix: writes OUT.json and OUT.md")
+    r.add_argument("--seeds", type=int, default=3)
+    r.add_argument("--sampler", default="dpm", choices=("ddpm", "ddim", "dpm"))
+    r.add_argument("--steps", type=int, default=10)
+    r.add_argument("--guidance", type=float, help="default: the model's config")
+    r.add_argument("--labels", nargs="*", help="only these labels")
+    r.add_argument("--batch", type=int, default=32)
+    r.add_argument("--no-ema", action="store_true", help="the raw weights, not the EMA")
+    r.add_argument("--threads", type=int, default=0)
+    r.set_defaults(func=run_checks)

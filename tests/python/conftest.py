@@ -1,0 +1,33 @@
+"""Shared fixtures. `full_dataset`: the built dataset the committed model and evaluators were trained
+on (`tricmotion data build` of ../shared/data), built once into cache/dataset when it is missing or
+of another data version (about a minute on 2 cores). Its tests are marked fulldata."""
+import json
+from pathlib import Path
+
+import pytest
+
+from tricmotion import paths
+
+CACHE = paths.cache_dir()   # read at import, before a test module points TRICMOTION_CACHE elsewhere
+
+
+def committed_data_version() -> str:
+    import torch
+    return torch.load(paths.RELEASE_CHECKPOINT, map_location="cpu", weights_only=True)["data_version"]
+
+
+@pytest.fixture(scope="session")
+def full_dataset() -> Path:
+    from tricmotion.data.build import BuildConfig, build
+
+    root = CACHE / "dataset"
+    info = root / "build_info.json"
+    want = committed_data_version()
+    if info.is_file() and json.loads(info.read_text()).get("data_version") == want:
+        return root
+    data_dir = paths.shared_dir() / "data"
+    if not data_dir.is_dir():
+        pytest.fail(f"fulldata tests need the source archives in {data_dir} (deselect them: -m 'not fulldata')")
+    report = build(BuildConfig(), data_dir, root, workers=2, sheet=False)
+    assert report["data_version"] == want, f"built {report['data_version']}, the committed state needs {want}"
+    return root

@@ -1,0 +1,235 @@
+"""The model issue's machinery: label-balanced sampling, training from a file (init and resume from a
+committed checkpoint), stable bones (fit_bones, FK of the rotations), kinematic plausibility, the
+per-label metrics and the action checks; and the committed training state itself."""
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from tricmotion import paths
+from tricmotion.evaluator import checks, kinematics, metrics
+from tricmotion.motion import (bone_lengths, features_to_joints, features_to_joints_fk, fit_bones,
+                               target_bone_lengths)
+from tricmotion.paths import FIXTURES
+from tricmotion.train import checkpoint as ckpt
+from tricmotion.train.sampler import batch_indices, label_shares, label_weights
+
+from test_train import env, tiny_config  # noqa: F401  (the module's tiny dataset fixture)
+
+HML = FIXTURES / "humanml3d"
+
+
+# ---- balanced sampling ---------------------------------------------------------------------------
+
+def test_label_weights_give_each_label_n_to_the_tau():
+    labels = ["big"] * 90 + ["mid"] * 9 + ["one"]
+    for tau in (0.0, 0.5, 1.0):
+        share = label_shares(labels, tau)
+        expect = {k: n ** tau for k, n in (("big", 90), ("mid", 9), ("one", 1))}
+        total = sum(expect.values())
+        for k in expect:
+            assert share[k] == pytest.approx(expect[k] / total)
+    w = label_weights(labels, 0.0)
+    assert np.allclose(w[:90], w[0]) and w[-1] == pytest.approx(1 / 3)
+    with pytest.raises(ValueError, match="group_tau"):
+        label_weights(labels, 1.5)
+
+
+def test_balanced_batches_are_a_pure_function_of_the_step_and_favour_small_labels():
+    labels = np.array(["big"] * 900 + ["small"] * 10)
+    lengths = np.random.default_rng(0).integers(20, 196, size=len(labels))
+    w = label_weights(labels, 0.0)
+    drawn = np.concatenate([batch_indices(len(labels), 32, k, 7, lengths=lengths, window=4, weights=w)
+                            for k in range(64)])
+    assert np.array_equal(drawn[:32], batch_indices(len(labels), 32, 0, 7, lengths=lengths, window=4, weights=w))
+    small = (labels[drawn] == "small").mean()
+    assert 0.4 < small < 0.6                     # tau 0: half the draws, from 1% of the clips
+    plain = np.concatenate([batch_indices(len(labels), 32, k, 7, lengths=lengths, window=4) for k in range(64)])
+    assert (labels[plain] == "small").mean() < 0.05
+    # within a window the batches are still sorted by length
+    window = [batch_indices(len(labels), 32, k, 7, lengths=lengths, window=4, weights=w) for k in range(4)]
+    assert sorted(np.ptp(lengths[b]) for b in window)[0] < np.ptp(lengths)
+    with pytest.raises(ValueError, match="weights must have shape"):
+        batch_indices(len(labels), 32, 0, 7, weights=w[:-1])
+
+
+def test_clip_action_is_source_and_content(env):  # noqa: F811
+    from tricmotion.data.dataset import Clip
+    bandai = Clip("x", np.zeros((30, 263), np.float32), ["c"], "bandai/walk/happy",
+                  {"source": "bandai", "content": "walk", "style": "happy"})
+    assert bandai.action == "bandai/walk"
+    assert Clip("y", np.zeros((30, 263), np.float32), ["c"], "clip7", {}).action == "clip7"
+
+
+def test_config_checks_group_tau_and_init():
+    from tricmotion.config import TrainConfig
+    assert TrainConfig(group_tau=0.5).group_tau == 0.5
+    for bad in (-0.1, 1.2, True, "0.5"):
+        with pytest.raises(ValueError, match="group_tau"):
+            TrainConfig(group_tau=bad)
+    with pytest.raises(ValueError, match="init"):
+        TrainConfig(init="  ")
+
+
+# ---- training from a file ------------------------------------------------------------------------
+
+def test_init_starts_a_new_run_from_the_weights_and_resume_from_a_path_continues_exactly(env, tmp_path):  # noqa: F811
+    from tricmotion.train.loop import train
+    cfg = tiny_config(env["data"], steps=4, batch_size=4, checkpoint_every=2, keep_checkpoints=5, group_tau=0.5)
+    train(cfg, tmp_path / "a", progress=False)
+    a2 = ckpt.checkpoint_path(tmp_path / "a", 2)
+    a4 = ckpt.load_checkpoint(ckpt.checkpoint_path(tmp_path / "a", 4))
+
+    # resume from the step-2 file into another folder: the same weights at step 4 as the straight run
+    train(cfg, tmp_path / "b", resume=str(a2), progress=False)
+    b4 = ckpt.load_checkpoint(ckpt.latest_checkpoint(tmp_path / "b"))
+    assert b4["step"] == 4
+    for k, v in a4["model"].items():
+        assert torch.equal(b4["model"][k], v), k
+
+    # init: a new run (step 0 of its own schedule) from the step-4 weights
+    init = cfg.with_changes("train", steps=1, init=str(ckpt.checkpoint_path(tmp_path / "a", 4)))
+    summary = train(init, tmp_path / "c", progress=False)
+    assert summary["steps_run"] == 1
+    c1 = ckpt.load_checkpoint(ckpt.latest_checkpoint(tmp_path / "c"))
+    assert c1["step"] == 1
+    moved = max(float((c1["model"][k] - v).abs().max()) for k, v in a4["model"].items() if v.is_floating_point())
+    assert 0 < moved < 0.05                      # one small step away from the init, not a fresh model
+    with pytest.raises(FileNotFoundError, match="no such checkpoint"):
+        train(cfg, tmp_path / "d", resume=str(tmp_path / "missing.pt"), progress=False)
+
+
+def test_until_ends_a_leg_early_and_the_schedule_keeps_its_planned_end(env, tmp_path):  # noqa: F811
+    from tricmotion.train.loop import WarmupSchedule, train
+    cfg = tiny_config(env["data"], steps=6, batch_size=4, checkpoint_every=4, warmup_steps=1, lr_schedule="cosine")
+    leg = train(cfg, tmp_path / "run", progress=False, until=2)
+    assert (leg["step"], leg["steps_run"], leg["planned_steps"]) == (2, 2, 6)
+    assert [s for s, _ in ckpt.list_checkpoints(tmp_path / "run")] == [2]
+    rest = train(cfg, tmp_path / "run", resume=True, progress=False)
+    assert rest["step"] == 6 and rest["steps_run"] == 4
+    rows = (tmp_path / "run" / "log.csv").read_text().strip().splitlines()
+    lr = {int(r.split(",")[0]): float(r.split(",")[rows[0].split(",").index("lr")]) for r in rows[1:]}
+    expected = WarmupSchedule(1, 6, "cosine", cfg.train.min_lr_ratio)
+    assert lr[2] == pytest.approx(cfg.train.lr * expected(1), rel=1e-5)   # the 6-step cosine, not a 2-step one
+    with pytest.raises(ValueError, match="--until"):
+        train(cfg, tmp_path / "run2", progress=False, until=7)
+
+
+# ---- stable bones --------------------------------------------------------------------------------
+
+def _gt_joints():
+    return np.load(HML / "new_joints" / "000000.npy").astype(np.float64)[:40]
+
+
+def test_fit_bones_gives_the_skeletons_bone_lengths_and_keeps_directions():
+    rng = np.random.default_rng(0)
+    joints = _gt_joints() + rng.normal(scale=0.03, size=(40, 22, 3))      # wandering bones
+    fitted = fit_bones(joints).astype(np.float64)
+    assert np.allclose(bone_lengths(fitted)[:, 1:], target_bone_lengths()[1:], atol=1e-5)
+    assert np.allclose(fitted[:, 0], joints[:, 0], atol=1e-6)            # the root stays
+    from tricmotion.skeleton import PARENTS
+    v, w = joints[:, 1:] - joints[:, PARENTS[1:]], fitted[:, 1:] - fitted[:, PARENTS[1:]]
+    cos = (v * w).sum(-1) / np.linalg.norm(v, axis=-1) / np.linalg.norm(w, axis=-1)
+    assert cos.min() > 1 - 1e-6                                           # every bone keeps its direction
+    assert np.abs(fit_bones(_gt_joints()) - _gt_joints()).max() < 2e-4    # GT is already on the skeleton
+    joints[3, 5] = joints[3, 2]                                           # a zero-length bone
+    assert np.isfinite(fit_bones(joints)).all()
+    with pytest.raises(ValueError, match="offsets"):
+        fit_bones(joints, np.zeros((21, 3)))
+
+
+def test_fk_of_the_rotation_features_reproduces_gt_joints():
+    feats = np.load(HML / "new_joint_vecs" / "000000.npy")
+    assert np.abs(features_to_joints_fk(feats) - features_to_joints(feats)).max() < 1e-4
+    assert np.allclose(bone_lengths(features_to_joints_fk(feats).astype(np.float64))[:, 1:],
+                       target_bone_lengths()[1:], atol=1e-5)
+
+
+# ---- kinematics ----------------------------------------------------------------------------------
+
+def test_kinematic_metrics_on_motions_made_to_have_them():
+    still = np.repeat(fit_bones(_gt_joints())[:1], 30, axis=0).astype(np.float64)
+    still[..., 1] -= still[..., 1].min()                                  # toes on the floor
+    m = kinematics.clip_metrics(still)
+    assert m["foot_skate"] == 0 and m["penetration"] == 0 and m["drift"] == 0 and m["bone_cv"] < 1e-6
+    sliding = still + np.arange(30)[:, None, None] * np.array([0.05, 0.0, 0.0])   # 5 cm a frame, feet down
+    assert kinematics.foot_skate(sliding) == 1.0
+    assert kinematics.drift(sliding) == pytest.approx(29 * 0.05)
+    sunk = still - np.array([0.0, 0.1, 0.0])
+    assert kinematics.penetration(sunk) == pytest.approx(0.1)
+    hover = still + np.array([0.0, 0.25, 0.0])
+    assert kinematics.floating(hover) == pytest.approx(0.25 - kinematics.CONTACT_HEIGHT, abs=1e-6)
+    stretchy = still.copy()
+    stretchy[::2, 21] += 0.1                                              # a wrist that jumps every other frame
+    assert kinematics.bone_cv(stretchy) > 5e-4                           # one bone of 21 varies ~2%
+    out = kinematics.plausibility([still, sliding], in_place=[True, False])
+    assert out["drift_in_place_median"] == 0 and out["in_place_clips"] == 1
+
+
+# ---- per-label metrics ---------------------------------------------------------------------------
+
+def test_per_label_top1_and_macro_mean():
+    from tricmotion.evaluator.protocol import score_set
+    rng = np.random.default_rng(0)
+    n = 320
+    text = rng.normal(size=(n, 8))
+    motion = text + rng.normal(scale=0.01, size=(n, 8))                  # every motion finds its text
+    actions = ["big"] * 300 + ["small"] * 20
+    motion[300:] = rng.normal(size=(20, 8)) * 5                          # ... but the small label's
+    groups = [f"g{i}" for i in range(n)]
+    stats = metrics.activation_statistics(rng.normal(size=(200, 8)))
+    s = score_set(motion, text, groups, [f"c{i}" for i in range(n)], stats, np.random.default_rng(1),
+                  actions=actions, reference=(rng.normal(size=(n, 8)), actions))
+    assert s["label_top1:big"] == 1.0 and s["label_top1:small"] < 0.5
+    assert s["macro_top1"] == pytest.approx((s["label_top1:big"] + s["label_top1:small"]) / 2)
+    assert s["macro_top1"] < s["top1"]                                    # the big label no longer hides it
+    assert s["fid_balanced"] > 0
+
+
+# ---- action checks -------------------------------------------------------------------------------
+
+def _walker(speed: float, frames: int = 60) -> np.ndarray:
+    j = fit_bones(_gt_joints())[:1].astype(np.float64).repeat(frames, axis=0)
+    j[..., 1] -= j[..., 1].min()
+    return j + (np.arange(frames) / 20 * speed)[:, None, None] * np.array([0.0, 0.0, 1.0])
+
+
+def test_describe_reads_what_a_person_would():
+    d = checks.describe(_walker(1.2))
+    assert d["forward_speed"] == pytest.approx(1.2, abs=1e-6) and abs(d["side_speed"]) < 1e-6
+    assert abs(d["turn"]) < 1e-6 and d["pelvis_drop"] == pytest.approx(0, abs=1e-9)
+    back = checks.describe(_walker(-0.8))
+    assert back["forward_speed"] == pytest.approx(-0.8, abs=1e-6)
+
+
+def test_calibrated_checks_pass_their_labels_gt_and_reject_the_others():
+    rng = np.random.default_rng(0)
+    walkers = [_walker(s) for s in rng.uniform(1.0, 1.5, 20)]
+    standers = [_walker(s) for s in rng.uniform(-0.05, 0.05, 20)]
+    found = checks.calibrate(walkers + standers, ["walk"] * 20 + ["stand"] * 20, [i % 2 == 0 for i in range(40)])
+    assert found["walk"].gt_pass >= checks.MIN_GT_PASS and found["stand"].gt_pass >= checks.MIN_GT_PASS
+    assert found["walk"].reject == 1.0 and found["stand"].reject == 1.0
+    assert found["stand"].in_place and not found["walk"].in_place
+    assert found["walk"].passes(checks.describe(_walker(1.25)))
+    assert not found["walk"].passes(checks.describe(_walker(0.0)))
+    assert found["walk"].failures(checks.describe(_walker(0.0)))
+
+
+def test_committed_checks_and_prompts_cover_the_same_labels():
+    table, version = checks.load_checks()
+    prompts = checks.load_prompts()
+    assert set(table) == set(prompts)
+    assert all(len(p) >= 3 and len(set(p)) == len(p) for p in prompts.values())
+    assert all(c.gt_pass >= checks.MIN_GT_PASS for c in table.values())
+    assert version.startswith("tricmotion-data-")
+
+
+@pytest.mark.fulldata
+def test_check_prompts_are_not_training_captions(full_dataset):
+    from tricmotion.data.dataset import load_split
+    root = full_dataset
+    captions = {c.lower().strip() for s in ("train", "val", "test") for clip in load_split(root, s).clips
+                for c in clip.captions}
+    prompts = [p for ps in checks.load_prompts().values() for p in ps]
+    assert not [p for p in prompts if p.lower().strip() in captions]
