@@ -57,7 +57,7 @@ def calibrate(args: argparse.Namespace) -> int:
 
 
 def generate(model, cfg, text, prompts: list[str], frames: list[int], seed: int, batch: int, guidance: float,
-             sampler: str, steps: int) -> list[np.ndarray]:
+             sampler: str, steps: int, bar=None) -> list[np.ndarray]:
     """Normalised (frames_i, 263) features per prompt, in batches of similar length."""
     from tricmotion.diffusion import cosine_schedule
     from tricmotion.evaluate import sample_batch
@@ -71,6 +71,8 @@ def generate(model, cfg, text, prompts: list[str], frames: list[int], seed: int,
                              guidance, seed * 100_003 + k, schedule, cfg.model.s)
         for i, f in zip(idx, feats):
             out[i] = f
+        if bar is not None:
+            bar.update(len(idx))
     return out
 
 
@@ -121,16 +123,17 @@ def run_checks(args: argparse.Namespace) -> int:
     text = TextEncoder(max_tokens=TEXT_MAX_TOKENS)
     t0 = time.time()
     samples = []
-    with torch.no_grad():
+    from tqdm import tqdm
+
+    with torch.no_grad(), tqdm(total=len(jobs) * args.seeds, desc="action checks", unit="motion") as bar:
         for seed in range(args.seeds):
             feats = generate(model, cfg, text, [p for _, p in jobs], frames, seed, args.batch, guidance,
-                             args.sampler, args.steps)
+                             args.sampler, args.steps, bar)
             for (label, prompt), f in zip(jobs, feats):
                 joints = fit_bones(features_to_joints(norm.denormalize(f)))
                 d = checks.describe(joints)
                 samples.append({"label": label, "prompt": prompt, "seed": seed, "passed": table[label].passes(d),
                                 "failures": table[label].failures(d), "descriptors": d})
-        print(f"{len(samples)} samples in {time.time() - t0:.0f} s", file=sys.stderr)
     report = summarise(samples, table, args.seeds)
     report["meta"] = {"checkpoint": str(args.checkpoint), "step": int(state["step"]), "sampler": args.sampler,
                       "steps": args.steps, "guidance": guidance, "seeds": args.seeds,

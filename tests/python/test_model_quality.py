@@ -233,3 +233,19 @@ def test_check_prompts_are_not_training_captions(full_dataset):
                 for c in clip.captions}
     prompts = [p for ps in checks.load_prompts().values() for p in ps]
     assert not [p for p in prompts if p.lower().strip() in captions]
+
+
+def test_bone_length_loss_is_zero_on_the_skeleton_and_grows_with_wandering_bones():
+    from tricmotion.motion import features_to_2d
+    from tricmotion.train.losses import bone_length_loss
+    feats = np.load(HML / "new_joint_vecs" / "000000.npy")[:40]
+    mean, std = (torch.from_numpy(np.load(HML / n).astype(np.float32)) for n in ("Mean.npy", "Std.npy"))
+    x0 = torch.from_numpy(features_to_2d((feats - mean.numpy()) / std.numpy()))[None].float()   # (1,40,22,12)
+    mask = torch.ones(1, 40, dtype=torch.bool)
+    assert float(bone_length_loss(x0, mask, mean, std)) < 1e-6
+    noisy = (x0 + 0.3 * torch.randn(x0.shape, generator=torch.Generator().manual_seed(0))).requires_grad_()
+    loss = bone_length_loss(noisy, mask, mean, std)
+    loss.backward()
+    assert float(loss) > 1e-3 and noisy.grad.abs().sum() > 0
+    mask[:, 20:] = False                                          # padded frames do not count
+    assert float(bone_length_loss(torch.cat([x0[:, :20], noisy[:, 20:].detach()], 1), mask, mean, std)) < 1e-6

@@ -180,7 +180,7 @@ class TrainStep:
 
     def __init__(self, net, model: torch.nn.Module, opt: torch.optim.Optimizer, sched, schedule: dict,
                  null: tuple, cfg: RunConfig, encoder: MotionEncoder | None = None, ema: EMA | None = None,
-                 working: WorkingCopy | None = None):
+                 working: WorkingCopy | None = None, norm: tuple[torch.Tensor, torch.Tensor] | None = None):
         tc = cfg.train
         self.net, self.model, self.opt, self.sched, self.schedule, self.ema = net, model, opt, sched, schedule, ema
         self.working, self.precision = working, tc.precision
@@ -188,7 +188,7 @@ class TrainStep:
             raise ValueError(f"precision {tc.precision!r}: a WorkingCopy is needed for (and only for) bf16-pure")
         self.null, self.cfg_drop, self.grad_clip = null, cfg.diffusion.cfg_drop, tc.grad_clip
         self.loss_args = dict(lambda_fcf=tc.lambda_fcf, fcf_weights=fcf_layer_weights(cfg.model.J, tc.fcf_weights),
-                              lambda_p=tc.lambda_p, encoder=encoder)
+                              lambda_p=tc.lambda_p, encoder=encoder, lambda_bone=tc.lambda_bone, norm=norm)
         self.device_type = next(model.parameters()).device.type
 
     def __call__(self, batch: dict, step: int) -> dict[str, float]:
@@ -387,7 +387,8 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool | str | Path, progress: b
     net = DDP(fwd, find_unused_parameters=tc.lambda_fcf == 0) if d.world > 1 else fwd
     if tc.compile:
         net = torch.compile(net)
-    step_fn = TrainStep(net, model, opt, sched, make_schedule(cfg.diffusion), null, cfg, encoder, ema, working)
+    norm = tuple(torch.from_numpy(a).to(d.device) for a in (data.mean, data.std))
+    step_fn = TrainStep(net, model, opt, sched, make_schedule(cfg.diffusion), null, cfg, encoder, ema, working, norm)
     multiple = 2 * cfg.model.s
     lengths = np.array([min(c.length, cfg.model.max_frames) for c in data.clips])
     log = RunLog(run_dir, start, end, enabled=d.main, bar=progress)

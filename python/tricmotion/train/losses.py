@@ -16,6 +16,11 @@
   beta over {1, 10, 20} and alpha over {0.5, 1, 2}, which matches the narrative only if the caption's
   names are swapped. Both are TrainConfig fields.
 
+- L_bone (ours, not the paper's; 0 by default): mean over real frames and the 21 bones of
+  ((|b| - L) / L)^2, |b| the length of a bone in the x0 estimate's root-relative positions (denormalised)
+  and L the skeleton's. The model predicts positions freely and their bones wander (a forearm of
+  0.16 to 0.46 m where the skeleton's is 0.26); this term asks it to keep the skeleton.
+
 Masks: only real frames count (frame_mask True), and the one unused slot of the 22 x 12 layout
 (joint 0, channel 8: always zero) is left out, so the mean is over the 263 real features per frame.
 Classifier-free guidance training: `drop_text` replaces the text of a random 10% of the batch by the
@@ -29,7 +34,8 @@ import torch
 import torch.nn.functional as F
 
 from tricmotion.diffusion.schedule import q_sample
-from tricmotion.motion import SLOT_SOURCE, features_from_2d
+from tricmotion.motion import RIC, SLOT_SOURCE, features_from_2d, target_bone_lengths
+from tricmotion.skeleton import PARENTS
 
 MotionEncoder = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
@@ -81,6 +87,21 @@ def freeze(encoder: torch.nn.Module) -> torch.nn.Module:
     return encoder
 
 
+def bone_length_loss(x0_hat: torch.Tensor, frame_mask: torch.Tensor, mean: torch.Tensor, std: torch.Tensor
+                     ) -> torch.Tensor:
+    """L_bone: mean ((|b| - L) / L)^2 over real frames and bones. x0_hat (B,T,22,12) normalised;
+    mean, std (263,) of the data."""
+    feats = features_from_2d(x0_hat.float()) * std + mean                               # (B,T,263)
+    ric = feats[..., RIC].reshape(*feats.shape[:-1], 21, 3)                             # joints 1..21
+    root = torch.stack([torch.zeros_like(feats[..., 3]), feats[..., 3], torch.zeros_like(feats[..., 3])], -1)
+    pos = torch.cat([root[..., None, :], ric], dim=-2)                                  # (B,T,22,3)
+    target = torch.tensor(target_bone_lengths()[1:], dtype=pos.dtype, device=pos.device)
+    lengths = (pos[..., 1:, :] - pos[..., PARENTS[1:], :]).norm(dim=-1)                 # (B,T,21)
+    err = ((lengths - target) / target).square().mean(-1)                               # (B,T)
+    w = frame_mask.to(err.dtype)
+    return (err * w).sum() / w.sum().clamp_min(1.0)
+
+
 def drop_text(words: torch.Tensor, word_mask: torch.Tensor, sentence: torch.Tensor,
               null: tuple[torch.Tensor, torch.Tensor, torch.Tensor], p: float,
               generator: torch.Generator | None = None):
@@ -109,11 +130,13 @@ def drop_text(words: torch.Tensor, word_mask: torch.Tensor, sentence: torch.Tens
 
 def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf: float,
                      fcf_weights: list[float], lambda_p: float = 0.0,
-                     encoder: MotionEncoder | None = None) -> dict[str, torch.Tensor]:
+                     encoder: MotionEncoder | None = None, lambda_bone: float = 0.0,
+                     norm: tuple[torch.Tensor, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
     """One training step's loss terms. batch: x0 (B,T,22,12), frame_mask (B,T), words, word_mask,
     sentence (already CFG-dropped). Draws t ~ U{0..T-1} and the noise from torch's global RNG.
+    norm: the data's (mean, std) (263,), which L_bone needs.
 
-    Returns {"loss", "simple", "fcf", "fcf_1".."fcf_J", "p"}; "loss" carries the gradient."""
+    Returns {"loss", "simple", "fcf", "fcf_1".."fcf_J", "p", "bone"}; "loss" carries the gradient."""
     x0, frame_mask = batch["x0"], batch["frame_mask"]
     n_steps = len(schedule["alpha_bar"])
     t = torch.randint(0, n_steps, (x0.shape[0],), device=x0.device)                     # (B,)
@@ -136,5 +159,10 @@ def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf
     if encoder is not None and lambda_p > 0:
         terms["p"] = perceptual_loss(encoder, x0_hat, x0, frame_mask)
         loss = loss + lambda_p * terms["p"]
+    if lambda_bone > 0:
+        if norm is None:
+            raise ValueError("lambda_bone > 0 needs the data's (mean, std)")
+        terms["bone"] = bone_length_loss(x0_hat, frame_mask, *norm)
+        loss = loss + lambda_bone * terms["bone"]
     terms["loss"] = loss
     return terms
