@@ -39,7 +39,7 @@ def main() -> None:
     if args.threads:
         torch.set_num_threads(args.threads)
     model, cfg = load_trained(args.checkpoint)
-    test = load_split(cfg.data.root or paths.cache_dir() / "dataset", "test")
+    test = load_split(paths.dataset_root(cfg.data.root), "test")
     rng = np.random.default_rng(args.seed)
     clips = [test.clips[i] for i in sorted(rng.choice(len(test.clips), size=min(args.clips, len(test.clips)),
                                                       replace=False))]

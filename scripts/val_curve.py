@@ -114,15 +114,15 @@ def main() -> None:
     found = {k: v for k, v in checkpoints(args.run).items() if k % args.every == 0}
     if not found:
         raise SystemExit(f"no checkpoints in {args.run}/checkpoints or {args.run}/snapshots")
+    ema = args.weights == "ema"
     out = args.out or args.run / ("val.csv" if ema else "val-model.csv")
     done: dict[int, dict] = {}
     if out.is_file():
         with open(out) as f:
             done = {int(r["step"]): r for r in csv.DictReader(f)}
 
-    ema = args.weights == "ema"
     _, cfg = load_trained(next(iter(found.values())), ema=ema)
-    root = Path(cfg.data.root or paths.cache_dir() / "dataset")
+    root = paths.dataset_root(cfg.data.root)
     val = load_split(root, "val")
     rng = np.random.default_rng(args.seed)
     n = len(val.clips) if args.clips == 0 else min(args.clips, len(val.clips))

@@ -111,7 +111,7 @@ def run_checks(args: argparse.Namespace) -> int:
     if state["data_version"] != version:
         print(f"note: the checks were calibrated on {version}, the model trained on {state['data_version']}",
               file=sys.stderr)
-    root = Path(cfg.data.root or paths.cache_dir() / "dataset")
+    root = paths.dataset_root(cfg.data.root, args.data)
     norm = load_split(root, "train") if (root / "Mean.npy").is_file() else None
     if norm is None:
         print(f"error: the model's dataset ({root}) is needed for its Mean/Std: tricmotion data build",
@@ -217,6 +217,7 @@ def register(sub) -> None:
     r.add_argument("--steps", type=int, default=10)
     r.add_argument("--guidance", type=float, help="default: the model's config")
     r.add_argument("--labels", nargs="*", help="only these labels")
+    r.add_argument("--data", help="the model's dataset (default: its config's folder, else cache/dataset)")
     r.add_argument("--batch", type=int, default=32)
     r.add_argument("--no-ema", action="store_true", help="the raw weights, not the EMA")
     r.add_argument("--threads", type=int, default=0)

@@ -63,6 +63,7 @@ class TrainConfig:
     lambda_fcf: float = 1.0
     lambda_p: float = 10.0
     lambda_bone: float = 0.0        # + lambda_bone * L_bone: the x0 estimate's bone lengths against the skeleton's
+    lambda_foot: float = 0.0        # + lambda_foot * L_foot: planted feet (x0's contact labels) must not slide
     fcf_weights: tuple[float, ...] | None = None  # None: w_j = j / (1 + ... + J), {.1,.2,.3,.4} for J=4
     perceptual_encoder: str | None = None         # path of a frozen motion encoder; None: no L_p
     precision: str = "bf16"         # "fp32", "bf16" (autocast) or "bf16-pure" (train/precision.py)
@@ -77,7 +78,7 @@ class TrainConfig:
             _positive_int(self, name)
         for name in ("warmup_steps", "threads", "seed"):
             _positive_int(self, name, 0)
-        for name in ("lr", "weight_decay", "min_lr_ratio", "grad_clip", "lambda_fcf", "lambda_p", "lambda_bone"):
+        for name in ("lr", "weight_decay", "min_lr_ratio", "grad_clip", "lambda_fcf", "lambda_p", "lambda_bone", "lambda_foot"):
             _finite(self, name)
         if self.lr <= 0:
             raise ValueError(f"TrainConfig.lr must be > 0, got {self.lr}")

@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     model, cfg = load_trained(args.checkpoint)
     state = ckpt.load_checkpoint(args.checkpoint)
-    root = Path(args.data or cfg.data.root or paths.cache_dir() / "dataset")
+    root = paths.dataset_root(cfg.data.root, args.data)
     test = load_split(root, "test")
     if test.info.get("data_version") and test.info["data_version"] != state["data_version"]:
         print(f"error: {root} is data version {test.info['data_version']}, the checkpoint was trained on "

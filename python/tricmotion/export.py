@@ -149,7 +149,7 @@ def load_training_data(trained: Trained, root: str | Path | None = None) -> Moti
     """The split the checkpoint was trained on, from `root` or else the folder recorded in the
     checkpoint; its data version must be the checkpoint's and its build_info.json must name licences."""
     cfg = trained.cfg
-    root = Path(root if root is not None else cfg.data.root or paths.cache_dir() / "dataset")
+    root = paths.dataset_root(cfg.data.root, root)
     if not (root / "Mean.npy").is_file() or not (root / "Std.npy").is_file():
         raise FileNotFoundError(f"the training data of {trained.path} is not at {root} (no Mean.npy/Std.npy): "
                                 f"pass --data DIR, the dataset it was trained on")

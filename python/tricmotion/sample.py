@@ -313,7 +313,7 @@ class CheckpointModel:
         except Exception as err:  # torch.load on a truncated or foreign file, weights that do not fit, ...
             raise ValueError(f"checkpoint {path} could not be loaded "
                              f"({type(err).__name__}: {str(err)[:300]})") from None
-        root = Path(data_root or cfg.data.root or paths.cache_dir() / "dataset")
+        root = paths.dataset_root(cfg.data.root, data_root)
         for name in ("Mean.npy", "Std.npy"):
             if not (root / name).is_file():
                 raise FileNotFoundError(f"{root / name} is missing: the checkpoint's Mean/Std come from the dataset it "

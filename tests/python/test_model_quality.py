@@ -249,3 +249,21 @@ def test_bone_length_loss_is_zero_on_the_skeleton_and_grows_with_wandering_bones
     assert float(loss) > 1e-3 and noisy.grad.abs().sum() > 0
     mask[:, 20:] = False                                          # padded frames do not count
     assert float(bone_length_loss(torch.cat([x0[:, :20], noisy[:, 20:].detach()], 1), mask, mean, std)) < 1e-6
+
+
+def test_foot_contact_loss_sees_planted_feet_that_slide():
+    from tricmotion.motion import features_to_2d, joints_to_features
+    from tricmotion.train.losses import foot_contact_loss
+    mean, std = (torch.from_numpy(np.load(HML / n).astype(np.float32)) for n in ("Mean.npy", "Std.npy"))
+    still = np.repeat(_gt_joints()[:1], 41, axis=0)                    # standing: every foot planted
+    feats = joints_to_features(still)
+    x0 = torch.from_numpy(features_to_2d((feats - mean.numpy()) / std.numpy()))[None].float()
+    mask = torch.ones(1, 40, dtype=torch.bool)
+    assert float(foot_contact_loss(x0, x0, mask, mean, std)) < 1e-6
+    slide = feats.copy()
+    slide[:, 1] = 0.02                                                  # the root (and the planted feet) glide 2 cm a frame
+    x_slide = torch.from_numpy(features_to_2d((slide - mean.numpy()) / std.numpy()))[None].float().requires_grad_()
+    loss = foot_contact_loss(x_slide, x0, mask, mean, std)              # x0's labels: planted
+    assert float(loss) == pytest.approx(4.0, rel=1e-3)                  # (2 cm)^2
+    loss.backward()
+    assert x_slide.grad.abs().sum() > 0

@@ -188,7 +188,8 @@ class TrainStep:
             raise ValueError(f"precision {tc.precision!r}: a WorkingCopy is needed for (and only for) bf16-pure")
         self.null, self.cfg_drop, self.grad_clip = null, cfg.diffusion.cfg_drop, tc.grad_clip
         self.loss_args = dict(lambda_fcf=tc.lambda_fcf, fcf_weights=fcf_layer_weights(cfg.model.J, tc.fcf_weights),
-                              lambda_p=tc.lambda_p, encoder=encoder, lambda_bone=tc.lambda_bone, norm=norm)
+                              lambda_p=tc.lambda_p, encoder=encoder, lambda_bone=tc.lambda_bone,
+                              lambda_foot=tc.lambda_foot, norm=norm)
         self.device_type = next(model.parameters()).device.type
 
     def __call__(self, batch: dict, step: int) -> dict[str, float]:
@@ -270,8 +271,9 @@ def repo_path(path: str | Path) -> Path:
 
 
 def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cfg: RunConfig, version: str) -> int:
-    """train.init: load a checkpoint's weights (and EMA) into a new run; returns the step it was at.
-    Only the model must match: the optimiser, schedule and RNG start afresh."""
+    """train.init: load a checkpoint's weights into a new run (its EMA, if the run keeps one, starts
+    from those same weights, as a fresh run's does); returns the step the checkpoint was at. Only the
+    model must match: the optimiser, schedule and RNG start afresh."""
     state = ckpt.load_checkpoint(repo_path(path))
     saved = RunConfig.from_json(state["config"])
     if saved.model != cfg.model:
@@ -280,7 +282,7 @@ def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cf
         raise ValueError(f"train.init {path} was trained on data {state['data_version']}, this data is {version}")
     model.load_state_dict(state["model"])
     if ema is not None:
-        ema.load_state_dict(state["ema"] if state.get("ema") is not None else state["model"])
+        ema.load_state_dict(state["model"])
     return int(state.get("step", 0))
 
 

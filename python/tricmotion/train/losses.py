@@ -21,6 +21,10 @@
   and L the skeleton's. The model predicts positions freely and their bones wander (a forearm of
   0.16 to 0.46 m where the skeleton's is 0.26); this term asks it to keep the skeleton.
 
+- L_foot (ours, MDM's foot contact loss; 0 by default): where the clean motion's foot contact labels
+  say a foot is planted (frame t), the x0 estimate's recovered joints should not move that foot
+  between t and t+1: mean of |p(t+1) - p(t)|^2 over those (foot, frame) pairs, in cm^2.
+
 Masks: only real frames count (frame_mask True), and the one unused slot of the 22 x 12 layout
 (joint 0, channel 8: always zero) is left out, so the mean is over the 263 real features per frame.
 Classifier-free guidance training: `drop_text` replaces the text of a random 10% of the batch by the
@@ -34,8 +38,8 @@ import torch
 import torch.nn.functional as F
 
 from tricmotion.diffusion.schedule import q_sample
-from tricmotion.motion import RIC, SLOT_SOURCE, features_from_2d, target_bone_lengths
-from tricmotion.skeleton import PARENTS
+from tricmotion.motion import CONTACT, RIC, SLOT_SOURCE, features_from_2d, features_to_joints_torch, target_bone_lengths
+from tricmotion.skeleton import FOOT_LEFT, FOOT_RIGHT, PARENTS
 
 MotionEncoder = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
@@ -96,10 +100,23 @@ def bone_length_loss(x0_hat: torch.Tensor, frame_mask: torch.Tensor, mean: torch
     root = torch.stack([torch.zeros_like(feats[..., 3]), feats[..., 3], torch.zeros_like(feats[..., 3])], -1)
     pos = torch.cat([root[..., None, :], ric], dim=-2)                                  # (B,T,22,3)
     target = torch.tensor(target_bone_lengths()[1:], dtype=pos.dtype, device=pos.device)
-    lengths = (pos[..., 1:, :] - pos[..., PARENTS[1:], :]).norm(dim=-1)                 # (B,T,21)
+    lengths = (pos[..., 1:, :] - pos[..., PARENTS[1:].tolist(), :]).norm(dim=-1)        # (B,T,21)
     err = ((lengths - target) / target).square().mean(-1)                               # (B,T)
     w = frame_mask.to(err.dtype)
     return (err * w).sum() / w.sum().clamp_min(1.0)
+
+
+def foot_contact_loss(x0_hat: torch.Tensor, x0: torch.Tensor, frame_mask: torch.Tensor, mean: torch.Tensor,
+                      std: torch.Tensor) -> torch.Tensor:
+    """L_foot: mean |p(t+1) - p(t)|^2 (cm^2) of the x0 estimate's foot joints where x0's contact labels
+    (ankle and toe, left and right: HumanML3D's 4 contacts) mark the foot planted at t and t+1 is a
+    real frame. x0_hat, x0 (B,T,22,12) normalised; mean, std (263,)."""
+    feats = features_from_2d(x0_hat.float()) * std + mean                               # (B,T,263)
+    joints = features_to_joints_torch(feats)[..., list(FOOT_LEFT + FOOT_RIGHT), :]      # (B,T,4,3)
+    step = (joints[:, 1:] - joints[:, :-1]).square().sum(-1) * 1e4                     # (B,T-1,4) cm^2
+    contact = (features_from_2d(x0.float()) * std + mean)[..., CONTACT] > 0.5           # (B,T,4)
+    w = (contact[:, :-1] & frame_mask[:, 1:, None] & frame_mask[:, :-1, None]).to(step.dtype)
+    return (step * w).sum() / w.sum().clamp_min(1.0)
 
 
 def drop_text(words: torch.Tensor, word_mask: torch.Tensor, sentence: torch.Tensor,
@@ -130,13 +147,13 @@ def drop_text(words: torch.Tensor, word_mask: torch.Tensor, sentence: torch.Tens
 
 def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf: float,
                      fcf_weights: list[float], lambda_p: float = 0.0,
-                     encoder: MotionEncoder | None = None, lambda_bone: float = 0.0,
+                     encoder: MotionEncoder | None = None, lambda_bone: float = 0.0, lambda_foot: float = 0.0,
                      norm: tuple[torch.Tensor, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
     """One training step's loss terms. batch: x0 (B,T,22,12), frame_mask (B,T), words, word_mask,
     sentence (already CFG-dropped). Draws t ~ U{0..T-1} and the noise from torch's global RNG.
-    norm: the data's (mean, std) (263,), which L_bone needs.
+    norm: the data's (mean, std) (263,), which L_bone and L_foot need.
 
-    Returns {"loss", "simple", "fcf", "fcf_1".."fcf_J", "p", "bone"}; "loss" carries the gradient."""
+    Returns {"loss", "simple", "fcf", "fcf_1".."fcf_J", "p", "bone", "foot"}; "loss" carries the gradient."""
     x0, frame_mask = batch["x0"], batch["frame_mask"]
     n_steps = len(schedule["alpha_bar"])
     t = torch.randint(0, n_steps, (x0.shape[0],), device=x0.device)                     # (B,)
@@ -159,10 +176,13 @@ def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf
     if encoder is not None and lambda_p > 0:
         terms["p"] = perceptual_loss(encoder, x0_hat, x0, frame_mask)
         loss = loss + lambda_p * terms["p"]
+    if (lambda_bone > 0 or lambda_foot > 0) and norm is None:
+        raise ValueError("lambda_bone or lambda_foot > 0 needs the data's (mean, std)")
     if lambda_bone > 0:
-        if norm is None:
-            raise ValueError("lambda_bone > 0 needs the data's (mean, std)")
         terms["bone"] = bone_length_loss(x0_hat, frame_mask, *norm)
         loss = loss + lambda_bone * terms["bone"]
+    if lambda_foot > 0:
+        terms["foot"] = foot_contact_loss(x0_hat, x0, frame_mask, *norm)
+        loss = loss + lambda_foot * terms["foot"]
     terms["loss"] = loss
     return terms

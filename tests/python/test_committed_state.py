@@ -1,0 +1,61 @@
+"""What a fresh clone can do with the committed training state alone (docs/training-state.md):
+continue the demo run from checkpoints/demo/release.pt, and reproduce the committed evaluation of it
+with the committed evaluator. Both need the built dataset (the fulldata fixture builds it)."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from tricmotion import paths
+from tricmotion.train import checkpoint as ckpt
+
+# `tricmotion eval` of the release checkpoint on a fixed subset; its report is committed, and a clone
+# must reproduce it (the full table's command is in the README; it takes ~5 min on 2 cores)
+SUBSET_ARGS = ["--limit", "300", "--mm-captions", "0", "--repetitions", "2", "--seed", "0"]
+SUBSET_REPORT = paths.REPO_ROOT / "docs" / "evals" / "release-subset300.json"
+
+
+def test_committed_files_are_what_the_configs_and_commands_name():
+    from tricmotion.config import RunConfig
+    cfg = RunConfig.load(paths.REPO_ROOT / "configs" / "demo.json")
+    for rel in (cfg.train.perceptual_encoder, cfg.train.init):
+        assert (paths.REPO_ROOT / rel).is_file(), rel
+    for f in (paths.EVAL_EVALUATOR, paths.PERCEP_EVALUATOR, paths.RELEASE_CHECKPOINT):
+        assert f.is_file() and f.stat().st_size < 40e6, f
+    state = ckpt.load_checkpoint(paths.RELEASE_CHECKPOINT)
+    assert state["optimizer"]["state"] and state["ema"] is not None      # a run can go on, not just sample
+    assert RunConfig.from_json(state["config"]).model == cfg.model
+
+
+@pytest.mark.fulldata
+@pytest.mark.slow
+def test_the_release_checkpoint_resumes_for_a_few_steps(full_dataset, tmp_path):
+    from tricmotion.config import RunConfig
+    from tricmotion.train.loop import train
+    state = ckpt.load_checkpoint(paths.RELEASE_CHECKPOINT)
+    step = int(state["step"])
+    cfg = RunConfig.load(paths.REPO_ROOT / "configs" / "demo.json").with_changes("data", root=str(full_dataset))
+    summary = train(cfg, tmp_path / "demo", resume=str(paths.RELEASE_CHECKPOINT), progress=False, until=step + 2)
+    assert summary["step"] == step + 2 and summary["steps_run"] == 2
+    assert np.isfinite(summary["last"]["loss"])
+    after = ckpt.load_checkpoint(ckpt.latest_checkpoint(tmp_path / "demo"))
+    moved = [float((after["model"][k] - v).abs().max()) for k, v in state["model"].items() if v.is_floating_point()]
+    assert 0 < max(moved) < 0.05                                         # two small steps on, from these weights
+
+
+@pytest.mark.fulldata
+@pytest.mark.slow
+def test_a_clone_reproduces_the_committed_evaluation(full_dataset, tmp_path):
+    out = tmp_path / "subset"
+    res = subprocess.run([sys.executable, "-m", "tricmotion", "eval", "--checkpoint", str(paths.RELEASE_CHECKPOINT),
+                          "--data", str(full_dataset), *SUBSET_ARGS, "--out", str(out)],
+                         capture_output=True, text=True, timeout=1800)
+    assert res.returncode == 0, res.stderr[-2000:]
+    mine, committed = (json.loads(p.read_text()) for p in (out.with_suffix(".json"), SUBSET_REPORT))
+    for row in committed["rows"]:
+        for metric in ("top1", "top3", "macro_top1", "fid", "fid_balanced", "mm_dist", "diversity"):
+            a, b = mine["rows"][row][metric]["mean"], committed["rows"][row][metric]["mean"]
+            assert a == pytest.approx(b, rel=0.02, abs=2e-3), (row, metric)   # CPU threads move the last bits
