@@ -52,6 +52,9 @@ def main() -> None:
         ax3 = axes[2]
         vs = [int(r["step"]) for r in val]
         ax3.plot(vs, [float(r["val_top1"]) for r in val], "o-", color="C0", label="val R@1 (eval evaluator)")
+        macro = [(v, float(r["val_macro_top1"])) for v, r in zip(vs, val) if r.get("val_macro_top1")]
+        if macro:
+            ax3.plot(*zip(*macro), "d-", color="C2", label="val macro R@1 (each action label once)")
         ax3.plot(vs, [float(r["val_simple"]) for r in val], "s-", color="C1", label="val x0 loss")
         ax3.plot(vs, [float(r["val_fid"]) for r in val], "^-", color="C3", label="val FID")
         ax3.set_ylabel("validation")
