@@ -9,6 +9,7 @@ Under torchrun the same command trains with DDP:
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from tricmotion import paths
@@ -36,6 +37,10 @@ def run(args: argparse.Namespace) -> int:
     if args.init is not None:
         cfg = cfg.with_changes("train", init=repo_relative(args.init))
     resume = repo_relative(args.resume) if isinstance(args.resume, str) else args.resume
+    for flag, path in (("--resume", resume if isinstance(resume, str) else None), ("--init", args.init)):
+        if path is not None and not (paths.REPO_ROOT / path).is_file():
+            print(f"error: {flag} {path}: no such checkpoint", file=sys.stderr)
+            return 2
     out = Path(args.out) if args.out else paths.REPO_ROOT / "runs" / Path(args.config).stem
     summary = train(cfg, out, resume=resume, progress=not args.no_progress, until=args.until)
     if summary is not None:
