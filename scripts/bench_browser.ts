@@ -6,7 +6,7 @@
  *
  * By default it exports two models to a temp folder: `demo` (the newest runs/demo/checkpoints/step_*.pt)
  * and `base` (an untrained configs/base.json model on the two-clip fixture dataset, made with the
- * helpers of scripts/dump_golden_export.py: timing needs no trained weights). `--models NAME=DIR`
+ * helpers of tricmotion.goldens.export_fixture: timing needs no trained weights). `--models NAME=DIR`
  * benchmarks exported folders instead. The page is built once into the temp folder and served with
  * the COOP/COEP headers of `vite preview` (tests/browser/server.ts), so onnxruntime-web gets its WASM
  * threads as a user's browser would.
@@ -94,12 +94,11 @@ function newestCheckpoint(dir: string): string {
   return join(dir, steps[steps.length - 1]);
 }
 
-/** An untrained `config` checkpoint on the fixture dataset (scripts/dump_golden_export.py's helpers); its path. */
+/** An untrained `config` checkpoint on the fixture dataset (tricmotion.goldens.export_fixture's helpers); its path. */
 function untrainedCheckpoint(config: string, dir: string): string {
   const code = [
     'import sys; from pathlib import Path',
-    `sys.path.insert(0, ${JSON.stringify(`${REPO}scripts`)})`,
-    'from dump_golden_export import untrained_checkpoint, write_dataset',
+    'from tricmotion.goldens.export_fixture import untrained_checkpoint, write_dataset',
     'root = Path(sys.argv[2])',
     'print(untrained_checkpoint(root / "run", write_dataset(root / "data"), sys.argv[1]))',
   ].join('\n');

@@ -55,9 +55,10 @@ from tricmotion.model.sfus import ConcatFusion, SFus
 from tricmotion.model.stm import STM
 from tricmotion.model.tij import TIJ
 from tricmotion.model.tme import TME
-from tricmotion.train import dist as D
-from tricmotion.train.loop import (WarmupSchedule, TrainStep, build_model, caption_bank, data_version,
-                                   forward_module, load_data, make_batch, make_optimizer, null_text,
+from tricmotion.train.dist import Dist
+from tricmotion.data.dataset import data_version, load_data
+from tricmotion.train.loop import (WarmupSchedule, TrainStep, build_model, caption_bank,
+                                   forward_module, make_batch, make_optimizer, null_text,
                                    perceptual_encoder, seed_everything)
 from tricmotion.train.sampler import batch_indices, crop_rng
 
@@ -278,7 +279,7 @@ def make_batches(cfg: RunConfig, n: int, batch_size: int, device) -> tuple[dict,
     cfg = cfg.with_changes("data", root=str(root))
     data = load_data(cfg)
     dataset = MotionDataset(data, max_frames=cfg.model.max_frames, seed=0)
-    bank = caption_bank(data, data_version(data), D.Dist(0, 1, 0, device))
+    bank = caption_bank(data, data_version(data), Dist(0, 1, 0, device))
     lengths = np.array([min(c.length, cfg.model.max_frames) for c in data.clips])
     window = max(2, cfg.train.length_window)
     out = {"random": [], "bucketed": []}
@@ -321,7 +322,7 @@ def bench(name: str, args) -> None:
     null = null_text()
     vs = variants(cfg, args.ladder, args.compile, args.threads, args.ranks)
     lp = f"L_p on ({cfg.train.perceptual_encoder})" if perceptual_encoder(cfg.train, device) else "no L_p"
-    print(f"\n== {name}: D={cfg.model.D} J={cfg.model.J} s={cfg.model.s} heads={cfg.model.heads} "
+    print(f"\n== {name}: D={cfg.model.D} J={cfg.model.n_blocks} s={cfg.model.s} heads={cfg.model.heads} "
           f"ff={cfg.model.ff}, batch {B}, {lp}; data: {source}")
     setups = [Setup(cfg, v, null, device) for v in vs if v.ranks == 1]
     load_before = load_avg()

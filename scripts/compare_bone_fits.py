@@ -29,31 +29,30 @@ def main() -> None:
 
     from tricmotion import paths
     from tricmotion.data.dataset import load_split
-    from tricmotion.diffusion import cosine_schedule
-    from tricmotion.evaluate import sample_batch
     from tricmotion.evaluator.kinematics import bone_cv, foot_skate, penetration
     from tricmotion.motion import features_to_joints, features_to_joints_fk, fit_bones
     from tricmotion.text import TextEncoder
-    from tricmotion.train.loop import TEXT_MAX_TOKENS, load_trained
+    from tricmotion.trained import load_trained, sample_captions
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    model, cfg = load_trained(args.checkpoint)
+    trained = load_trained(args.checkpoint)
+    cfg = trained.cfg
     test = load_split(paths.dataset_root(cfg.data.root), "test")
     rng = np.random.default_rng(args.seed)
     clips = [test.clips[i] for i in sorted(rng.choice(len(test.clips), size=min(args.clips, len(test.clips)),
                                                       replace=False))]
     captions = [c.captions[int(rng.integers(len(c.captions)))] for c in clips]
     lengths = [min(c.length, cfg.model.max_frames) for c in clips]
-    text, schedule = TextEncoder(max_tokens=TEXT_MAX_TOKENS), cosine_schedule(cfg.diffusion.steps)
+    text = TextEncoder()
     order = np.argsort(lengths, kind="stable")
     feats: list = [None] * len(clips)
     with torch.no_grad():
         for k in range(0, len(order), 32):
             idx = order[k:k + 32]
-            for i, f in zip(idx, sample_batch(model, text, [captions[i] for i in idx], [lengths[i] for i in idx],
-                                              "dpm", 10, cfg.diffusion.guidance, args.seed * 100_003 + k, schedule,
-                                              cfg.model.s)):
+            for i, f in zip(idx, sample_captions(trained, text, [captions[i] for i in idx],
+                                                 [lengths[i] for i in idx], "dpm", 10, cfg.diffusion.guidance,
+                                                 args.seed * 100_003 + k)):
                 feats[i] = test.denormalize(f)
     readings = {"GT": [features_to_joints(c.features[:n]) for c, n in zip(clips, lengths)],
                 "ric": [features_to_joints(f) for f in feats]}

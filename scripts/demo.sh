@@ -9,7 +9,7 @@ if [ ! -f public/models/meta.json ]; then
 No model is shipped yet: public/models/meta.json does not exist.
 The browser demo needs an exported model (tricmotion export --checkpoint CKPT --out public/models).
 Until one is committed, 'make demo' has nothing to generate with. 'npm run dev' still opens the page
-(viewer, exports and controls on a fixture clip, with a message that the model is missing).
+(viewer, exports and controls on the example clip public/intro.json, with a message that the model is missing).
 MSG
   exit 1
 fi

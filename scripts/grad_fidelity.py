@@ -25,7 +25,7 @@ from bench_train_step import make_batches  # noqa: E402  (the bench's real batch
 from tricmotion import paths  # noqa: E402
 from tricmotion.config import PRECISIONS, RunConfig  # noqa: E402
 from tricmotion.diffusion.schedule import make_schedule  # noqa: E402
-from tricmotion.train import checkpoint as ckpt  # noqa: E402
+from tricmotion import checkpoint as ckpt  # noqa: E402
 from tricmotion.train.loop import build_model, null_text, perceptual_encoder  # noqa: E402
 from tricmotion.train.losses import diffusion_losses, drop_text, fcf_layer_weights  # noqa: E402
 from tricmotion.train.precision import WorkingCopy, autocast  # noqa: E402
@@ -39,11 +39,11 @@ def gradient(model: torch.nn.Module, precision: str, batch: dict, seed: int, cfg
     torch.manual_seed(seed)
     b = dict(batch)
     b["words"], b["word_mask"], b["sentence"] = drop_text(b["words"], b["word_mask"], b["sentence"], null,
-                                                          cfg.diffusion.cfg_drop)
+                                                          cfg.diffusion.text_drop)
     tc = cfg.train
     with autocast(precision, "cpu"):
         loss = diffusion_losses(net, b, make_schedule(cfg.diffusion), lambda_fcf=tc.lambda_fcf,
-                                fcf_weights=fcf_layer_weights(cfg.model.J, tc.fcf_weights),
+                                fcf_weights=fcf_layer_weights(cfg.model.n_blocks, tc.fcf_weights),
                                 lambda_p=tc.lambda_p, encoder=encoder)["loss"]
     loss.backward()
     if working is not None:

@@ -25,11 +25,11 @@ def main() -> None:
     for name in ("tiny", "demo", "base", "large"):
         cfg = ModelConfig.load(REPO_ROOT / "configs" / f"{name}.json")
         m = TriCMotion(cfg)
-        print(f"{name:<22} {cfg.D:>4} {cfg.J:>2} {cfg.s:>2} {count_parameters(m):>12,} "
+        print(f"{name:<22} {cfg.D:>4} {cfg.n_blocks:>2} {cfg.s:>2} {count_parameters(m):>12,} "
               f"{count_parameters(m, inference_only=False):>14,}")
     base = ModelConfig.load(REPO_ROOT / "configs" / "base.json")
     m768 = TriCMotion(dataclasses.replace(base, text_dim=768))
-    print(f"{'base, text_dim=768':<22} {base.D:>4} {base.J:>2} {base.s:>2} {count_parameters(m768):>12,} "
+    print(f"{'base, text_dim=768':<22} {base.D:>4} {base.n_blocks:>2} {base.s:>2} {count_parameters(m768):>12,} "
           f"{count_parameters(m768, inference_only=False):>14,}")
     print(f"paper (Table A2): {PAPER_BASE:,.0f}")
     print("\nbase, per component (all blocks together):")

@@ -15,15 +15,12 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-import torch
 
-from tricmotion.diffusion.sampling import cfg_model_fn, sample_dpmpp_2m
-from tricmotion.diffusion.schedule import make_schedule
-from tricmotion.motion import features_from_2d, features_to_joints
-from tricmotion.rng import GaussianRNG
+from tricmotion.motion import features_to_joints
 from tricmotion.skeleton import FPS, JOINT_NAMES
 from tricmotion.text import TextEncoder
-from tricmotion.train.loop import load_data, load_trained
+from tricmotion.data.dataset import load_data
+from tricmotion.trained import load_trained, sample_captions
 
 PROBES = [  # (prompt, keyword to find real clips of the same kind in the training captions)
     ("a person walks forward", "walks forward"),
@@ -56,25 +53,18 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=20, help="DPM-Solver++ 2M steps")
     p.add_argument("--no-ema", action="store_true")
     args = p.parse_args()
-    model, cfg = load_trained(args.checkpoint, ema=not args.no_ema)
+    trained = load_trained(args.checkpoint, ema=not args.no_ema)
+    cfg = trained.cfg
     data = load_data(cfg)
     enc = TextEncoder()
-    schedule = make_schedule(cfg.diffusion)
-    fn = cfg_model_fn(model, cfg.diffusion.guidance)
-    T, n = cfg.model.pad_frames(args.frames), args.frames
+    n = args.frames
     cols = "speed   fwd  wrist>head pelvis_min foot_max"
     print(f"{args.checkpoint}: guidance {cfg.diffusion.guidance}, {args.samples} samples x {n} frames\n"
           f"{'prompt':<34} {'':<7} {cols}")
     for prompt, key in PROBES:
-        words, mask, sentence = enc.encode([prompt] * args.samples)
-        nw, nm, ns = TextEncoder.null(1, words.shape[1])
-        frame_mask = torch.zeros(args.samples, T, dtype=torch.bool)
-        frame_mask[:, :n] = True
-        x = torch.from_numpy(GaussianRNG(0).normal((args.samples, T, 22, 12)).astype(np.float64))
-        out = sample_dpmpp_2m(fn, x, schedule, steps=args.steps, disable=True, frame_mask=frame_mask,
-                              extra_args=dict(words=words, word_mask=mask, sentence=sentence, frame_mask=frame_mask,
-                                              null_words=nw, null_word_mask=nm, null_sentence=ns))
-        feats = data.denormalize(features_from_2d(out.float().numpy())[:, :n])
+        feats = [data.denormalize(f) for f in sample_captions(trained, enc, [prompt] * args.samples,
+                                                              [n] * args.samples, "dpm", args.steps,
+                                                              cfg.diffusion.guidance, 0)]
         sampled = np.mean([stats(features_to_joints(f)) for f in feats], axis=0)
         real = [stats(features_to_joints(c.features)) for c in data.clips if any(key in t for t in c.captions)]
         fmt = lambda v: "  ".join(f"{x:5.2f}" for x in v)  # noqa: E731

@@ -139,7 +139,7 @@ def main() -> int:
     if err > 1e-4:
         print("error: the recovered model does not reproduce the ONNX outputs", file=sys.stderr)
         return 1
-    from tricmotion.train import checkpoint as ckpt
+    from tricmotion import checkpoint as ckpt
 
     prov = meta["provenance"]
     ckpt.atomic_save({"format": ckpt.FORMAT, "step": int(prov["train_steps"]), "model": model.state_dict(), "ema": None,

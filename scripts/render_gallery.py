@@ -5,7 +5,7 @@
 
 Each row: four poses seen from the front (the clip starts facing the viewer; the subject's left in
 blue, right in red) and the root path from above, with the prompt. Same pipeline as `tricmotion
-sample` and the browser (tricmotion.sample.generate).
+sample` and the browser (tricmotion.pipeline.generate).
 """
 import argparse
 import time
@@ -13,7 +13,8 @@ from pathlib import Path
 
 from tricmotion.data.contact_sheet import VIEW_NOTE, draw_sheet
 from tricmotion.paths import REPO_ROOT
-from tricmotion.sample import generate, load_model
+from tricmotion.pipeline import generate
+from tricmotion.runtime import load_model
 
 # one prompt per label family of the training data (Bandai contents, HDM05 classes, CMU, dance)
 PROMPTS = (

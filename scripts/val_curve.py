@@ -104,11 +104,9 @@ def main() -> None:
 
     from tricmotion import paths
     from tricmotion.data.dataset import MotionDataset, load_split
-    from tricmotion.diffusion import cosine_schedule
-    from tricmotion.evaluate import sample_batch
     from tricmotion.evaluator.embed import Evaluator
     from tricmotion.text import TextEncoder
-    from tricmotion.train.loop import TEXT_MAX_TOKENS, load_trained
+    from tricmotion.trained import load_trained, sample_captions
 
     torch.set_num_threads(args.threads)
     found = {k: v for k, v in checkpoints(args.run).items() if k % args.every == 0}
@@ -121,7 +119,7 @@ def main() -> None:
         with open(out) as f:
             done = {int(r["step"]): r for r in csv.DictReader(f)}
 
-    _, cfg = load_trained(next(iter(found.values())), ema=ema)
+    cfg = load_trained(next(iter(found.values())), ema=ema).cfg
     root = paths.dataset_root(cfg.data.root)
     val = load_split(root, "val")
     rng = np.random.default_rng(args.seed)
@@ -133,26 +131,25 @@ def main() -> None:
     dataset = MotionDataset(val, max_frames=cfg.model.max_frames, seed=args.seed)
     items = [{"motion": dataset.normalized[i][:cfg.model.max_frames], "length": n, "caption": c, "index": i,
               "group": val.clips[i].group} for i, n, c in zip(pick, lengths, captions)]  # no random crop
-    text = TextEncoder(max_tokens=TEXT_MAX_TOKENS)
+    text = TextEncoder()
     encoded = text.encode(captions)
     evaluator = Evaluator.from_checkpoint(args.evaluator or paths.EVAL_EVALUATOR)
-    schedule = cosine_schedule(cfg.diffusion.steps)
 
     rows = dict(done)
     for step, path in found.items():
         if step in done:
             continue
         t0 = time.time()
-        model, cfg = load_trained(path, ema=ema)
-        simple = val_simple(model, cfg, items, encoded, [int(t) for t in args.timesteps.split(",")], args.seed)
+        trained = load_trained(path, ema=ema)
+        cfg = trained.cfg
+        simple = val_simple(trained.model, cfg, items, encoded, [int(t) for t in args.timesteps.split(",")], args.seed)
         order = np.argsort(lengths, kind="stable")
         gen: list = [None] * len(clips)
         with torch.no_grad():
             for k in range(0, len(order), args.batch):
                 idx = order[k:k + args.batch]
-                outs = sample_batch(model, text, [captions[i] for i in idx], [lengths[i] for i in idx],
-                                    args.sampler, args.steps, cfg.diffusion.guidance, args.seed * 100_003 + k,
-                                    schedule, cfg.model.s)
+                outs = sample_captions(trained, text, [captions[i] for i in idx], [lengths[i] for i in idx],
+                                       args.sampler, args.steps, cfg.diffusion.guidance, args.seed * 100_003 + k)
                 for i, o in zip(idx, outs):
                     gen[i] = o
         top1, macro, fid, mmd = score(evaluator, gen, captions, [c.group for c in clips], [c.action for c in clips],

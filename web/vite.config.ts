@@ -9,14 +9,15 @@ const isolation = {
   'Cross-Origin-Embedder-Policy': 'require-corp',
 };
 
-export default defineConfig({
+// mode "test" (npm run build:test) keeps the test hooks (worker/protocol.ts TestHook) and builds into dist-test/
+export default defineConfig(({ mode }) => ({
   root: fileURLToPath(new URL('.', import.meta.url)),
   base: './',
   publicDir: `${repo}public`,
-  build: { outDir: `${repo}dist`, emptyOutDir: true, target: 'es2022', chunkSizeWarningLimit: 1500 },
+  build: { outDir: mode === 'test' ? `${repo}dist-test` : `${repo}dist`, emptyOutDir: true, target: 'es2022', chunkSizeWarningLimit: 1500 },
   worker: { format: 'es' },
   appType: 'mpa', // a missing file is a 404, not the index page
   optimizeDeps: { exclude: ['onnxruntime-web'] },
   server: { headers: isolation, fs: { allow: [repo] } },
   preview: { headers: isolation },
-});
+}));

@@ -35,7 +35,7 @@ def gt_clips(root: Path):
 def calibrate(args: argparse.Namespace) -> int:
     from tricmotion.evaluator import checks
     from tricmotion.motion import features_to_joints
-    from tricmotion.train.loop import data_version
+    from tricmotion.data.dataset import data_version
     from tricmotion.data.dataset import load_split
 
     root = Path(args.data or paths.cache_dir() / "dataset")
@@ -56,19 +56,17 @@ def calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def generate(model, cfg, text, prompts: list[str], frames: list[int], seed: int, batch: int, guidance: float,
+def generate(trained, text, prompts: list[str], frames: list[int], seed: int, batch: int, guidance: float,
              sampler: str, steps: int, bar=None) -> list[np.ndarray]:
     """Normalised (frames_i, 263) features per prompt, in batches of similar length."""
-    from tricmotion.diffusion import cosine_schedule
-    from tricmotion.evaluate import sample_batch
+    from tricmotion.trained import sample_captions
 
-    schedule = cosine_schedule(cfg.diffusion.steps)
     order = np.argsort(frames, kind="stable")
     out: list = [None] * len(prompts)
     for k in range(0, len(order), batch):
         idx = order[k:k + batch]
-        feats = sample_batch(model, text, [prompts[i] for i in idx], [frames[i] for i in idx], sampler, steps,
-                             guidance, seed * 100_003 + k, schedule, cfg.model.s)
+        feats = sample_captions(trained, text, [prompts[i] for i in idx], [frames[i] for i in idx], sampler, steps,
+                                guidance, seed * 100_003 + k)
         for i, f in zip(idx, feats):
             out[i] = f
         if bar is not None:
@@ -83,51 +81,48 @@ def run_checks(args: argparse.Namespace) -> int:
     from tricmotion.evaluator import checks
     from tricmotion.motion import features_to_joints, fit_bones
     from tricmotion.text import TextEncoder
-    from tricmotion.train import checkpoint as ckpt
-    from tricmotion.train.loop import TEXT_MAX_TOKENS, load_trained
+    from tricmotion.trained import load_trained
 
     if not Path(args.checkpoint).is_file():
-        print(f"error: checkpoint {args.checkpoint} does not exist", file=sys.stderr)
-        return 2
+        raise FileNotFoundError(f"checkpoint {args.checkpoint} does not exist")
     if args.seeds < 1:
-        print("error: --seeds must be at least 1", file=sys.stderr)
-        return 2
+        raise ValueError("--seeds must be at least 1")
+    from tricmotion.files import check_output
+
+    for suffix in (".json", ".md"):
+        check_output(Path(args.out).with_suffix(suffix))
     table, version = checks.load_checks(checks.CHECKS_FILE)
     prompts = checks.load_prompts()
     if args.labels:
         unknown = sorted(set(args.labels) - set(table))
         if unknown:
-            print(f"error: unknown labels {unknown}", file=sys.stderr)
-            return 2
+            raise ValueError(f"unknown labels {unknown}")
         table = {k: table[k] for k in args.labels}
     missing = sorted(set(table) - set(prompts))
     if missing:
-        print(f"error: no prompts for labels {missing} in {checks.PROMPTS_FILE}", file=sys.stderr)
-        return 2
+        raise ValueError(f"no prompts for labels {missing} in {checks.PROMPTS_FILE}")
     if args.threads:
         torch.set_num_threads(args.threads)
-    model, cfg = load_trained(args.checkpoint, ema=not args.no_ema)
-    state = ckpt.load_checkpoint(args.checkpoint)
-    if state["data_version"] != version:
-        print(f"note: the checks were calibrated on {version}, the model trained on {state['data_version']}",
+    trained = load_trained(args.checkpoint, ema=not args.no_ema)
+    cfg = trained.cfg
+    if trained.data_version != version:
+        print(f"note: the checks were calibrated on {version}, the model trained on {trained.data_version}",
               file=sys.stderr)
     root = paths.dataset_root(cfg.data.root, args.data)
-    norm = load_split(root, "train") if (root / "Mean.npy").is_file() else None
-    if norm is None:
-        print(f"error: the model's dataset ({root}) is needed for its Mean/Std: tricmotion data build",
-              file=sys.stderr)
-        return 2
+    if not (root / "Mean.npy").is_file():
+        raise FileNotFoundError(f"the model's dataset ({root}) is needed for its Mean/Std: tricmotion data build")
+    norm = load_split(root, "train")
     guidance = cfg.diffusion.guidance if args.guidance is None else args.guidance
     jobs = [(label, p) for label in table for p in prompts[label]]
     frames = [min(int(round(table[label].seconds * 20)), cfg.model.max_frames) for label, _ in jobs]
-    text = TextEncoder(max_tokens=TEXT_MAX_TOKENS)
+    text = TextEncoder()
     t0 = time.time()
     samples = []
     from tqdm import tqdm
 
     with torch.no_grad(), tqdm(total=len(jobs) * args.seeds, desc="action checks", unit="motion") as bar:
         for seed in range(args.seeds):
-            feats = generate(model, cfg, text, [p for _, p in jobs], frames, seed, args.batch, guidance,
+            feats = generate(trained, text, [p for _, p in jobs], frames, seed, args.batch, guidance,
                              args.sampler, args.steps, bar)
             for (label, prompt), f in zip(jobs, feats):
                 joints = fit_bones(features_to_joints(norm.denormalize(f)))
@@ -135,10 +130,10 @@ def run_checks(args: argparse.Namespace) -> int:
                 samples.append({"label": label, "prompt": prompt, "seed": seed, "passed": table[label].passes(d),
                                 "failures": table[label].failures(d), "descriptors": d})
     report = summarise(samples, table, args.seeds)
-    report["meta"] = {"checkpoint": str(args.checkpoint), "step": int(state["step"]), "sampler": args.sampler,
+    report["meta"] = {"checkpoint": str(args.checkpoint), "step": trained.step, "sampler": args.sampler,
                       "steps": args.steps, "guidance": guidance, "seeds": args.seeds,
-                      "weights": "model" if args.no_ema or state.get("ema") is None else "ema",
-                      "checks_data_version": version, "model_data_version": state["data_version"],
+                      "weights": trained.weights,
+                      "checks_data_version": version, "model_data_version": trained.data_version,
                       "sampling_seconds": round(time.time() - t0, 1)}
     report["samples"] = samples
     out = Path(args.out)

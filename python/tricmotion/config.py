@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 from tricmotion.diffusion.schedule import DiffusionConfig
+from tricmotion.limits import LIMITS
 from tricmotion.model.config import ModelConfig
 
 PRECISIONS = ("fp32", "bf16", "bf16-pure")   # train/precision.py says what each runs
@@ -59,7 +60,7 @@ class TrainConfig:
     init: str | None = None         # start from this checkpoint's weights (step 0 of this run; a relative
                                     # path is relative to the repository); None: random initialisation
     ema_decay: float = 0.0          # EMA of the weights for sampling; 0 = off
-    # L = L_simple + lambda_fcf * sum_j w_j L_fcf,j + lambda_p * L_p (DESIGN.md; see losses.py)
+    # L = L_simple + lambda_fcf * sum_j w_j L_fcf,j + lambda_p * L_p (docs/design.md, "Diffusion and training"; losses.py)
     lambda_fcf: float = 1.0
     lambda_p: float = 10.0
     lambda_bone: float = 0.0        # + lambda_bone * L_bone: the x0 estimate's bone lengths against the skeleton's
@@ -82,6 +83,8 @@ class TrainConfig:
             _finite(self, name)
         if self.lr <= 0:
             raise ValueError(f"TrainConfig.lr must be > 0, got {self.lr}")
+        if self.threads > LIMITS["threads"]["max"]:
+            raise ValueError(f"TrainConfig.threads must be in 0..{LIMITS['threads']['max']}, got {self.threads}")
         if isinstance(self.group_tau, bool) or not isinstance(self.group_tau, (int, float)) \
                 or not 0.0 <= self.group_tau <= 1.0:
             raise ValueError(f"TrainConfig.group_tau must be a number in [0, 1], got {self.group_tau!r}")

@@ -23,40 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from tricmotion import paths
-
-
-def sample_batch(model, text, captions: list[str], lengths: list[int], sampler: str, steps: int,
-                 guidance: float, seed: int, schedule, s: int) -> list[np.ndarray]:
-    """Generate one motion per caption -> normalised (length_i, 263) features."""
-    import torch
-
-    from tricmotion.diffusion import SAMPLERS, cfg_model_fn
-    from tricmotion.motion import features_from_2d
-    from tricmotion.rng import GaussianRNG
-    from tricmotion.text import TextEncoder
-
-    B = len(captions)
-    T = -(-max(lengths) // (2 * s)) * (2 * s)
-    frame_mask = np.zeros((B, T), bool)
-    for b, n in enumerate(lengths):
-        frame_mask[b, :n] = True
-    words, word_mask, sentence = text.encode(captions)
-    null_words, null_mask, null_sentence = TextEncoder.null(1, words.shape[1])
-    rng = GaussianRNG(seed)
-    x = rng.normal((B, T, 22, 12)).astype(np.float64)
-    extra = {"words": words, "word_mask": word_mask, "sentence": sentence,
-             "frame_mask": torch.from_numpy(frame_mask), "null_words": null_words,
-             "null_word_mask": null_mask, "null_sentence": null_sentence}
-    fn = cfg_model_fn(model, guidance)
-
-    def model_fn(x_t, t_batch):
-        out = fn(torch.from_numpy(x_t), torch.from_numpy(np.asarray(t_batch)), **extra)
-        return {"x0": out["x0"].numpy()}
-
-    out = SAMPLERS[sampler](model_fn, x, schedule, steps=steps, noise_fn=rng.normal, frame_mask=frame_mask,
-                            disable=True)
-    feats = features_from_2d(np.asarray(out, np.float32))                     # (B, T, 263), normalised
-    return [feats[b, :n] for b, n in enumerate(lengths)]
+from tricmotion.files import check_output
+from tricmotion.limits import check_number
 
 
 def run_name(checkpoint: str | Path) -> str:
@@ -85,44 +53,46 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from tricmotion.data.dataset import load_split
-    from tricmotion.diffusion import SAMPLERS, cosine_schedule
+    from tricmotion.diffusion import SAMPLERS
     from tricmotion.evaluator.embed import Evaluator
     from tricmotion.evaluator.protocol import evaluate_motions, markdown_table, write_report
     from tricmotion.text import TextEncoder
-    from tricmotion.train import checkpoint as ckpt
-    from tricmotion.train.loop import TEXT_MAX_TOKENS, load_trained
+    from tricmotion.trained import load_trained, sample_captions, training_data_root
 
+    from tricmotion.evaluator.protocol import DIVERSITY_PAIRS, MM_PAIRS
+
+    # every input, the output path included, is checked before any sampling (errors: one line, exit 2)
     if args.sampler not in SAMPLERS:
-        print(f"error: --sampler must be one of {', '.join(SAMPLERS)}", file=sys.stderr)
-        return 2
+        raise ValueError(f"--sampler must be one of {', '.join(SAMPLERS)}, got {args.sampler!r}")
     for name, path in (("checkpoint", args.checkpoint), ("evaluator", args.evaluator)):
         if not Path(path).is_file():
-            print(f"error: {name} {path} does not exist"
-                  + (" (train it: tricmotion evaluator train --name eval)" if name == "evaluator" else ""),
-                  file=sys.stderr)
-            return 2
+            raise FileNotFoundError(f"{name} {path} does not exist"
+                                    + (" (train it: tricmotion evaluator train --name eval)" if name == "evaluator" else ""))
+    check_number("--threads", args.threads, "threads", integer=True)
+    check_number("--guidance", args.guidance, "guidance")
+    for flag, value, low in (("--batch", args.batch, 1), ("--repetitions", args.repetitions, 1),
+                             ("--steps", args.steps, 1), ("--mm-captions", args.mm_captions, 0)):
+        if value < low:
+            raise ValueError(f"{flag} must be at least {low}, got {value}")
+    if args.mm_captions and args.mm_repeats < MM_PAIRS:
+        raise ValueError(f"--mm-repeats must be at least {MM_PAIRS} (MultiModality's pairs)")
+    if args.limit is not None and args.limit < DIVERSITY_PAIRS:
+        raise ValueError(f"--limit must be at least {DIVERSITY_PAIRS} (Diversity's pairs)")
+    for suffix in (".json", ".md"):
+        check_output(Path(args.out).with_suffix(suffix))
     if args.threads:
         torch.set_num_threads(args.threads)
-    model, cfg = load_trained(args.checkpoint)
-    state = ckpt.load_checkpoint(args.checkpoint)
-    root = paths.dataset_root(cfg.data.root, args.data)
-    test = load_split(root, "test")
-    if test.info.get("data_version") and test.info["data_version"] != state["data_version"]:
-        print(f"error: {root} is data version {test.info['data_version']}, the checkpoint was trained on "
-              f"{state['data_version']}", file=sys.stderr)
-        return 2
-    from tricmotion.evaluator.protocol import DIVERSITY_PAIRS, MM_PAIRS
-    if args.mm_captions and args.mm_repeats < MM_PAIRS:
-        print(f"error: --mm-repeats must be at least {MM_PAIRS} (MultiModality's pairs)", file=sys.stderr)
-        return 2
-    if args.limit is not None and args.limit < DIVERSITY_PAIRS:
-        print(f"error: --limit must be at least {DIVERSITY_PAIRS} (Diversity's pairs)", file=sys.stderr)
-        return 2
+    trained = load_trained(args.checkpoint)
+    root, notes = training_data_root(trained, args.data)
+    for note in notes:
+        print(f"warning: {note}", file=sys.stderr)
+    cfg = trained.cfg
+    if args.steps > cfg.diffusion.steps:
+        raise ValueError(f"--steps must be in 1..{cfg.diffusion.steps} (the model's chain), got {args.steps}")
     if args.sampler == "ddpm" and args.steps != cfg.diffusion.steps:
-        print(f"error: ddpm walks the whole chain: --steps must be {cfg.diffusion.steps}", file=sys.stderr)
-        return 2
-    schedule = cosine_schedule(cfg.diffusion.steps)
-    text = TextEncoder(max_tokens=TEXT_MAX_TOKENS)
+        raise ValueError(f"ddpm walks the whole chain: --steps must be {cfg.diffusion.steps}")
+    test = load_split(root, "test")
+    text = TextEncoder()
     rng = np.random.default_rng(args.seed)
     clips = test.clips
     if args.limit:  # a random subset, so it still spans the groups
@@ -139,19 +109,18 @@ def run(args: argparse.Namespace) -> int:
     mm: list[list[np.ndarray]] = []
     with tqdm(total=len(jobs) + len(mm_jobs), desc=f"sampling {args.sampler}-{args.steps}", unit="batch") as bar:
         for k, idx in enumerate(jobs):
-            outs = sample_batch(model, text, [captions[i] for i in idx], [lengths[i] for i in idx], args.sampler,
-                                args.steps, args.guidance, args.seed * 100_003 + k, schedule, cfg.model.s)
+            outs = sample_captions(trained, text, [captions[i] for i in idx], [lengths[i] for i in idx],
+                                   args.sampler, args.steps, args.guidance, args.seed * 100_003 + k)
             for i, o in zip(idx, outs):
                 gen[i] = o
             bar.update(1)
         for k, idx in enumerate(mm_jobs):
-            mm.append(sample_batch(model, text, [captions[i] for i in idx], [lengths[i] for i in idx], args.sampler,
-                                   args.steps, args.guidance, args.seed * 100_003 + 50_000 + k, schedule,
-                                   cfg.model.s))
+            mm.append(sample_captions(trained, text, [captions[i] for i in idx], [lengths[i] for i in idx],
+                                      args.sampler, args.steps, args.guidance, args.seed * 100_003 + 50_000 + k))
             bar.update(1)
     sample_s = time.time() - t0
     name = f"TriC {run_name(args.checkpoint)} ({args.sampler}-{args.steps}, g={args.guidance:g})"
-    meta = {"checkpoint": str(args.checkpoint), "step": int(state["step"]), "data_version": state["data_version"],
+    meta = {"checkpoint": str(args.checkpoint), "step": trained.step, "data_version": trained.data_version,
             "sampler": args.sampler, "steps": args.steps, "guidance": args.guidance, "seed": args.seed,
             "evaluator": str(args.evaluator), "generations": len(clips),
             "multimodality": [len(mm_jobs), args.mm_repeats], "sampling_seconds": round(sample_s, 1)}

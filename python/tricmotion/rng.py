@@ -1,7 +1,7 @@
 """A portable seeded Gaussian generator: Python and TypeScript draw the same noise from the same seed.
 
 The TypeScript port (web sampler) follows this description line by line; tests/golden/rng.json ties
-the two together (scripts/dump_golden.py writes it).
+the two together (python -m tricmotion.goldens samplers writes it).
 
 Algorithm (all integer arithmetic is on unsigned 32-bit words, wrapping mod 2^32; in JS use
 `(a + b) >>> 0`, `(x << r | x >>> (32 - r)) >>> 0`, `(a ^ b) >>> 0`; no multiplications are needed)

@@ -1,4 +1,4 @@
-/** Headless Debian Chromium through playwright-core, flags as in shared/RUNTIME-NOTES.md. */
+/** Headless Debian Chromium through playwright-core, flags as in docs/design.md ("Runtime facts the code depends on"). */
 import { chromium, type BrowserContext } from 'playwright-core';
 import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';

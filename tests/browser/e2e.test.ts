@@ -1,7 +1,7 @@
 /**
  * End-to-end test of the built page (dist/) in headless Chromium.
  *
- * 1. The fixture clip: it plays, the canvas is not blank, link settings and bad input give messages,
+ * 1. The example clip (public/intro.json, made by the shipped model): it plays, the canvas is not blank, link settings and bad input give messages,
  *    the exports download; a missing model says so.
  * 2. The stand-in model (tests/fixtures/web/standin-model: untrained ONNX graphs with the real I/O
  *    contract): generation on WASM through the worker, progress, the S-Fus view, cancel, truncation,
@@ -12,7 +12,7 @@
  * Screenshots go to test-artifacts/.
  */
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
-import { existsSync, mkdirSync } from 'node:fs';
+import { existsSync, mkdirSync, readFileSync } from 'node:fs';
 import { MODEL_FILES } from '../../web/src/core/meta';
 import { fileURLToPath } from 'node:url';
 import type { Page } from 'playwright-core';
@@ -20,8 +20,9 @@ import { WEBGPU_FLAGS, launch, type Browser } from './browser';
 import { serve, type StaticServer } from './server';
 
 const REPO = fileURLToPath(new URL('../..', import.meta.url));
-const DIST = `${REPO}dist`;
+const DIST = `${REPO}dist-test`; // npm run build:test: the page with its test hooks
 const ARTIFACTS = `${REPO}test-artifacts`;
+const INTRO_FRAMES: number = JSON.parse(readFileSync(`${REPO}public/intro.json`, 'utf8')).frames;
 const STANDIN = [`${REPO}tests/fixtures/web/standin-model`, `${REPO}tests/fixtures/web/minilm-tokenizer`];
 const SHIPPED = `${REPO}public/models`;
 const REQUIRE_MODEL = process.env.TRICMOTION_REQUIRE_MODEL === '1';
@@ -32,7 +33,7 @@ let standin: StaticServer;
 let browser: Browser;
 
 beforeAll(async () => {
-  if (!existsSync(`${DIST}/index.html`)) throw new Error('dist/index.html is missing: run `npm run build` first (npm run test:browser does)');
+  if (!existsSync(`${DIST}/index.html`)) throw new Error('dist-test/index.html is missing: run `npm run build:test` first (npm run test:browser does)');
   mkdirSync(ARTIFACTS, { recursive: true });
   server = await serve(DIST);
   standin = await serve(DIST, { '/models/': STANDIN });
@@ -82,11 +83,11 @@ async function downloadOf(page: Page, button: string, timeout = 30_000): Promise
   return { name: download.suggestedFilename(), body: Buffer.concat(parts) };
 }
 
-describe('page with the fixture motion', () => {
-  it('plays the fixture clip on a non-blank canvas', async () => {
+describe('page with the example motion', () => {
+  it('plays the example clip on a non-blank canvas', async () => {
     const { page, errors } = await openPage();
     const frames = await page.evaluate(() => (window as any).tricmotion.viewer.clip.frames);
-    expect(frames).toBe(116);
+    expect(frames).toBe(INTRO_FRAMES);
     const f0 = await page.evaluate(() => (window as any).tricmotion.viewer.playback.position);
     await page.waitForTimeout(1500);
     const f1 = await page.evaluate(() => (window as any).tricmotion.viewer.playback.position);
@@ -120,10 +121,10 @@ describe('page with the fixture motion', () => {
     const { page } = await openPage();
     const bvh = await downloadOf(page, '#export-bvh');
     expect(bvh.name).toMatch(/\.bvh$/);
-    expect(bvh.body.toString('utf8')).toMatch(/^HIERARCHY\nROOT pelvis\n[\s\S]*MOTION\nFrames: 116\n/);
+    expect(bvh.body.toString('utf8')).toMatch(new RegExp(`^HIERARCHY\nROOT pelvis\n[\\s\\S]*MOTION\nFrames: ${INTRO_FRAMES}\n`));
     const json = await downloadOf(page, '#export-json');
     const parsed = JSON.parse(json.body.toString('utf8'));
-    expect(parsed.joints).toHaveLength(116);
+    expect(parsed.joints).toHaveLength(INTRO_FRAMES);
     expect(parsed.joints[0]).toHaveLength(22);
     const png = await downloadOf(page, '#export-png');
     expect(png.body.subarray(1, 4).toString('ascii')).toBe('PNG');
@@ -218,7 +219,7 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
   it('reports corrupt model files by name', async () => {
     const cases: [string, string | Buffer, RegExp][] = [
       ['**/models/meta.json', '{"format": "tricmotion-web-model/1", "model": 3', /meta.json is not valid JSON/],
-      ['**/models/denoiser.onnx', Buffer.from('this is not an onnx file'), /denoiser.onnx could not be loaded on wasm/],
+      ['**/models/denoiser.onnx', Buffer.from('this is not an onnx file'), /denoiser.onnx is 24 bytes, meta.json says \d+/],
     ];
     for (const [url, body, want] of cases) {
       const { page } = await openPage('#backend=wasm', standin, browser, (p) => p.route(url, (r) => r.fulfill({ status: 200, body, contentType: 'application/octet-stream' })));
@@ -238,6 +239,118 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     await page.close();
   });
 });
+
+/**
+ * fuzz: the page's share of the fuzz suite (tests/python/test_fuzz.py has the CLI's). Each case names
+ * its verdict: a notice that says what was refused or broken, the value the page uses instead, and
+ * the link rewritten to match; or, for model files, the error that names the file.
+ */
+const LINK_CASES: [string, string, RegExp | null, Record<string, string>][] = [
+  // [id, hash, the warn notice (null: none), control values after]
+  ['guidance past the limit', '#guidance=15', /guidance="15" is outside 0-10; using the default 4/, { guidance: '4' }],
+  ['guidance NaN', '#guidance=NaN', /guidance="NaN" is not a number/, { guidance: '4' }],
+  ['guidance off the grid', '#guidance=4.33', null, { guidance: '4.3' }],
+  ['duration past the limit', '#duration=9.84', /duration="9.84" is outside 2-9.8 s/, { duration: '6' }],
+  ['duration Infinity', '#duration=Infinity', /duration="Infinity" is not a number/, { duration: '6' }],
+  ['duration off the grid', '#duration=6.04', null, { duration: '6' }],
+  ['steps text', '#steps=abc', /steps="abc" is not a whole number/, { steps: '10' }],
+  ['steps zero', '#steps=0', /steps="0" is outside 1-50/, { steps: '10' }],
+  ['seed negative', '#seed=-1', /seed="-1" is not a whole number/, { seed: '42' }],
+  ['seed past 2^32', '#seed=4294967296', /seed="4294967296" is above 4294967295/, { seed: '42' }],
+  ['sampler unknown', '#sampler=euler', /sampler="euler" is not one of ddpm, ddim, dpm/, { sampler: 'dpm' }],
+  ['backend unknown', '#backend=cuda', /backend="cuda" is not one of auto, webgpu, wasm/, { backend: 'auto' }],
+  ['unknown key', '#colour=red', /Ignored unknown setting "colour"/, {}],
+  ['duplicate key', '#seed=1&seed=2', /"seed" appears twice in the link; using the first/, { seed: '1' }],
+  ['prompt too long', `#prompt=${'w'.repeat(2001)}`, /prompt="w{40}…" is longer than 2000 characters/, {}],
+  ['junk link of 100 KB', `#${'%zz&'.repeat(25_000)}`, /characters long \(at most 24000\); using defaults/, { seed: '42' }],
+  ['500 junk keys', `#${Array.from({ length: 500 }, (_, i) => `k${i}=v`).join('&')}`, /495 more entries of the link were ignored/, {}],
+  ['script in the prompt', `#prompt=${encodeURIComponent('<img src=x onerror=alert(1)>')}`, null, { prompt: '<img src=x onerror=alert(1)>' }],
+];
+
+describe('fuzz: the page', () => {
+  for (const [id, hash, notice, values] of LINK_CASES) {
+    it(`link: ${id}`, async () => {
+      const { page, errors } = await openPage(hash);
+      const warns = await page.locator('#notices li.warn').allTextContents();
+      if (notice) expect(warns).toEqual([expect.stringMatching(notice)]);
+      else expect(warns).toEqual([]);
+      for (const [field, value] of Object.entries(values)) expect(await page.inputValue(`#${field}`), field).toBe(value);
+      if (notice) {  // the link now says what the page uses: reading it back gives no notice
+        const rewritten = await page.evaluate(() => location.hash);
+        expect(rewritten.length).toBeLessThan(hash.length + 2000);
+        const { page: again } = await openPage(rewritten);
+        expect(await again.locator('#notices li.warn').allTextContents()).toEqual([]);
+        await again.close();
+      }
+      expect(errors).toEqual([]);
+      await page.close();
+    });
+  }
+
+  it('typed values: a field left invalid keeps its last valid value; the prompt stops at 2000 characters', async () => {
+    const { page } = await openPage('#seed=7');
+    await page.evaluate(() => {   // what a browser's number field holds after junk typing: '' (invalid)
+      const seed = document.getElementById('seed') as HTMLInputElement;
+      seed.value = '';
+      seed.dispatchEvent(new Event('input', { bubbles: true }));
+    });
+    await page.fill('#steps', '-3');
+    expect(await page.evaluate(() => (window as any).tricmotion.controls.get())).toMatchObject({ seed: 7, steps: 10 });
+    await page.fill('#prompt', 'x'.repeat(2500));
+    expect((await page.inputValue('#prompt')).length).toBe(2000);
+    await page.close();
+  });
+
+  it('locks the settings a run depends on, and labels the clip with the settings it was made with', async () => {
+    const { page } = await openPage('#prompt=a%20person%20jumps&sampler=ddpm&duration=9.8&seed=11&backend=wasm', standin);
+    await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+    const during = await page.evaluate(() => {
+      (window as any).tricmotion.generate();
+      const state = Object.fromEntries(['seed', 'sampler', 'prompt', 'duration', 'guidance', 'steps', 'backend', 'generate', 'cancel']
+        .map((id) => [id, (document.getElementById(id) as HTMLInputElement).disabled]));
+      // a script (or a stale event) changing the form mid-run does not relabel the result
+      const seed = document.getElementById('seed') as HTMLInputElement;
+      seed.value = '99';
+      seed.dispatchEvent(new Event('input', { bubbles: true }));
+      return state;
+    });
+    expect(during).toEqual({ seed: true, sampler: true, prompt: true, duration: true, guidance: true, steps: true, backend: true, generate: true, cancel: false });
+    await page.waitForFunction(() => (window as any).tricmotion.job === null, null, { timeout: 120_000 });
+    expect(await page.locator('#clip-title').textContent()).toMatch(/DDPM 50 steps · g 4 · seed 11/);
+    expect(await page.evaluate(() => location.hash)).toMatch(/seed=11/);   // the link too
+    expect(await page.isEnabled('#seed')).toBe(true);
+    await page.close();
+  });
+
+  const FILE_CASES: [string, string, (b: Buffer) => Buffer | null, RegExp][] = [
+    ['denoiser.onnx with 400 flipped bytes', 'denoiser.onnx', (b) => flip(b, 400), /denoiser.onnx does not match its sha256/],
+    ['text_encoder.onnx cut in half', 'text_encoder.onnx', (b) => b.subarray(0, b.length >> 1), /text_encoder.onnx is \d+ bytes, meta.json says \d+/],
+    ['tokenizer.json with flipped bytes', 'tokenizer.json', (b) => flip(b, 16), /tokenizer.json does not match its sha256/],
+    ['tokenizer_config.json swapped', 'tokenizer_config.json', () => Buffer.from('{"model_max_length": 3}'), /tokenizer_config.json is \d+ bytes/],
+    ['denoiser.onnx missing', 'denoiser.onnx', () => null, /No model: denoiser.onnx is missing/],
+    ['meta.json with a cyclic skeleton', 'meta.json', (b) => { const m = JSON.parse(b.toString()); m.skeleton.parents[2] = 5; return Buffer.from(JSON.stringify(m)); }, /skeleton/],
+  ];
+  for (const [id, file, damage, want] of FILE_CASES) {
+    it(`model file: ${id}`, async () => {
+      const dir = file.startsWith('tokenizer') ? STANDIN[1] : STANDIN[0];
+      const body = damage(readFileSync(`${dir}/${file}`));
+      const { page } = await openPage('#backend=wasm', standin, browser, (p) => p.route(`**/models/${file}`, (r) =>
+        body === null ? r.fulfill({ status: 404, body: 'not found' }) : r.fulfill({ status: 200, body, contentType: 'application/octet-stream' })));
+      await expect.poll(() => page.locator('#notices li.error').allTextContents(), { timeout: 30_000 }).toEqual([expect.stringMatching(want)]);
+      expect(await page.evaluate(() => (window as any).tricmotion.model.state)).not.toBe('ready');
+      await page.click('#generate');   // and the page says why it cannot generate, once
+      await expect.poll(() => page.locator('#notices li.error').allTextContents()).toEqual([expect.stringMatching(/Cannot generate|No model|broken/)]);
+      await page.close();
+    });
+  }
+});
+
+function flip(b: Buffer, n: number): Buffer {
+  const out = Buffer.from(b);
+  const start = out.length >> 1;
+  for (let i = start; i < Math.min(out.length, start + n); i++) out[i] ^= 0xff;
+  return out;
+}
 
 describe('WebGPU (SwiftShader) against WASM, stand-in model', () => {
   it('gives the same motion as WASM (correctness only)', async () => {

@@ -96,8 +96,8 @@ def test_contact_sheets_are_drawn(built):
 
 
 def test_missing_sources_give_a_clear_message(tmp_path, capsys):
-    assert main(["data", "build", "--data-dir", str(tmp_path), "--out", str(tmp_path / "o")]) == 1
+    assert main(["data", "build", "--data-dir", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "missing source archives" in err and "bandai-namco-research-motion.tar.xz" in err
-    assert main(["data", "build", "--data-dir", str(tmp_path / "nowhere")]) == 1
+    assert main(["data", "build", "--data-dir", str(tmp_path / "nowhere")]) == 2
     assert "no source data" in capsys.readouterr().err

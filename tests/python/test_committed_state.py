@@ -7,10 +7,9 @@ import sys
 
 import numpy as np
 import pytest
-import torch
 
 from tricmotion import paths
-from tricmotion.train import checkpoint as ckpt
+from tricmotion import checkpoint as ckpt
 
 # `tricmotion eval` of the release checkpoint on a fixed subset; its report is committed, and a clone
 # must reproduce it (the full table's command is in the README; it takes ~5 min on 2 cores)

@@ -1,5 +1,4 @@
 """Diffusion: the cosine schedule, q_sample, the step functions, the samplers, CFG, and the golden files."""
-import importlib.util
 import json
 import math
 
@@ -8,10 +7,10 @@ import pytest
 import torch
 
 from tricmotion.diffusion import (
-    DiffusionConfig, cfg_model_fn, cosine_schedule, ddim_step, ddpm_step, dpmpp_2m_step, guided_x0,
+    DiffusionConfig, cosine_schedule, ddim_step, ddpm_step, dpmpp_2m_step, guided_x0,
     make_schedule, q_sample, sample_ddim, sample_ddpm, sample_dpmpp_2m, timestep_subsequence,
 )
-from tricmotion.paths import REPO_ROOT
+from tricmotion.diffusion.guided import guided_model_fn, sample_guided
 from tricmotion.rng import GaussianRNG
 
 T = 50
@@ -26,11 +25,11 @@ def f_cos(u: float) -> float:
 
 def test_config_defaults_roundtrip_and_errors():
     c = DiffusionConfig()
-    assert (c.steps, c.schedule, c.prediction, c.guidance, c.cfg_drop) == (50, "cosine", "x0", 4.0, 0.1)
+    assert (c.steps, c.schedule, c.prediction, c.guidance, c.text_drop) == (50, "cosine", "x0", 4.0, 0.1)
     assert DiffusionConfig.from_dict(c.to_dict()) == c
     assert DiffusionConfig.from_dict({"steps": 20}).steps == 20
     for bad, word in [({"stepz": 3}, "unknown"), ({"schedule": "linear"}, "schedule"),
-                      ({"prediction": "eps"}, "prediction"), ({"cfg_drop": 1.5}, "cfg_drop"), ({"steps": 0}, "steps")]:
+                      ({"prediction": "eps"}, "prediction"), ({"text_drop": 1.5}, "text_drop"), ({"steps": 0}, "steps")]:
         with pytest.raises(ValueError, match=word):
             DiffusionConfig.from_dict(bad)
     assert np.array_equal(make_schedule(DiffusionConfig(steps=20))["alpha_bar"], cosine_schedule(20)["alpha_bar"])
@@ -280,59 +279,60 @@ def test_torch_and_numpy_paths_agree():
         assert np.allclose(a, b.numpy(), rtol=1e-12, atol=1e-12)
 
 
-# ---- classifier-free guidance through a model ------------------------------------------------------
+# ---- classifier-free guidance through the bundle's denoiser call (diffusion/guided.py) ------------------------------------------------------
 
-class FakeTriC(torch.nn.Module):
-    """A model with TriC's call signature: x0 depends on x_t, t and the sentence; alpha on the sentence."""
+def test_guided_model_fn_one_denoiser_call_on_prompts_and_null_text():
+    calls = []
 
-    def __init__(self):
-        super().__init__()
-        self.w = torch.nn.Parameter(torch.tensor(0.5))
-        self.calls = []
+    def denoise(inputs):          # a fake bundle denoiser: x0 = 0.5 x + sum(sentence) + 0.3
+        calls.append({k: v.copy() for k, v in inputs.items()})
+        shift = inputs["sentence"].sum(-1)[:, None, None, None]
+        alpha = np.repeat(inputs["sentence"][:, None, :1, None, None], 22, axis=3).repeat(3, axis=4)
+        return 0.5 * inputs["x_t"] + shift + 0.3, alpha
 
-    def forward(self, x, t, words, word_mask, sentence, frame_mask):
-        self.calls.append((x.shape, x.dtype, t.tolist(), sentence[:, 0].tolist()))
-        shift = (sentence.sum(-1) + words.sum((1, 2)) * 0 + word_mask.sum(-1) * 0)[:, None, None, None]
-        x0 = self.w * x + shift + t[:, None, None, None] * 0.01
-        alpha = sentence[:, :1, None, None].expand(-1, 3, 22, 3)
-        return {"x0": x0 * frame_mask[:, :, None, None], "alpha": [alpha, alpha * 2]}
-
-
-def test_cfg_model_fn_one_forward_guided():
-    model = FakeTriC()
     B, L, C = 2, 5, 4
-    args = {"words": torch.ones(B, L, C), "word_mask": torch.ones(B, L, dtype=torch.bool),
-            "sentence": torch.tensor([[1.0, 0, 0, 0], [2.0, 0, 0, 0]]), "frame_mask": torch.ones(B, 6),
-            "null_words": torch.zeros(1, L, C), "null_word_mask": torch.ones(1, L, dtype=torch.bool),
-            "null_sentence": torch.zeros(1, C)}
-    fn = cfg_model_fn(model, 4.0)
-    x = torch.from_numpy(GaussianRNG(1).normal((B, 6, 22, 4)).astype(np.float64))
-    t = torch.full((B,), 30)
-    out = fn(x, t, **args)
-    assert len(model.calls) == 1
-    shape, dtype, ts, sent = model.calls[0]
-    assert shape == (2 * B, 6, 22, 4) and dtype == torch.float32 and ts == [30] * 4 and sent == [1.0, 2.0, 0.0, 0.0]
-    xf = x.float().double()
-    cond = 0.5 * xf + torch.tensor([1.0, 2.0])[:, None, None, None] + 0.3
+    words, word_mask = np.ones((B, L, C), np.float32), np.ones((B, L), bool)
+    sentence = np.array([[1.0, 0, 0, 0], [2.0, 0, 0, 0]], np.float32)
+    frame_mask = np.ones((B, 6), bool)
+    fn = guided_model_fn(denoise, words, word_mask, sentence, frame_mask, 4.0)
+    x = GaussianRNG(1).normal((B, 6, 22, 4)).astype(np.float64)
+    out = fn(x, np.full(B, 30))
+    assert len(calls) == 1
+    c = calls[0]
+    assert c["x_t"].shape == (2 * B, 6, 22, 4) and c["x_t"].dtype == np.float32 and c["t"].tolist() == [30] * 4
+    assert c["sentence"][:, 0].tolist() == [1.0, 2.0, 0.0, 0.0] and c["t"].dtype == np.int64
+    assert not c["words"][B:].any() and c["word_mask"][B:].tolist() == [[True] + [False] * (L - 1)] * B  # the null text
+    xf = x.astype(np.float32).astype(np.float64)
+    cond = 0.5 * xf + np.array([1.0, 2.0])[:, None, None, None] + 0.3
     uncond = 0.5 * xf + 0.3
-    assert out["x0"].dtype == torch.float64
-    assert torch.allclose(out["x0"], uncond + 4.0 * (cond - uncond), atol=1e-5)
-    assert [a.shape[0] for a in out["alpha"]] == [B, B] and out["alpha"][1][1, 0, 0, 0] == 4.0
+    assert out["x0"].dtype == np.float64
+    np.testing.assert_allclose(out["x0"], uncond + 4.0 * (cond - uncond), atol=1e-5)
+    assert out["alpha"].shape == (B, 1, 1, 22, 3) and (out["alpha"][1] == 2.0).all()
     seen = []
-    sample_dpmpp_2m(fn, x, SCHED, extra_args=args, steps=4, disable=True, callback=seen.append)
-    assert len(model.calls) == 5 and all("alpha" in d for d in seen)
-    bad = dict(args, null_words=torch.zeros(1, L + 1, C))
-    with pytest.raises(ValueError, match="null_words"):
-        fn(x, t, **bad)
+    sample_dpmpp_2m(fn, x, SCHED, steps=4, disable=True, callback=seen.append)
+    assert len(calls) == 5 and all("alpha" in d for d in seen)
+
+
+def test_sample_guided_is_seeded_and_masks_each_rows_padding():
+    def denoise(inputs):
+        return 0.9 * inputs["x_t"], np.zeros((inputs["x_t"].shape[0], 1, 1, 22, 3), np.float32)
+
+    B, L, C = 2, 3, 4
+    args = (np.ones((B, L, C), np.float32), np.ones((B, L), bool), np.ones((B, C), np.float32), [10, 17], 14, SCHED)
+    a = sample_guided(denoise, *args, "ddpm", 50, 2.0, seed=3)
+    b = sample_guided(denoise, *args, "ddpm", 50, 2.0, seed=3)
+    assert a.shape == (B, 28, 22, 12)                       # 17 frames -> the next multiple of 14
+    np.testing.assert_array_equal(a, b)
+    assert not a[0, 10:].any() and not a[1, 17:].any() and a[0, :10].any()
+    assert not np.array_equal(a, sample_guided(denoise, *args, "ddpm", 50, 2.0, seed=4))
 
 
 # ---- golden files ----------------------------------------------------------------------------------
 
-def _load_dump_golden():
-    spec = importlib.util.spec_from_file_location("dump_golden", REPO_ROOT / "scripts" / "dump_golden.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def _golden_module():
+    from tricmotion.goldens import samplers
+
+    return samplers
 
 
 def _assert_same(a, b, path="$"):
@@ -354,13 +354,13 @@ def _assert_same(a, b, path="$"):
 
 
 def test_golden_files_are_current():
-    mod = _load_dump_golden()
+    mod = _golden_module()
     files = mod.golden_files()
     assert set(files) == {"schedule.json", "rng.json", "samplers.json"}
     total = 0
     for name, obj in files.items():
         path = mod.GOLDEN_DIR / name
-        assert path.exists(), f"{path} missing: run python scripts/dump_golden.py"
+        assert path.exists(), f"{path} missing: run python -m tricmotion.goldens samplers"
         text = path.read_text()
         total += len(text)
         _assert_same(json.loads(mod.dumps(obj)), json.loads(text), name)

@@ -1,19 +1,11 @@
 """`tricmotion eval`: batched guided sampling for the test split, and its bad-input errors."""
-import importlib.util
-
 import numpy as np
 import pytest
 
 from tricmotion.cli import main
-from tricmotion.diffusion import cosine_schedule
-from tricmotion.evaluate import sample_batch
-from tricmotion.paths import REPO_ROOT
+from tricmotion.goldens import export_fixture as helpers
 from tricmotion.text import TextEncoder
-from tricmotion.train.loop import load_trained
-
-spec = importlib.util.spec_from_file_location("dump_golden_export", REPO_ROOT / "scripts" / "dump_golden_export.py")
-helpers = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(helpers)
+from tricmotion.trained import load_trained, sample_captions
 
 
 @pytest.fixture(scope="module")
@@ -23,17 +15,15 @@ def checkpoint(tmp_path_factory):
     return helpers.untrained_checkpoint(tmp / "run", data), data
 
 
-def test_sample_batch_gives_one_finite_motion_per_caption_at_its_length(checkpoint):
+def test_sample_captions_gives_one_finite_motion_per_caption_at_its_length(checkpoint):
     ckpt, _ = checkpoint
-    model, cfg = load_trained(ckpt)
+    trained = load_trained(ckpt)
     text = TextEncoder()
     lengths = [20, 45]
-    outs = sample_batch(model, text, ["a person walks forward", "a person waves"], lengths, "dpm", 3, 4.0, 0,
-                        cosine_schedule(cfg.diffusion.steps), cfg.model.s)
+    outs = sample_captions(trained, text, ["a person walks forward", "a person waves"], lengths, "dpm", 3, 4.0, 0)
     assert [o.shape for o in outs] == [(20, 263), (45, 263)]
     assert all(np.isfinite(o).all() for o in outs)
-    again = sample_batch(model, text, ["a person walks forward", "a person waves"], lengths, "dpm", 3, 4.0, 0,
-                         cosine_schedule(cfg.diffusion.steps), cfg.model.s)
+    again = sample_captions(trained, text, ["a person walks forward", "a person waves"], lengths, "dpm", 3, 4.0, 0)
     np.testing.assert_array_equal(outs[1], again[1])  # seeded: the same motion twice
 
 

@@ -1,7 +1,6 @@
 """`tricmotion export`: a `tiny` checkpoint (trained 2 steps on two fixture clips) -> the page's model
 folder: the meta.json contract, onnxruntime vs PyTorch parity (two B, two T), the w8 text encoder vs
 fp32, bad checkpoints and data, the atomic --out; and the committed Node fixture (tests/fixtures/export)."""
-import importlib.util
 import json
 import os
 import re
@@ -12,23 +11,22 @@ import onnxruntime as ort
 import pytest
 import torch
 
-from tricmotion import export as E
+from tricmotion import bundle, export
+from tricmotion import trained as trained_model
+from tricmotion.export import denoiser as export_denoiser
+from tricmotion.export import folder as export_folder
+from tricmotion.export import onnx_files, provenance
+from tricmotion.export import text_encoder as export_text
+from tricmotion.files import sha256_of
 from tricmotion import skeleton
 from tricmotion.config import RunConfig
 from tricmotion.diffusion import cosine_schedule
 from tricmotion.motion import target_bone_lengths
 from tricmotion.paths import FIXTURES, REPO_ROOT
-from tricmotion.train import checkpoint as ckpt
+from tricmotion import checkpoint as ckpt
 
 
-def _load_script():
-    spec = importlib.util.spec_from_file_location("dump_golden_export", REPO_ROOT / "scripts" / "dump_golden_export.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-G = _load_script()
+from tricmotion.goldens import export_fixture as G  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -63,7 +61,7 @@ def trained(tmp_path_factory):
 @pytest.fixture(scope="module")
 def exported(trained):
     out = trained["base"] / "public" / "models"
-    summary = E.export(trained["checkpoint"], out)
+    summary = export.export(trained["checkpoint"], out)
     return {**trained, "out": out, "summary": summary, "meta": json.loads((out / "meta.json").read_text())}
 
 
@@ -78,11 +76,11 @@ def graph_io(path):
 @pytest.mark.slow
 def test_export_writes_the_contract(exported):
     out, meta, summary = exported["out"], exported["meta"], exported["summary"]
-    assert sorted(p.name for p in out.iterdir()) == sorted(E.MODEL_FILES)
+    assert sorted(p.name for p in out.iterdir()) == sorted(bundle.MODEL_FILES)
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]    # no temp folders left
     assert meta["format"] == "tricmotion-web-model/1"
     cfg = RunConfig.from_json(torch.load(exported["checkpoint"], weights_only=True)["config"])
-    assert meta["model"] == {"name": "tiny", "D": cfg.model.D, "blocks": cfg.model.J, "s": cfg.model.s,
+    assert meta["model"] == {"name": "tiny", "D": cfg.model.D, "blocks": cfg.model.n_blocks, "s": cfg.model.s,
                              "max_frames": cfg.model.max_frames, "domains": ["temp", "spa", "freq"],
                              "config": cfg.model.to_dict()}
     assert meta["fps"] == skeleton.FPS == 20
@@ -99,14 +97,14 @@ def test_export_writes_the_contract(exported):
                 for line in f.read_text().splitlines()}
     assert meta["examples"] and set(meta["examples"]) <= captions
     prov = meta["provenance"]
-    assert prov["checkpoint_sha256"] == E.sha256_of(exported["checkpoint"])
+    assert prov["checkpoint_sha256"] == sha256_of(exported["checkpoint"])
     assert (prov["train_steps"], prov["data_version"], prov["config"], prov["weights"]) == (2, G.DATA_VERSION, "tiny", "ema")
     assert any(G.LICENCES["humanml3d"] in lic for lic in prov["licences"])
     assert any("Apache-2.0" in lic for lic in prov["licences"])
     assert prov["created"] and re.fullmatch(r"[0-9a-f]{40}|unknown", prov["git_commit"])
-    assert summary["sizes"] == {n: (out / n).stat().st_size for n in E.MODEL_FILES}
+    assert summary["sizes"] == {n: (out / n).stat().st_size for n in bundle.MODEL_FILES}
     assert 20e6 < summary["sizes"]["text_encoder.onnx"] < 26e6
-    pkg = E.minilm()[0]
+    pkg = export_text.minilm()[0]
     for name in ("tokenizer.json", "tokenizer_config.json"):
         assert (out / name).read_bytes() == (pkg / name).read_bytes()
     print(f"\nexport: {summary['seconds']} s; sizes {summary['sizes']}")
@@ -116,7 +114,7 @@ def test_export_writes_the_contract(exported):
 def test_onnx_graphs_have_the_names_types_and_ir_the_page_reads(exported):
     out, names = exported["out"], exported["meta"]["onnx"]
     proto, ins, outs = graph_io(out / "denoiser.onnx")
-    assert proto.ir_version == E.IR_VERSION <= 13 and [(o.domain, o.version) for o in proto.opset_import] == [("", 17)]
+    assert proto.ir_version == onnx_files.IR_VERSION <= 13 and [(o.domain, o.version) for o in proto.opset_import] == [("", 17)]
     assert ins == {names["denoiser"]["inputs"]["x_t"]: ["B", "T", 22, 12], "t": ["B"], "words": ["B", "L", 384],
                    "word_mask": ["B", "L"], "sentence": ["B", 384], "frame_mask": ["B", "T"]}
     assert outs == {"x0": ["B", "T", 22, 12], "alpha": ["B", 2, "R", 22, 3]}
@@ -126,7 +124,7 @@ def test_onnx_graphs_have_the_names_types_and_ir_the_page_reads(exported):
     assert not [i.name for i in proto.graph.initializer if "ccmd" in i.name]
 
     proto, ins, outs = graph_io(out / "text_encoder.onnx")
-    assert proto.ir_version == E.IR_VERSION and proto.opset_import[0].version == 17
+    assert proto.ir_version == onnx_files.IR_VERSION and proto.opset_import[0].version == 17
     assert ins == {"input_ids": ["B", "L"], "attention_mask": ["B", "L"]}
     assert outs == {names["text_encoder"]["outputs"]["words"]: ["B", "L", 384]}
 
@@ -135,18 +133,18 @@ def test_onnx_graphs_have_the_names_types_and_ir_the_page_reads(exported):
 
 @pytest.mark.slow
 def test_denoiser_onnxruntime_matches_pytorch_two_batches_two_lengths(exported):
-    trained = E.load_trained(exported["checkpoint"])
+    trained = trained_model.load_trained(exported["checkpoint"])
     cfg = trained.cfg
-    cases = [E.denoiser_inputs(cfg, B, T, L, seed=50 + B) for B, T, L in
+    cases = [export_denoiser.denoiser_inputs(cfg, B, T, L, seed=50 + B) for B, T, L in
              [(1, 2 * cfg.model.s, 2), (2, cfg.model.pad_frames(cfg.model.max_frames), 11), (4, 48, 6)]]
-    results = E.denoiser_parity(trained.model, exported["out"] / "denoiser.onnx", cases)
+    results = export_denoiser.denoiser_parity(trained.model, exported["out"] / "denoiser.onnx", cases)
     print("\ndenoiser onnxruntime vs PyTorch:", results)
     assert [(r["B"], r["T"]) for r in results] == [(1, 8), (2, 200), (4, 48)]
     for r in results + exported["summary"]["checks"]["denoiser"]:
         assert r["x0_max_abs"] <= 1e-4 and r["alpha_max_abs"] <= 1e-4, r
     # the outputs are not trivially equal: x0 depends on the text, alpha on the motion tokens
-    sess = E.session(exported["out"] / "denoiser.onnx")
-    feeds = {n: cases[2][n].numpy() for n in E.DENOISER_INPUTS}
+    sess = onnx_files.session(exported["out"] / "denoiser.onnx")
+    feeds = {n: cases[2][n].numpy() for n in bundle.DENOISER_INPUTS}
     x0, alpha = sess.run(None, feeds)
     assert np.abs(x0[0] - x0[1]).max() > 1e-3 and alpha[..., 2:, :, :].std() > 1e-4
     np.testing.assert_allclose(alpha.sum(-1), 1.0, atol=1e-5)
@@ -165,8 +163,8 @@ def test_text_encoder_w8_is_int8_and_close_to_fp32(exported):
     assert int8 > 22e6 and fp32 < 0.2e6, (int8, fp32)
     # tokenised with the copied tokenizer files, run as the page runs it, vs fp32 PyTorch
     tokenizer = AutoTokenizer.from_pretrained(exported["out"])
-    _, reference_tokenizer, encoder = E.minilm()
-    sess = E.session(path, qdq=False)
+    _, reference_tokenizer, encoder = export_text.minilm()
+    sess = onnx_files.session(path, qdq=False)
     prompts = ["a person jumps over an obstacle", "someone crawls on the floor, then stands up and bows",
                "walk", "a woman dances ballet gracefully while spinning to her left " * 3]
     cos = []
@@ -181,8 +179,8 @@ def test_text_encoder_w8_is_int8_and_close_to_fp32(exported):
     check = exported["summary"]["checks"]["text_encoder"]
     print(f"\nw8 vs fp32 token cosine here: min {cos.min():.5f} mean {cos.mean():.5f} ({cos.size} tokens); "
           f"in the export: {check}")
-    assert cos.min() >= E.W8_MIN_COS and cos.mean() >= 0.9993
-    assert check["w8_token_cos_min"] >= E.W8_MIN_COS and check["fp32_max_abs"] < 1e-4
+    assert cos.min() >= export_text.W8_MIN_COS and cos.mean() >= 0.9993
+    assert check["w8_token_cos_min"] >= export_text.W8_MIN_COS and check["fp32_max_abs"] < 1e-4
 
 
 def test_quantize_w8_quantises_matmul_weights_and_tables_per_channel():
@@ -200,7 +198,7 @@ def test_quantize_w8_quantises_matmul_weights_and_tables_per_channel():
         [helper.make_tensor_value_info("y", TensorProto.FLOAT, [1, "L", 80])],
         [numpy_helper.from_array(a, n) for a, n in ((table, "table"), (weight, "weight"), (shared, "shared"))])
     proto = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
-    q = E.quantize_w8(onnx.ModelProto.FromString(proto.SerializeToString()), min_size=1000)
+    q = export_text.quantize_w8(onnx.ModelProto.FromString(proto.SerializeToString()), min_size=1000)
     inits = {i.name: numpy_helper.to_array(i) for i in q.graph.initializer}
     assert set(inits) == {"shared", "table_w8", "table_scale", "table_zero", "weight_w8", "weight_scale", "weight_zero"}
     axes = {n.output[0]: n.attribute[0].i for n in q.graph.node if n.op_type == "DequantizeLinear"}
@@ -210,7 +208,7 @@ def test_quantize_w8_quantises_matmul_weights_and_tables_per_channel():
     assert np.all(np.abs(back - weight) <= inits["weight_scale"][None] / 2 + 1e-7)
     ids = np.array([[3, 99, 0, 42]])
     ref = ort.InferenceSession(proto.SerializeToString()).run(None, {"ids": ids})[0]
-    q.ir_version = E.IR_VERSION
+    q.ir_version = onnx_files.IR_VERSION
     onnx.checker.check_model(q, full_check=True)
     got = ort.InferenceSession(q.SerializeToString()).run(None, {"ids": ids})[0]
     assert np.abs(got - ref).max() < 0.02 * np.abs(ref).max()
@@ -230,7 +228,7 @@ def test_example_prompts_take_the_common_actions_of_each_source():
              + [clip(41, "cmu", "run", ["A person runs."])])
     data = MotionData(root=None, split="train", clips=clips, mean=None, std=None, skipped=[], info={})
     # bandai: "walk" (4 clips) > "bow" (2) > "kick" (1); cmu: the jump caption has 13 words
-    assert E.example_prompts(data) == ["a person walks to the left", "a person bows politely",
+    assert provenance.example_prompts(data) == ["a person walks to the left", "a person bows politely",
                                        "a person kicks high with the right leg", "a person runs"]
 
 
@@ -240,50 +238,51 @@ def test_bad_checkpoints_give_clear_errors(tmp_path):
     data = G.write_dataset(tmp_path / "data")
     good = G.untrained_checkpoint(tmp_path / "run", data)
     state = torch.load(good, weights_only=True)
+    state.pop("checksum")          # the variants below are other files, not damaged copies of this one
     with pytest.raises(FileNotFoundError, match="does not exist"):
-        E.load_trained(tmp_path / "nope.pt")
+        trained_model.load_trained(tmp_path / "nope.pt")
     (tmp_path / "noise.pt").write_bytes(os.urandom(3000))
     with pytest.raises(ValueError, match="corrupt"):
-        E.load_trained(tmp_path / "noise.pt")
+        trained_model.load_trained(tmp_path / "noise.pt")
     (tmp_path / "cut.pt").write_bytes(good.read_bytes()[:len(good.read_bytes()) // 2])
     with pytest.raises(ValueError, match="corrupt"):
-        E.load_trained(tmp_path / "cut.pt")
+        trained_model.load_trained(tmp_path / "cut.pt")
     torch.save({"format": 1, "state_dict": {}}, tmp_path / "other.pt")
     with pytest.raises(ValueError, match="not a TriC-Motion training checkpoint"):
-        E.load_trained(tmp_path / "other.pt")
+        trained_model.load_trained(tmp_path / "other.pt")
     torch.save({"kind": "evaluator", "weights": {}}, tmp_path / "evaluator.pt")
     with pytest.raises(ValueError, match="not a tricmotion training checkpoint"):
-        E.load_trained(tmp_path / "evaluator.pt")
+        trained_model.load_trained(tmp_path / "evaluator.pt")
     for name, config in [("no_model", json.dumps({"train": {}})), ("evaluator_cfg", json.dumps({"model": {"motion_dim": 263}})),
                          ("not_json", "{model")]:
         torch.save({**state, "config": config}, tmp_path / f"{name}.pt")
         with pytest.raises(ValueError, match="not a TriC-Motion run config"):
-            E.load_trained(tmp_path / f"{name}.pt")
+            trained_model.load_trained(tmp_path / f"{name}.pt")
     bigger = RunConfig.from_json(state["config"]).with_changes("model", D=128)
     torch.save({**state, "config": bigger.to_json()}, tmp_path / "mismatch.pt")
     with pytest.raises(ValueError, match="do not fit a TriCMotion"):
-        E.load_trained(tmp_path / "mismatch.pt")
+        trained_model.load_trained(tmp_path / "mismatch.pt")
     torch.save({**state, "text_encoder": "distilbert"}, tmp_path / "text.pt")
     with pytest.raises(ValueError, match="text features 'distilbert'"):
-        E.load_trained(tmp_path / "text.pt")
+        trained_model.load_trained(tmp_path / "text.pt")
 
 
 def test_missing_or_different_training_data_gives_clear_errors(tmp_path):
     data = G.write_dataset(tmp_path / "data")
-    trained = E.load_trained(G.untrained_checkpoint(tmp_path / "run", data))
-    assert E.load_training_data(trained).root == data
+    trained = trained_model.load_trained(G.untrained_checkpoint(tmp_path / "run", data))
+    assert provenance.load_training_data(trained).root == data
     with pytest.raises(FileNotFoundError, match="pass --data"):
-        E.load_training_data(trained, tmp_path / "elsewhere")
+        provenance.load_training_data(trained, tmp_path / "elsewhere")
     info = json.loads((data / "build_info.json").read_text())
     (data / "build_info.json").write_text(json.dumps({**info, "data_version": "other"}))
     with pytest.raises(ValueError, match="data version other"):
-        E.load_training_data(trained)
+        provenance.load_training_data(trained)
     (data / "build_info.json").write_text(json.dumps({"data_version": info["data_version"]}))
     with pytest.raises(ValueError, match="licences"):
-        E.load_training_data(trained)
+        provenance.load_training_data(trained)
     (data / "Std.npy").unlink()
     with pytest.raises(FileNotFoundError, match="Std.npy"):
-        E.load_training_data(trained)
+        provenance.load_training_data(trained)
 
 
 def test_failed_export_leaves_out_untouched(tmp_path, monkeypatch):
@@ -291,60 +290,60 @@ def test_failed_export_leaves_out_untouched(tmp_path, monkeypatch):
     checkpoint = G.untrained_checkpoint(tmp_path / "run", data)
     out = tmp_path / "public" / "models"
     out.mkdir(parents=True)
-    for name in E.MODEL_FILES:
+    for name in bundle.MODEL_FILES:
         (out / name).write_text(f"the previous {name}")
 
     def broken(*args, **kwargs):
         raise RuntimeError("text encoder export failed")
-    monkeypatch.setattr(E, "export_text_encoder", broken)
+    monkeypatch.setattr(export, "export_text_encoder", broken)
     with pytest.raises(RuntimeError, match="text encoder export failed"):
-        E.export(checkpoint, out)   # fails after denoiser.onnx was written to the temporary folder
-    assert {p.name: p.read_text() for p in out.iterdir()} == {n: f"the previous {n}" for n in E.MODEL_FILES}
+        export.export(checkpoint, out)   # fails after denoiser.onnx was written to the temporary folder
+    assert {p.name: p.read_text() for p in out.iterdir()} == {n: f"the previous {n}" for n in bundle.MODEL_FILES}
     assert sorted(p.name for p in out.parent.iterdir()) == ["models"]
     # a missing checkpoint fails before anything is written
     with pytest.raises(FileNotFoundError):
-        E.export(tmp_path / "missing.pt", tmp_path / "fresh")
+        export.export(tmp_path / "missing.pt", tmp_path / "fresh")
     assert not (tmp_path / "fresh").exists()
 
 
 def test_replace_folder_swaps_whole_folders_and_refuses_foreign_files(tmp_path):
     out = tmp_path / "models"
-    E.replace_folder(out, lambda d: (d / "meta.json").write_text("1"))
+    export_folder.replace_folder(out, lambda d: (d / "meta.json").write_text("1"))
     assert [p.name for p in out.iterdir()] == ["meta.json"] and (out.stat().st_mode & 0o777) == 0o755
-    E.replace_folder(out, lambda d: (d / "denoiser.onnx").write_text("2"))
+    export_folder.replace_folder(out, lambda d: (d / "denoiser.onnx").write_text("2"))
     assert [p.name for p in out.iterdir()] == ["denoiser.onnx"]           # the old model is gone entirely
     (out / "notes.txt").write_text("mine")
     with pytest.raises(ValueError, match="notes.txt"):
-        E.replace_folder(out, lambda d: None)
+        export_folder.replace_folder(out, lambda d: None)
     (tmp_path / "file").write_text("x")
     with pytest.raises(ValueError, match="not a folder"):
-        E.replace_folder(tmp_path / "file", lambda d: None)
+        export_folder.replace_folder(tmp_path / "file", lambda d: None)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "models"]
 
 
 def test_cli_registers_export():
     from tricmotion.cli import build_parser
 
-    args = build_parser().parse_args(["export", "--checkpoint", "a.pt", "--out", "b"])
-    assert (args.checkpoint, args.out, args.data, args.func) == ("a.pt", "b", None, E.run)
+    args = build_parser("export").parse_args(["export", "--checkpoint", "a.pt", "--out", "b"])
+    assert (args.checkpoint, args.out, args.data, args.func) == ("a.pt", "b", None, export.run)
 
 
 # ---- the committed Node fixture ----------------------------------------------------------------
 
 def test_committed_fixture_matches_pytorch_golden_in_onnxruntime():
-    """tests/fixtures/export (scripts/dump_golden_export.py): what the Vitest test checks from Node."""
+    """tests/fixtures/export (python -m tricmotion.goldens export_fixture): what the Vitest test checks from Node."""
     folder = FIXTURES / "export"
     golden = json.loads((folder / "golden.json").read_text())
     meta = json.loads((folder / "meta.json").read_text())
     assert golden["format"] == "tricmotion-golden-export/1" and golden["model"] == meta["model"]["name"]
     proto, ins, outs = graph_io(folder / "denoiser.onnx")
-    assert proto.ir_version == E.IR_VERSION and set(ins) == set(meta["onnx"]["denoiser"]["inputs"].values())
-    sess = E.session(folder / "denoiser.onnx")
+    assert proto.ir_version == onnx_files.IR_VERSION and set(ins) == set(meta["onnx"]["denoiser"]["inputs"].values())
+    sess = onnx_files.session(folder / "denoiser.onnx")
     shapes = set()
     for case in golden["cases"]:
         feeds = {meta["onnx"]["denoiser"]["inputs"][k]: G.tensor_from_json(v) for k, v in case["inputs"].items()}
-        got = dict(zip(E.DENOISER_OUTPUTS, sess.run(list(E.DENOISER_OUTPUTS), feeds)))
-        for name in E.DENOISER_OUTPUTS:
+        got = dict(zip(bundle.DENOISER_OUTPUTS, sess.run(list(bundle.DENOISER_OUTPUTS), feeds)))
+        for name in bundle.DENOISER_OUTPUTS:
             want = G.tensor_from_json(case["outputs"][name])
             assert got[name].shape == want.shape
             assert np.abs(got[name] - want).max() <= golden["tolerance"] <= 1e-4

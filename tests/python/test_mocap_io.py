@@ -5,7 +5,6 @@ files laid out like the real ones, so the whole path from archive member to (T, 
 """
 import io
 import tarfile
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -53,7 +53,7 @@ def test_config_files_roundtrip(name):
 
 def test_paper_configs():
     base, large = (ModelConfig.load(REPO_ROOT / "configs" / f"{n}.json") for n in ("base", "large"))
-    assert (base.D, base.J, base.heads, base.ff, base.s) == (256, 4, 4, 1024, 7)
+    assert (base.D, base.n_blocks, base.heads, base.ff, base.s) == (256, 4, 4, 1024, 7)
     assert dataclasses.replace(base, s=4) == large
     assert base.pad_frames(196) == 196 and large.pad_frames(196) == 200 and large.max_tokens == 50
 
@@ -96,7 +96,7 @@ def test_forward_shapes_and_alpha(name):
     out = model(**inputs)                                     # train mode
     assert out["x0"].shape == (B, T, 22, 12)
     alpha = out["alpha"]
-    assert alpha.shape == (B, cfg.J, N + 2, 22, 3)
+    assert alpha.shape == (B, cfg.n_blocks, N + 2, 22, 3)
     torch.testing.assert_close(alpha.sum(-1), torch.ones(alpha.shape[:-1]))
     off = [i for i, d in enumerate(DOMAINS) if d not in cfg.domains]
     assert torch.all(alpha[..., off] == 0)
@@ -105,7 +105,7 @@ def test_forward_shapes_and_alpha(name):
         assert torch.all(alpha[..., on] == 1.0 / len(on))
     else:
         assert alpha[..., on].std() > 0                       # S-Fus weights vary per token
-    assert len(out["fcf"]) == cfg.J
+    assert len(out["fcf"]) == cfg.n_blocks
     for est in out["fcf"]:
         if cfg.ccmd_domains:
             assert est.shape == (B, T, 22, 12) and torch.isfinite(est).all()

@@ -1,18 +1,16 @@
 """The model issue's machinery: label-balanced sampling, training from a file (init and resume from a
 committed checkpoint), stable bones (fit_bones, FK of the rotations), kinematic plausibility, the
 per-label metrics and the action checks; and the committed training state itself."""
-import json
 
 import numpy as np
 import pytest
 import torch
 
-from tricmotion import paths
 from tricmotion.evaluator import checks, kinematics, metrics
 from tricmotion.motion import (bone_lengths, features_to_joints, features_to_joints_fk, fit_bones,
                                target_bone_lengths)
 from tricmotion.paths import FIXTURES
-from tricmotion.train import checkpoint as ckpt
+from tricmotion import checkpoint as ckpt
 from tricmotion.train.sampler import batch_indices, label_shares, label_weights
 
 from test_train import env, tiny_config  # noqa: F401  (the module's tiny dataset fixture)

@@ -1,6 +1,5 @@
 """`tricmotion sample` and tricmotion.sample: the CLI on the stand-in model (the same motion as the
 browser's pipeline, via tests/golden/pipeline-standin.json), output files, bad input, the checkpoint path."""
-import importlib.util
 import json
 import re
 import shutil
@@ -10,7 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from tricmotion import sample
+from tricmotion import files, pipeline
+from tricmotion.runtime import onnx_model, tokens
+from tricmotion.runtime.checkpoint_model import CheckpointModel
+from tricmotion.diffusion.guided import guided_model_fn
 from tricmotion.cli import main
 from tricmotion.data.bvh import bvh_positions, parse_bvh
 from tricmotion.paths import FIXTURES, REPO_ROOT
@@ -34,7 +36,7 @@ def model_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def model(model_dir):
-    return sample.OnnxModel(model_dir)
+    return onnx_model.OnnxModel(model_dir)
 
 
 def cli(model_dir, out, *args, prompt=GOLDEN_PROMPT) -> int:
@@ -45,9 +47,9 @@ def cli(model_dir, out, *args, prompt=GOLDEN_PROMPT) -> int:
 
 def test_tokenizer_gives_the_golden_ids():
     golden = json.loads((REPO_ROOT / "tests" / "golden" / "text.json").read_text())
-    tok = sample.load_tokenizer(TOKENIZER)
+    tok = tokens.load_tokenizer(TOKENIZER)
     for case in golden["cases"]:
-        t = sample.truncate(tok.encode(case["prompt"]).ids, golden["max_tokens"])
+        t = tokens.truncate(tok.encode(case["prompt"]).ids, golden["max_tokens"])
         assert (t.ids, t.num_tokens, t.truncated) == (case["ids"], case["num_tokens"],
                                                        case["num_tokens"] > golden["max_tokens"]), case["prompt"]
 
@@ -75,32 +77,35 @@ def test_thread_count_does_not_change_the_motion(model_dir, tmp_path, threads):
 
 
 def test_golden_script_reproduces_the_committed_file():
-    path = REPO_ROOT / "scripts" / "dump_golden_pipeline.py"
-    spec = importlib.util.spec_from_file_location("dump_golden_pipeline", path)
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+    from tricmotion.goldens import pipeline as script
+
     text = json.dumps(script.pipeline(STANDIN), separators=(",", ":"), allow_nan=False) + "\n"
     assert text == (REPO_ROOT / "tests" / "golden" / "pipeline-standin.json").read_text()
 
 
 def test_limits_and_defaults_are_the_pages():
+    """One table (python/tricmotion/limits.json): the page's settings.ts imports it, the CLI's
+    pipeline takes its bounds and defaults from it."""
+    from tricmotion.limits import LIMITS
+
     ts = (REPO_ROOT / "web" / "src" / "core" / "settings.ts").read_text()
-    limits = re.search(r"DEFAULT_LIMITS: Limits = \{ minDuration: ([\d.]+), maxDuration: ([\d.]+), "
-                       r"maxSteps: \d+, maxGuidance: ([\d.]+) \}", ts)
-    assert limits, "DEFAULT_LIMITS not found in settings.ts"
-    assert tuple(float(v) for v in limits.groups()) == (sample.MIN_SECONDS, sample.MAX_SECONDS, sample.MAX_GUIDANCE)
-    defaults = re.search(r"DEFAULT_SETTINGS: Settings = \{(.*?)\};", ts, re.S).group(1)
-    page = dict(re.findall(r"(\w+): '?([\w.]+)'?,", defaults))
-    assert float(page["duration"]) == sample.DEFAULTS["seconds"] and page["sampler"] == sample.DEFAULTS["sampler"]
-    assert int(page["steps"]) == sample.DEFAULTS["steps"] and int(page["seed"]) == sample.DEFAULTS["seed"]
-    assert float(page["guidance"]) == sample.DEFAULTS["guidance"]
-    assert re.search(r"MAX_SEED = 2 \*\* 32 - 1", ts) and sample.MAX_SEED == 2**32 - 1
+    assert "import LIMITS from '../../../python/tricmotion/limits.json';" in ts
+    for key in ("minDuration: LIMITS.seconds.min", "maxDuration: LIMITS.seconds.max", "maxSteps: LIMITS.steps.max",
+                "maxGuidance: LIMITS.guidance.max", "duration: LIMITS.seconds.default", "seed: LIMITS.seed.default",
+                "guidance: LIMITS.guidance.default", "steps: LIMITS.steps.default", "MAX_SEED = LIMITS.seed.max"):
+        assert key in ts, key
+    assert (pipeline.MIN_SECONDS, pipeline.MAX_SECONDS, pipeline.MAX_GUIDANCE, pipeline.MAX_SEED) == (
+        LIMITS["seconds"]["min"], LIMITS["seconds"]["max"], LIMITS["guidance"]["max"], LIMITS["seed"]["max"])
+    assert pipeline.DEFAULTS == {"seconds": LIMITS["seconds"]["default"], "sampler": "dpm",
+                                 "steps": LIMITS["steps"]["default"], "guidance": LIMITS["guidance"]["default"],
+                                 "seed": LIMITS["seed"]["default"]}
+    assert "sampler: 'dpm'," in ts
 
 
 # ---- the pipeline and the output files -------------------------------------------------------------
 
 def test_generate_returns_the_alpha_history(model):
-    gen = sample.generate(model, model.tokenize("a person jumps").ids, 3.3, "ddim", 4, 2.5, 7)
+    gen = pipeline.generate(model, model.tokenize("a person jumps").ids, 3.3, "ddim", 4, 2.5, 7)
     assert gen.frames == 66 and gen.padded == 70                             # 3.3 s at 20 fps, multiple of 2 s = 14
     assert gen.joints.shape == (66, 22, 3) and gen.x2d.shape == (66, 22, 12)
     assert gen.alpha.shape == (4, 2, 70 // 7 + 2, 22, 3)                     # steps, blocks, rows, joints, domains
@@ -141,16 +146,16 @@ def test_long_prompts_are_truncated_and_said_so(model_dir, tmp_path, capsys):
     assert "the model reads only the first 77" in capsys.readouterr().err
 
 
-def test_write_is_atomic(model_dir, tmp_path, monkeypatch):
+def test_write_is_atomic(model_dir, tmp_path, monkeypatch, capsys):
     out = tmp_path / "m.npy"
     out.write_bytes(b"old")
 
     def broken_replace(src, dst):
         raise OSError("disk full")
 
-    monkeypatch.setattr(sample.os, "replace", broken_replace)
-    with pytest.raises(OSError, match="disk full"):
-        cli(model_dir, out, "--steps", 2)
+    monkeypatch.setattr(files.os, "replace", broken_replace)
+    assert cli(model_dir, out, "--steps", 2) == 1          # a failure of its own: exit 1, one line
+    assert "tricmotion sample: failed: OSError: disk full" in capsys.readouterr().err
     assert out.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["m.npy"]
 
 
@@ -159,18 +164,21 @@ def test_write_is_atomic(model_dir, tmp_path, monkeypatch):
 BAD_SETTINGS = [
     ({"prompt": ""}, "the prompt is empty"),
     ({"prompt": "   "}, "the prompt is empty"),
-    (("--seconds", 1.9), r"seconds must be in 2\.\.9\.8"),
-    (("--seconds", 9.9), r"seconds must be in 2\.\.9\.8"),
-    (("--seconds", "nan"), r"seconds must be in 2\.\.9\.8"),
-    (("--steps", 0), r"steps must be an integer in 1\.\.50"),
-    (("--steps", 51), r"steps must be an integer in 1\.\.50"),
+    ({"prompt": "a" * 2001}, "the prompt has 2001 characters; at most 2000"),
+    (("--seconds", 1.9), r"--seconds must be in 2\.\.9\.8"),
+    (("--seconds", 9.9), r"--seconds must be in 2\.\.9\.8"),
+    (("--seconds", 9.84), r"--seconds must be in 2\.\.9\.8, got 9\.84"),      # checked before the 0.1 s grid
+    (("--seconds", "nan"), r"--seconds must be in 2\.\.9\.8"),
+    (("--steps", 0), r"steps must be a whole number in 1\.\.50|steps must be in 1\.\.50"),
+    (("--steps", 51), r"steps must be in 1\.\.50"),
     (("--sampler", "ddpm", "--steps", 10), "ddpm walks the whole chain: steps must be 50"),
-    (("--guidance", -1), r"guidance must be in 0\.\.20"),
-    (("--guidance", 20.5), r"guidance must be in 0\.\.20"),
-    (("--seed", -1), r"seed must be an integer in 0\.\.4294967295"),
-    (("--seed", 2**32), r"seed must be an integer in 0\.\.4294967295"),
+    (("--guidance", -1), r"--guidance must be in 0\.\.10"),
+    (("--guidance", 10.5), r"--guidance must be in 0\.\.10"),
+    (("--seed", -1), r"--seed must be in 0\.\.4294967295"),
+    (("--seed", 2**32), r"--seed must be in 0\.\.4294967295"),
     (("--checkpoint", "x.pt"), "either --model"),
-    (("--threads", -1), "--threads must be >= 0"),
+    (("--threads", -1), r"--threads must be in 0\.\.64"),
+    (("--threads", 100000), r"--threads must be in 0\.\.64, got 100000"),
 ]
 
 
@@ -224,10 +232,15 @@ BAD_MODELS = [
     (_meta_edit(lambda m: m["text"].pop("max_tokens")), r"text\.max_tokens is missing"),
     (_meta_edit(lambda m: m["onnx"]["denoiser"]["inputs"].update(x_t="xt")), r"has no input/output named \['xt'\]"),
     (lambda d: (d / "denoiser.onnx").write_bytes(b"\x08\x07garbage" * 50),
-     "denoiser.onnx could not be loaded by onnxruntime"),
+     r"denoiser\.onnx is 450 bytes, meta\.json says \d+: the file is damaged"),
     (lambda d: (d / "text_encoder.onnx").write_bytes((d / "text_encoder.onnx").read_bytes()[:5000]),
-     "text_encoder.onnx could not be loaded by onnxruntime"),
-    (lambda d: (d / "tokenizer.json").write_text("{}"), "tokenizer.json could not be read as a tokenizer"),
+     r"text_encoder\.onnx is 5000 bytes, meta\.json says"),
+    (lambda d: (d / "tokenizer.json").write_text("{}"), r"tokenizer\.json is 2 bytes, meta\.json says"),
+    # without meta.json's file hashes the damage still gets a clear message, from the reader
+    (lambda d: (_meta_edit(lambda m: m.pop("files"))(d), (d / "denoiser.onnx").write_bytes(b"\x08\x07garbage" * 50)),
+     "denoiser.onnx could not be loaded by onnxruntime"),
+    (lambda d: (_meta_edit(lambda m: m.pop("files"))(d), (d / "tokenizer.json").write_text("{}")),
+     "tokenizer.json could not be read as a tokenizer"),
 ]
 
 
@@ -243,14 +256,15 @@ def test_bad_model_folders(model_dir, tmp_path, capsys, change, message):
 
 def test_sample_module_imports_without_torch():
     """`tricmotion.sample` itself pulls in no torch (only --checkpoint does)."""
-    code = "import sys; sys.modules['torch'] = None; import tricmotion.sample"
+    code = "import sys; sys.modules['torch'] = None; import tricmotion.sample, tricmotion.cli"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def test_onnx_pipeline_runs_without_torch(model_dir):
     """The default path of `tricmotion sample` (ONNX files -> joints) never imports torch."""
     code = ("import sys; sys.modules['torch'] = None\n"
-            "from tricmotion.sample import OnnxModel, generate\n"
+            "from tricmotion.pipeline import generate\n"
+            "from tricmotion.runtime.onnx_model import OnnxModel\n"
             f"m = OnnxModel({str(model_dir)!r})\n"
             "generate(m, m.tokenize('a person jumps').ids, 2.0, 'dpm', 2, 4.0, 0)\n")
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -266,8 +280,8 @@ def checkpoint(tmp_path_factory):
 
     from tricmotion.config import RunConfig
     from tricmotion.model import TriCMotion
-    from tricmotion.train.checkpoint import rng_state, save_checkpoint
-    from tricmotion.train.loop import text_encoder_id
+    from tricmotion.checkpoint import rng_state, save_checkpoint
+    from tricmotion.text import text_encoder_id
 
     root = tmp_path_factory.mktemp("ckpt")
     data = root / "data"
@@ -288,7 +302,7 @@ def checkpoint(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def checkpoint_model(checkpoint):
-    return sample.CheckpointModel(checkpoint[0])
+    return CheckpointModel(checkpoint[0])
 
 
 def test_checkpoint_text_features_and_guidance(checkpoint_model):
@@ -306,13 +320,13 @@ def test_checkpoint_text_features_and_guidance(checkpoint_model):
     np.testing.assert_allclose(sentence, sentence_te.numpy(), atol=1e-6)
     x = np.random.default_rng(0).normal(size=(1, 40, 22, 12))
     fm = np.ones((1, 40), bool)
-    out = m.guided(w, sentence, fm, 3.0)(x, np.array([20]))
+    out = guided_model_fn(m.denoise, w, np.ones((1, w.shape[1]), bool), sentence, fm, 3.0)(x, np.array([20]))
     nw, nm, ns = TextEncoder.null(1, w.shape[1])
     with torch.no_grad():
         xt, t, fmt = torch.from_numpy(x).float(), torch.tensor([20]), torch.from_numpy(fm)
-        c = m.model(xt, t, torch.from_numpy(w), torch.ones(1, w.shape[1], dtype=torch.bool),
+        c = m.trained.model(xt, t, torch.from_numpy(w), torch.ones(1, w.shape[1], dtype=torch.bool),
                     torch.from_numpy(sentence), fmt)
-        u = m.model(xt, t, nw, nm, ns, fmt)["x0"].double().numpy()
+        u = m.trained.model(xt, t, nw, nm, ns, fmt)["x0"].double().numpy()
     np.testing.assert_allclose(out["x0"], u + 3.0 * (c["x0"].double().numpy() - u), atol=1e-5)
     np.testing.assert_allclose(out["alpha"], c["alpha"].numpy(), atol=1e-6)
 
@@ -324,7 +338,7 @@ def test_checkpoint_cli(checkpoint, checkpoint_model, tmp_path):
                  "--out", str(out)]) == 0
     joints = np.load(out)
     assert joints.shape == (40, 22, 3) and np.isfinite(joints).all()
-    gen = sample.generate(checkpoint_model, checkpoint_model.tokenize("a person jumps").ids, 2.0, "dpm", 3, 4.0, 42)
+    gen = pipeline.generate(checkpoint_model, checkpoint_model.tokenize("a person jumps").ids, 2.0, "dpm", 3, 4.0, 42)
     np.testing.assert_array_equal(gen.joints, joints)
     assert gen.alpha.shape == (3, 1, 40 // 4 + 2, 22, 3)
 
@@ -336,13 +350,20 @@ def test_checkpoint_bad_input(checkpoint, tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
     assert main(["sample", "a person jumps", "--checkpoint", str(tmp_path / "junk.pt"), "--out", str(out)]) == 2
-    assert "could not be loaded" in capsys.readouterr().err
+    assert "unreadable or corrupt" in capsys.readouterr().err
     other = tmp_path / "other"
     shutil.copytree(data, other)
     (other / "build_info.json").write_text(json.dumps({"data_version": "test-v2"}))
     assert main(["sample", "a person jumps", "--checkpoint", str(path), "--data", str(other), "--out", str(out)]) == 2
-    assert "is data version test-v2, the checkpoint was trained on test-v1" in capsys.readouterr().err
+    assert "holds data version test-v2, but step_000000001.pt was trained on test-v1" in capsys.readouterr().err
     (other / "Std.npy").unlink()
     assert main(["sample", "a person jumps", "--checkpoint", str(path), "--data", str(other), "--out", str(out)]) == 2
-    assert "Std.npy is missing" in capsys.readouterr().err
+    assert "no Mean.npy/Std.npy" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_bundle_spec_golden_is_current():
+    """tests/golden/bundle-spec.json (which the page's meta.ts is tested against) is bundle.spec()."""
+    from tricmotion import bundle
+
+    assert json.loads((REPO_ROOT / "tests" / "golden" / "bundle-spec.json").read_text()) == bundle.spec()

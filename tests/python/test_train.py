@@ -16,11 +16,11 @@ import torch
 from tricmotion.config import DataConfig, RunConfig, TrainConfig
 from tricmotion.motion import features_from_2d, features_to_2d
 from tricmotion.paths import FIXTURES, REPO_ROOT
-from tricmotion.train import checkpoint as ckpt
+from tricmotion import checkpoint as ckpt
 from tricmotion.train.losses import (diffusion_losses, drop_text, fcf_layer_weights, freeze, masked_mse,
                                      perceptual_loss)
 from tricmotion.train.sampler import batch_indices
-from tricmotion.train.text_cache import CaptionBank, load_or_build
+from tricmotion.train.text_cache import load_or_build
 
 HML = FIXTURES / "humanml3d"
 CONFIGS = REPO_ROOT / "configs"
@@ -176,7 +176,7 @@ def test_diffusion_losses_combine_the_terms_with_their_weights():
 def test_every_config_loads_and_round_trips(name):
     cfg = RunConfig.load(CONFIGS / f"{name}.json")
     assert RunConfig.from_json(cfg.to_json()) == cfg
-    assert len(fcf_layer_weights(cfg.model.J, cfg.train.fcf_weights)) == cfg.model.J
+    assert len(fcf_layer_weights(cfg.model.n_blocks, cfg.train.fcf_weights)) == cfg.model.n_blocks
 
 
 def test_config_errors_name_the_problem(tmp_path):
@@ -379,11 +379,14 @@ def test_tiny_overfits_eight_clips_and_samples_their_root_paths(env, tmp_path):
     Guidance g = 2: on an 8-clip model the unconditional branch is just the mean clip, and g = 4
     pushes u + g (c - u) far past the clip (the root path integrates the overshot turning speed)."""
     import csv
-    from tricmotion.diffusion.sampling import cfg_model_fn, sample_ddim
+    from tricmotion.data.dataset import load_data
+    from tricmotion.diffusion.guided import frame_mask_of, guided_model_fn
+    from tricmotion.diffusion.sampling import sample_ddim
     from tricmotion.diffusion.schedule import make_schedule
     from tricmotion.motion import features_to_joints
     from tricmotion.text import TextEncoder
-    from tricmotion.train.loop import load_data, load_trained, train
+    from tricmotion.train.loop import train
+    from tricmotion.trained import load_trained, torch_denoiser
 
     cfg = tiny_config(env["data"], steps=800, batch_size=8, lr=3e-3, lr_schedule="cosine", min_lr_ratio=0.05,
                       grad_clip=0.0, checkpoint_every=800)
@@ -392,19 +395,16 @@ def test_tiny_overfits_eight_clips_and_samples_their_root_paths(env, tmp_path):
     assert len(loss) == 800
     assert loss[:5].mean() / loss[-20:].mean() >= 10, (loss[:5].mean(), loss[-20:].mean())
 
-    model, rc = load_trained(ckpt.latest_checkpoint(tmp_path / "run"))
+    trained = load_trained(ckpt.latest_checkpoint(tmp_path / "run"))
+    rc = trained.cfg
     data = load_data(rc)
-    words, word_mask, sentence = TextEncoder().encode([c.captions[0] for c in data.clips])
-    null_words, null_mask, null_sentence = TextEncoder.null(1, words.shape[1])
+    words, word_mask, sentence = (a.numpy() for a in TextEncoder().encode([c.captions[0] for c in data.clips]))
     B, T = len(data.clips), rc.model.pad_frames(CUT_LEN)
-    frame_mask = torch.zeros(B, T, dtype=torch.bool)
-    frame_mask[:, :CUT_LEN] = True
-    x_T = torch.randn(B, T, 22, 12, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
-    out = sample_ddim(cfg_model_fn(model, 2.0), x_T, make_schedule(rc.diffusion), steps=20, disable=True,
-                      frame_mask=frame_mask,
-                      extra_args=dict(words=words, word_mask=word_mask, sentence=sentence, frame_mask=frame_mask,
-                                      null_words=null_words, null_word_mask=null_mask, null_sentence=null_sentence))
-    feats = data.denormalize(features_from_2d(out.float().numpy())[:, :CUT_LEN])
+    frame_mask = frame_mask_of([CUT_LEN] * B, T)
+    x_T = torch.randn(B, T, 22, 12, generator=torch.Generator().manual_seed(0), dtype=torch.float64).numpy()
+    model_fn = guided_model_fn(torch_denoiser(trained.model), words, word_mask, sentence, frame_mask, 2.0)
+    out = sample_ddim(model_fn, x_T, make_schedule(rc.diffusion), steps=20, disable=True, frame_mask=frame_mask)
+    feats = data.denormalize(features_from_2d(out.astype(np.float32))[:, :CUT_LEN])
     rs = {}
     for clip, f in zip(data.clips, feats):
         truth = features_to_joints(clip.features)[:, 0, [0, 2]]         # root XZ (60, 2)
@@ -505,11 +505,12 @@ def test_make_batch_gives_contiguous_model_inputs(env):
     """features_to_2d's fancy indexing leaves frames innermost; the batch must not (every op on x0 and
     x_t, randn_like above all, ran several times slower on that layout)."""
     from tricmotion.data.dataset import MotionDataset
-    from tricmotion.train import dist as D
-    from tricmotion.train.loop import caption_bank, data_version, load_data, make_batch
+    from tricmotion.train.dist import Dist
+    from tricmotion.data.dataset import data_version, load_data
+    from tricmotion.train.loop import caption_bank, make_batch
     cfg = tiny_config(env["data"])
     data = load_data(cfg)
-    bank = caption_bank(data, data_version(data), D.Dist(0, 1, 0, torch.device("cpu")))
+    bank = caption_bank(data, data_version(data), Dist(0, 1, 0, torch.device("cpu")))
     batch = make_batch(MotionDataset(data, max_frames=cfg.model.max_frames, seed=0), bank, np.arange(4),
                        2 * cfg.model.s, torch.device("cpu"))
     assert batch["x0"].shape[0] == 4 and batch["x0"].shape[1] % (2 * cfg.model.s) == 0
@@ -519,6 +520,6 @@ def test_make_batch_gives_contiguous_model_inputs(env):
 def test_compile_with_bf16_pure_is_refused_on_cpu_with_the_reason(env, tmp_path):
     from tricmotion.train.loop import train
     cfg = tiny_config(env["data"], steps=2, batch_size=4, precision="bf16-pure", compile=True)
-    with pytest.raises(ValueError, match="bf16-pure gave NaN"):
+    with pytest.raises(ValueError, match="bf16-pure gives NaN"):
         train(cfg, tmp_path / "run", progress=False)
     assert not (tmp_path / "run").exists()                       # refused before anything is written

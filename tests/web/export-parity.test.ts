@@ -1,5 +1,5 @@
 /**
- * The exported denoiser from Node: tests/fixtures/export (scripts/dump_golden_export.py) holds a tiny
+ * The exported denoiser from Node: tests/fixtures/export (python -m tricmotion.goldens export_fixture) holds a tiny
  * model as `tricmotion export` writes it (meta.json, denoiser.onnx) and PyTorch's outputs on fixed
  * inputs (golden.json). onnxruntime-node and onnxruntime-web (WASM, the page's runtime) must load the
  * graph (IR version) and give PyTorch's x0 and alpha to the golden tolerance (1e-4 max abs), at two

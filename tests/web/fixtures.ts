@@ -5,5 +5,5 @@ export function readJson(relativeToTests: string): any {
   return JSON.parse(readFileSync(new URL(`../${relativeToTests}`, import.meta.url), 'utf8'));
 }
 
-/** tests/fixtures/web/motion-000000.json (scripts/make_web_fixture.py) */
+/** tests/fixtures/web/motion-000000.json (python -m tricmotion.goldens web) */
 export const FIXTURE = readJson('fixtures/web/motion-000000.json');

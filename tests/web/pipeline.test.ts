@@ -1,8 +1,8 @@
 /**
  * The whole TypeScript pipeline (core/generate + the worker's onnxruntime adapter) on onnxruntime-node
  * against the Python pipeline on onnxruntime (tests/golden/pipeline-*.json from
- * scripts/dump_golden_pipeline.py): the stand-in model always; the shipped model once public/models
- * holds one (then its golden must exist: `python scripts/dump_golden_pipeline.py public/models
+ * python -m tricmotion.goldens pipeline): the stand-in model always; the shipped model once public/models
+ * holds one (then its golden must exist: `python -m tricmotion.goldens pipeline public/models
  * tests/golden/pipeline-shipped.json`).
  */
 import { describe, expect, it } from 'vitest';
@@ -62,7 +62,7 @@ describe('TypeScript pipeline on onnxruntime-node vs the Python pipeline', () =>
       expect(process.env.TRICMOTION_REQUIRE_MODEL, 'TRICMOTION_REQUIRE_MODEL=1 but public/models/meta.json is missing').not.toBe('1');
       return;
     }
-    expect(existsSync(`${REPO}tests/golden/pipeline-shipped.json`), 'run scripts/dump_golden_pipeline.py public/models tests/golden/pipeline-shipped.json').toBe(true);
+    expect(existsSync(`${REPO}tests/golden/pipeline-shipped.json`), 'run python -m tricmotion.goldens pipeline public/models tests/golden/pipeline-shipped.json').toBe(true);
     await checkAgainst('public/models', 'tests/golden/pipeline-shipped.json', 1e-4);
   });
 });

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import {
-  DEFAULT_LIMITS, DEFAULT_SETTINGS, clampSettings, parseSettings, randomSeed, serializeSettings, type Settings,
+  DEFAULT_LIMITS, DEFAULT_SETTINGS, LIMITS, MAX_LINK_CHARS, MAX_LINK_NOTICES, MAX_PROMPT_CHARS, clampSettings, parseSettings, randomSeed, serializeSettings, type Settings,
 } from '../../web/src/core/settings';
 
 describe('URL-hash settings', () => {
@@ -65,5 +65,33 @@ describe('URL-hash settings', () => {
     expect(randomSeed(() => 0.999999999999)).toBeLessThanOrEqual(4294967295);
     const s = randomSeed();
     expect(Number.isInteger(s) && s >= 0 && s <= 4294967295).toBe(true);
+  });
+});
+
+describe('the shared limits table (python/tricmotion/limits.json)', () => {
+  it('refuses a link value past a limit, rounds to the grid, and names what it did', () => {
+    const { settings, notices } = parseSettings(`#guidance=${LIMITS.guidance.max + 5}&duration=9.84`);
+    expect(settings.guidance).toBe(DEFAULT_SETTINGS.guidance);
+    expect(settings.duration).toBe(DEFAULT_SETTINGS.duration);          // 9.84 is past 9.8, as in the CLI
+    expect(notices).toHaveLength(2);
+    expect(notices[0]).toMatch(new RegExp(`guidance="${LIMITS.guidance.max + 5}" is outside 0-${LIMITS.guidance.max}`));
+    expect(parseSettings('#guidance=4.33&duration=6.04').settings).toMatchObject({ guidance: 4.3, duration: 6 });
+  });
+
+  it('caps the notices of a junk link, and refuses a link longer than the limit in one line', () => {
+    const junk = Array.from({ length: 500 }, (_, i) => `k${i}=v`).join('&');
+    const { notices } = parseSettings(`#${junk}`);
+    expect(notices).toHaveLength(MAX_LINK_NOTICES + 1);
+    expect(notices.at(-1)).toMatch(/495 more entries of the link were ignored/);
+    const long = parseSettings(`#prompt=${'x'.repeat(MAX_LINK_CHARS)}`);
+    expect(long.notices).toEqual([expect.stringMatching(/characters long \(at most 24000\); using defaults/)]);
+    expect(long.settings).toEqual(DEFAULT_SETTINGS);
+  });
+
+  it('writes links it reads back: the longest prompt in the widest characters fits', () => {
+    const s = { ...DEFAULT_SETTINGS, prompt: '走'.repeat(MAX_PROMPT_CHARS) };
+    const hash = serializeSettings(s);
+    expect(hash.length).toBeLessThanOrEqual(MAX_LINK_CHARS);
+    expect(parseSettings(hash)).toEqual({ settings: s, notices: [] });
   });
 });

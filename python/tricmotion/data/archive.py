@@ -4,22 +4,37 @@ xz cannot seek, so every pass decompresses the whole archive. `iter_members` is 
 reader makes; `list_members` (names only, for progress bars) keeps its answer in the cache folder,
 keyed by the archive's name, size and modification time, so only the first call pays for it.
 """
+import lzma
 import tarfile
+import zlib
 from pathlib import Path
 from typing import Callable, Iterator
 
+from tricmotion.files import write_atomic
 from tricmotion.paths import cache_dir
 
 
+READ_ERRORS = (tarfile.TarError, EOFError, lzma.LZMAError, zlib.error)
+
+
+def _damaged(archive: Path, err: Exception) -> ValueError:
+    return ValueError(f"{Path(archive).name} is truncated or corrupt ({type(err).__name__}: {err}): "
+                      f"replace it with an intact copy")
+
+
 def iter_members(archive: Path, wanted: Callable[[str], bool]) -> Iterator[tuple[str, bytes]]:
-    """Yield (member name, bytes) of each regular file whose name passes `wanted`, in archive order."""
-    with tarfile.open(archive, mode="r|xz") as tar:
-        for info in tar:
-            if info.isfile() and wanted(info.name):
-                handle = tar.extractfile(info)
-                if handle is None:
-                    raise ValueError(f"{archive.name}: member {info.name} cannot be read")
-                yield info.name, handle.read()
+    """Yield (member name, bytes) of each regular file whose name passes `wanted`, in archive order.
+    A truncated or corrupt archive is a ValueError that names it."""
+    try:
+        with tarfile.open(archive, mode="r|xz") as tar:
+            for info in tar:
+                if info.isfile() and wanted(info.name):
+                    handle = tar.extractfile(info)
+                    if handle is None:
+                        raise ValueError(f"{archive.name}: member {info.name} cannot be read")
+                    yield info.name, handle.read()
+    except READ_ERRORS as err:
+        raise _damaged(archive, err) from None
 
 
 def _listing_path(archive: Path) -> Path:
@@ -33,13 +48,13 @@ def list_members(archive: Path) -> list[str]:
     cached = _listing_path(archive)
     if cached.exists():
         return cached.read_text().splitlines()
-    with tarfile.open(archive, mode="r|xz") as tar:
-        names = [info.name for info in tar if info.isfile()]
     try:
-        cached.parent.mkdir(parents=True, exist_ok=True)
-        tmp = cached.with_suffix(".tmp")
-        tmp.write_text("\n".join(names) + "\n")
-        tmp.replace(cached)
+        with tarfile.open(archive, mode="r|xz") as tar:
+            names = [info.name for info in tar if info.isfile()]
+    except READ_ERRORS as err:
+        raise _damaged(archive, err) from None
+    try:
+        write_atomic(cached, ("\n".join(names) + "\n").encode())
     except OSError:
         pass  # a read-only cache only costs speed
     return names

@@ -27,6 +27,8 @@ from tricmotion import motion
 from tricmotion.data import captions as cap
 from tricmotion.data import sources, splits
 from tricmotion.data.qc import QCConfig, check_clip
+from tricmotion.files import check_output
+from tricmotion.limits import LIMITS
 from tricmotion.paths import REPO_ROOT, cache_dir, shared_dir
 from tricmotion.skeleton import FPS
 
@@ -305,14 +307,14 @@ def run(args) -> int:
     out_dir = Path(args.out) if args.out else cache_dir() / "dataset"
     cfg = BuildConfig(limit=args.limit, sources=tuple(args.sources) if args.sources else sources.SOURCES)
     if not data_dir.is_dir():
-        print(f"error: no source data at {data_dir}. The build reads the mocap archives listed in README.md "
-              "('Data'); put them there or pass --data-dir DIR.", file=sys.stderr)
-        return 1
-    try:
-        report = build(cfg, data_dir, out_dir, workers=args.workers, sheet=not args.no_sheet)
-    except (FileNotFoundError, RuntimeError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 1
+        raise FileNotFoundError(f"no source data at {data_dir}. The build reads the mocap archives listed in "
+                                f"README.md ('Data'); put them there or pass --data-dir DIR.")
+    if args.limit is not None and args.limit < 1:
+        raise ValueError(f"--limit must be at least 1, got {args.limit}")
+    if not 1 <= args.workers <= LIMITS["threads"]["max"]:
+        raise ValueError(f"--workers must be in 1..{LIMITS['threads']['max']}, got {args.workers}")
+    check_output(out_dir, folder=True)
+    report = build(cfg, data_dir, out_dir, workers=args.workers, sheet=not args.no_sheet)
     print_summary(report)
     if args.write_splits:
         labels = json.loads((out_dir / "labels.json").read_text())

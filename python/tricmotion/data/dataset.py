@@ -15,6 +15,8 @@ has no labels.json, and every clip id is its own group).
 """
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -181,3 +183,22 @@ def collate(items: list[dict], multiple: int = 1) -> dict:
     return {"motion": motion, "mask": mask, "length": np.array([it["length"] for it in items]),
             "caption": [it["caption"] for it in items], "index": np.array([it["index"] for it in items]),
             "group": [it["group"] for it in items]}
+
+
+def data_version(data: MotionData) -> str:
+    """build_info.json's data version; for a dataset without one, a hash of its clips."""
+    if data.info.get("data_version"):
+        return str(data.info["data_version"])
+    h = hashlib.sha256()
+    for clip in data.clips:
+        h.update(clip.clip_id.encode() + b"\0" + clip.features.tobytes())
+    h.update(data.mean.tobytes() + data.std.tobytes())
+    return f"unversioned-{h.hexdigest()[:12]}"
+
+
+def load_data(cfg) -> MotionData:
+    """The split a run config (config.RunConfig) names, its data section's limits applied."""
+    data = load_split(cfg.data.root, cfg.data.split, min_frames=cfg.data.min_frames)
+    if cfg.data.max_clips:
+        data = dataclasses.replace(data, clips=data.clips[:cfg.data.max_clips])
+    return data

@@ -19,15 +19,20 @@ SCHEDULES = ("cosine",)
 PREDICTIONS = ("x0",)
 
 
+LEGACY_KEYS = {"cfg_drop": "text_drop"}    # older configs and checkpoints (before 2026-12-17)
+
+
 @dataclass(frozen=True)
 class DiffusionConfig:
-    """Diffusion settings (DESIGN.md): T steps, cosine schedule, x0 prediction, CFG scale and drop rate."""
+    """Diffusion settings (docs/design.md): T steps, cosine schedule, x0 prediction, the guidance
+    scale, and text_drop, the share of training captions replaced by the null text (so that the
+    model also learns the unconditional score guidance needs)."""
 
     steps: int = 50
     schedule: str = "cosine"
     prediction: str = "x0"
     guidance: float = 4.0
-    cfg_drop: float = 0.1
+    text_drop: float = 0.1
 
     def __post_init__(self):
         if isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 1:
@@ -38,11 +43,12 @@ class DiffusionConfig:
             raise ValueError(f"DiffusionConfig.prediction must be one of {PREDICTIONS}, got {self.prediction!r}")
         if not math.isfinite(self.guidance):
             raise ValueError(f"DiffusionConfig.guidance must be finite, got {self.guidance!r}")
-        if not 0.0 <= self.cfg_drop < 1.0:
-            raise ValueError(f"DiffusionConfig.cfg_drop must be in [0, 1), got {self.cfg_drop!r}")
+        if not 0.0 <= self.text_drop < 1.0:
+            raise ValueError(f"DiffusionConfig.text_drop must be in [0, 1), got {self.text_drop!r}")
 
     @classmethod
     def from_dict(cls, d: dict) -> "DiffusionConfig":
+        d = {LEGACY_KEYS.get(k, k): v for k, v in d.items()}
         known = {f.name for f in fields(cls)}
         unknown = set(d) - known
         if unknown:

@@ -12,7 +12,6 @@ Embeddings are L2-normalised: cosine similarity is the score, Euclidean distance
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import torch
@@ -20,6 +19,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from tricmotion.data.dataset import FEATURE_DIM
+from tricmotion.files import atomic_file
 
 TEXT_FEATURE_DIM = 384  # all-MiniLM-L6-v2 token features
 
@@ -194,12 +194,9 @@ class TextMotionModel(nn.Module):
 # ---------------------------------------------------------------- checkpoints
 
 def save_checkpoint(path: str | Path, payload: dict) -> None:
-    """torch.save to a temporary file next to `path`, then an atomic rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    """torch.save, all or nothing (files.atomic_file)."""
+    with atomic_file(path) as f:
+        torch.save(payload, f)
 
 
 def load_checkpoint(path: str | Path) -> dict:

@@ -343,7 +343,7 @@ def kinematics_table(kinematics: dict[str, dict[str, float]]) -> str:
     lines = ["| kinematics | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     for key, label in KINEMATIC_LABELS:
         lines.append(f"| {label} | " + " | ".join(f"{kinematics[n].get(key, float('nan')):.4f}" for n in names) + " |")
-    lines.append(f"| clips (in place) | " + " | ".join(
+    lines.append("| clips (in place) | " + " | ".join(
         f"{kinematics[n].get('clips', '-')} ({kinematics[n].get('in_place_clips', '-')})" for n in names) + " |")
     return "\n".join(lines)
 

@@ -6,13 +6,13 @@ cache/text_features/minilm_tokens.npz), shared by both evaluators and by evaluat
 """
 from __future__ import annotations
 
-import os
 from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from tricmotion.files import atomic_file
 from tricmotion.paths import cache_dir
 
 TEXT_FEATURE_DIM = 384
@@ -43,11 +43,9 @@ class CaptionFeatures:
     def _save(self) -> None:
         captions = sorted(self.words)
         lengths = [len(self.words[c]) for c in captions]
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_name(f".{self.path.stem}.{os.getpid()}.tmp.npz")
-        np.savez(tmp, captions=np.array(captions), offsets=np.concatenate([[0], np.cumsum(lengths)]),
-                 words=np.concatenate([self.words[c] for c in captions]))
-        os.replace(tmp, self.path)
+        with atomic_file(self.path) as f:
+            np.savez(f, captions=np.array(captions), offsets=np.concatenate([[0], np.cumsum(lengths)]),
+                     words=np.concatenate([self.words[c] for c in captions]))
 
     def ensure(self, captions: Iterable[str], progress: bool = False) -> int:
         """Encode the captions not cached yet (and save the cache). Returns how many were new."""

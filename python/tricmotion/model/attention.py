@@ -3,11 +3,11 @@
 On CUDA: F.scaled_dot_product_attention (fused flash/memory-efficient kernels). On the CPU (and in
 the exported ONNX graph, traced on the CPU): the explicit softmax(q k^T / sqrt(d)) v, because for our
 short sequences (N+2 = 30 rows, 4 heads, many sequences) PyTorch's CPU flash kernel was much slower,
-above all its backward in bf16. Forward+backward, 1 thread, min of 7 (load ~5 on the shared box):
+above all its backward in bf16. Forward+backward, 1 thread, min of 7:
 (352 seq, 4 heads, 30, 32) fp32: SDPA 29 ms, explicit 43 ms; bf16: SDPA 229 ms, explicit 43 ms;
 (704 seq, 4 heads, 30, 64) fp32: 229 vs 202 ms; bf16: 1017 vs 254 ms. Both give the same numbers.
 No dropout on the attention probabilities: the blocks apply dropout to the residual branches only
-(fewer RNG calls on CPU, see RUNTIME-NOTES).
+(fewer RNG calls on CPU: docs/design.md, "The denoiser").
 """
 from __future__ import annotations
 

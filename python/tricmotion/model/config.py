@@ -12,6 +12,7 @@ from pathlib import Path
 
 DOMAINS = ("temp", "spa", "freq")  # TME, STM, HFA: the order of alpha's last axis everywhere
 FUSIONS = ("sfus", "concat")
+LEGACY_KEYS = {"J": "n_blocks"}    # older configs and checkpoints (before 2026-12-17) name it J
 
 
 def _domain_tuple(value, name: str) -> tuple[str, ...]:
@@ -26,7 +27,7 @@ def _domain_tuple(value, name: str) -> tuple[str, ...]:
 @dataclass(frozen=True)
 class ModelConfig:
     D: int = 256                # token width
-    J: int = 4                  # number of TriC-Motion denoiser blocks
+    n_blocks: int = 4           # number of TriC-Motion denoiser blocks (the paper's J)
     heads: int = 4              # attention heads (TME and TIJ)
     ff: int = 1024              # TME feed-forward width
     s: int = 7                  # temporal patch: s frames of one joint are one token
@@ -48,7 +49,7 @@ class ModelConfig:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
         set_("domains", _domain_tuple(self.domains, "domains"))
         set_("ccmd_domains", _domain_tuple(self.ccmd_domains, "ccmd_domains"))
-        for name in ("D", "J", "heads", "ff", "s", "text_dim", "max_frames"):
+        for name in ("D", "n_blocks", "heads", "ff", "s", "text_dim", "max_frames"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ValueError(f"ModelConfig.{name} must be a positive integer, got {v!r}")
@@ -88,11 +89,11 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "ModelConfig":
+        d = {LEGACY_KEYS.get(k, k): v for k, v in d.items()}
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - known)
         if unknown:
             raise ValueError(f"unknown ModelConfig keys {unknown}; known: {sorted(known)}")
-        d = dict(d)
         for k in ("domains", "ccmd_domains"):
             if k in d:
                 d[k] = tuple(d[k]) if isinstance(d[k], list) else d[k]

@@ -42,7 +42,7 @@ class TriCMotion(nn.Module):
         self.time_embed = TimestepEmbedding(D)
         self.cls_proj = nn.Linear(cfg.text_dim, D)    # "proj(CLS)": sentence row and S-Fus scores
         self.pos = PositionCode2D(D, NUM_JOINTS)
-        self.blocks = nn.ModuleList(TriCBlock(cfg) for _ in range(cfg.J))
+        self.blocks = nn.ModuleList(TriCBlock(cfg) for _ in range(cfg.n_blocks))
         self.head = OutputHead(cfg.s, FEATURES, D)
 
     def forward(self, x_t: Tensor, t: Tensor, words: Tensor, word_mask: Tensor, sentence: Tensor,

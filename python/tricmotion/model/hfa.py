@@ -5,10 +5,10 @@
     high branch: CAT(LH, HL, HH) as 3D channels -> HighBranch
     F_freq = X_m + IDWT(LL', [LH', HL', HH']);   the time and sentence rows pass through (F = X).
 
-Choices (the paper and DESIGN.md leave them open):
+Choices (the paper leaves them open; docs/design.md, "The denoiser"):
 - Fourier in real/imaginary form, not magnitude/phase: the phase needs atan2, which ONNX lacks.
   Orthonormal DFT ("ortho"), written as products with cos/sin tables (spectral.py).
-- LowBranch (Eq. 5 + DESIGN): Zn = LN(Z); w_t = sigmoid(mlp(mean over joints of Zn)) (B,1,n,C),
+- LowBranch (Eq. 5): Zn = LN(Z); w_t = sigmoid(mlp(mean over joints of Zn)) (B,1,n,C),
   w_s = sigmoid(mlp(mean over rows of Zn)) (B,m,1,C), each mlp = two 1x1 convs (Linear C -> C/4
   -> C, GELU between); Z' = Z + GELU(Linear(Zn * w_t * w_s)).
 - HighBranch (Eq. 6): f_d = depthwise (3,1) conv along rows + depthwise (1,3) conv along joints,

@@ -9,10 +9,10 @@ Under torchrun the same command trains with DDP:
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from tricmotion import paths
+from tricmotion.files import check_output
 
 
 def repo_relative(path: str) -> str:
@@ -29,6 +29,9 @@ def run(args: argparse.Namespace) -> int:
     from tricmotion.config import RunConfig
     from tricmotion.train.loop import train
 
+    for flag, value in (("--steps", args.steps), ("--until", args.until)):
+        if value is not None and value < 1:
+            raise ValueError(f"{flag} must be at least 1, got {value}")
     cfg = RunConfig.load(args.config)
     if args.data is not None:
         cfg = cfg.with_changes("data", root=str(Path(args.data).resolve()))
@@ -39,9 +42,9 @@ def run(args: argparse.Namespace) -> int:
     resume = repo_relative(args.resume) if isinstance(args.resume, str) else args.resume
     for flag, path in (("--resume", resume if isinstance(resume, str) else None), ("--init", args.init)):
         if path is not None and not (paths.REPO_ROOT / path).is_file():
-            print(f"error: {flag} {path}: no such checkpoint", file=sys.stderr)
-            return 2
+            raise FileNotFoundError(f"{flag} {path}: no such checkpoint")
     out = Path(args.out) if args.out else paths.REPO_ROOT / "runs" / Path(args.config).stem
+    check_output(out, folder=True)
     summary = train(cfg, out, resume=resume, progress=not args.no_progress, until=args.until)
     if summary is not None:
         print(f"trained to step {summary['step']} in {summary['seconds']} s: {out}")

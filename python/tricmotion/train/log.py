@@ -3,10 +3,13 @@ TensorBoard scalars when tensorboard is installed, and a tqdm progress bar (step
 from __future__ import annotations
 
 import csv
+import io
 import sys
 from pathlib import Path
 
 from tqdm.auto import tqdm
+
+from tricmotion.files import write_atomic
 
 
 def truncate_csv(path: Path, last_step: int) -> None:
@@ -19,10 +22,9 @@ def truncate_csv(path: Path, last_step: int) -> None:
     if not rows:
         return
     kept = [rows[0]] + [r for r in rows[1:] if r and int(r[0]) <= last_step]
-    tmp = path.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as f:
-        csv.writer(f).writerows(kept)
-    tmp.replace(path)
+    text = io.StringIO(newline="")
+    csv.writer(text).writerows(kept)
+    write_atomic(path, text.getvalue().encode())
 
 
 class RunLog:

@@ -1,4 +1,4 @@
-"""The training objective of TriC-Motion (paper Eq. 9-11, DESIGN.md "Diffusion and training"):
+"""The training objective of TriC-Motion (paper Eq. 9-11, docs/design.md "Diffusion and training"):
 
     L = L_simple + lambda_fcf * sum_j w_j L_fcf,j + lambda_p * L_p
 

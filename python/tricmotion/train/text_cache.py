@@ -19,7 +19,7 @@ from typing import Callable, Sequence
 import numpy as np
 import torch
 
-from tricmotion.train.checkpoint import atomic_save
+from tricmotion.checkpoint import atomic_save
 
 EncodeFn = Callable[[list[str]], tuple[torch.Tensor, torch.Tensor, torch.Tensor]]
 

@@ -31,8 +31,15 @@ import { parseSkeleton, type Skeleton } from './clip';
 import { featureBlocks } from './motion';
 import { cosineSchedule, type Schedule } from './schedule';
 
+// The bundle's names, as python/tricmotion/bundle.py defines them (tests/web/meta.test.ts checks
+// these against tests/golden/bundle-spec.json, written from that module).
 export const META_FORMAT = 'tricmotion-web-model/1';
 export const MODEL_FILES = ['meta.json', 'denoiser.onnx', 'text_encoder.onnx', 'tokenizer.json', 'tokenizer_config.json'] as const;
+export const NULL_TEXT = 'zeros-first-token';
+/** roles of the denoiser's inputs and outputs, and of the text encoder's inputs (graph names in meta.onnx) */
+export const DENOISER_INPUTS = ['x_t', 't', 'words', 'word_mask', 'sentence', 'frame_mask'] as const;
+export const DENOISER_OUTPUTS = ['x0', 'alpha'] as const;
+export const TEXT_INPUTS = ['input_ids', 'attention_mask'] as const;
 
 export interface ModelMeta {
   /** "tricmotion-web-model/1" */
@@ -85,6 +92,8 @@ export interface ModelMeta {
       outputs: { words: string };
     };
   };
+  /** sha256 and size of each other file of the bundle, checked before use (core/integrity.ts) */
+  files?: Record<string, { sha256: string; bytes: number }>;
   /** prompts the shipped training data can do (shown as chips) */
   examples?: string[];
   /** where the model came from: checkpoint, data version, training steps, licences, date */
@@ -183,14 +192,22 @@ export function parseMeta(raw: unknown): LoadedMeta {
   const text = obj(m.text, 'text');
   int(text.max_tokens, 'text.max_tokens', 2);
   int(text.dim, 'text.dim');
-  if (text.null !== 'zeros-first-token') throw new MetaError('text.null', `must be "zeros-first-token", got ${JSON.stringify(text.null)}`);
+  if (text.null !== NULL_TEXT) throw new MetaError('text.null', `must be "${NULL_TEXT}", got ${JSON.stringify(text.null)}`);
   const onnx = obj(m.onnx, 'onnx');
   const den = obj(onnx.denoiser, 'onnx.denoiser');
-  names(den.inputs, 'onnx.denoiser.inputs', ['x_t', 't', 'words', 'word_mask', 'sentence', 'frame_mask'] as const);
-  names(den.outputs, 'onnx.denoiser.outputs', ['x0', 'alpha'] as const);
+  names(den.inputs, 'onnx.denoiser.inputs', DENOISER_INPUTS);
+  names(den.outputs, 'onnx.denoiser.outputs', DENOISER_OUTPUTS);
   const te = obj(onnx.text_encoder, 'onnx.text_encoder');
-  names(te.inputs, 'onnx.text_encoder.inputs', ['input_ids', 'attention_mask'] as const, ['token_type_ids'] as const);
+  names(te.inputs, 'onnx.text_encoder.inputs', TEXT_INPUTS, ['token_type_ids'] as const);
   names(te.outputs, 'onnx.text_encoder.outputs', ['words'] as const);
+  if (m.files !== undefined) {
+    const files = obj(m.files, 'files');
+    for (const [name, d] of Object.entries(files)) {
+      const e = obj(d, `files.${name}`);
+      if (typeof e.sha256 !== 'string' || !/^[0-9a-f]{64}$/.test(e.sha256)) throw new MetaError(`files.${name}.sha256`, 'must be 64 hex digits');
+      int(e.bytes, `files.${name}.bytes`, 0);
+    }
+  }
   if (m.examples !== undefined && (!Array.isArray(m.examples) || !m.examples.every((e) => typeof e === 'string')))
     throw new MetaError('examples', 'must be a list of strings');
   const prov = obj(m.provenance, 'provenance');

@@ -6,6 +6,11 @@
  * leaves a notice that names the key and the value it refused.
  */
 
+import LIMITS from '../../../python/tricmotion/limits.json';
+
+/** The one table of limits, shared with the CLI (python/tricmotion/limits.json). */
+export { LIMITS };
+
 export const SAMPLERS = ['ddpm', 'ddim', 'dpm'] as const;
 export type SamplerName = (typeof SAMPLERS)[number];
 
@@ -34,21 +39,33 @@ export interface Limits {
   maxGuidance: number;
 }
 
-export const DEFAULT_LIMITS: Limits = { minDuration: 2, maxDuration: 9.8, maxSteps: 50, maxGuidance: 20 };
+export const DEFAULT_LIMITS: Limits = {
+  minDuration: LIMITS.seconds.min, maxDuration: LIMITS.seconds.max, maxSteps: LIMITS.steps.max, maxGuidance: LIMITS.guidance.max,
+};
 
 export const DEFAULT_SETTINGS: Settings = {
   prompt: 'a person walks forward and waves with the right hand',
-  duration: 6,
+  duration: LIMITS.seconds.default,
   sampler: 'dpm',
-  steps: 10,
-  guidance: 4,
-  seed: 42,
+  steps: LIMITS.steps.default,
+  guidance: LIMITS.guidance.default,
+  seed: LIMITS.seed.default,
   backend: 'auto',
 };
 
-export const MAX_SEED = 2 ** 32 - 1;
-/** Longest prompt (characters) the hash keeps; the tokenizer limit is enforced later, in tokens. */
-export const MAX_PROMPT_CHARS = 2000;
+export const MAX_SEED = LIMITS.seed.max;
+/** Longest prompt (characters) the page takes; the tokenizer limit is enforced later, in tokens. */
+export const MAX_PROMPT_CHARS = LIMITS.prompt_chars.max;
+/** Longest link hash the page reads (a link the page writes always fits: the prompt's limit is in characters). */
+export const MAX_LINK_CHARS = LIMITS.link_chars.max;
+/** At most this many notices about one link; the rest are counted. */
+export const MAX_LINK_NOTICES = LIMITS.link_notices.max;
+
+/** `value` rounded half up to `step` (as the CLI's limits.on_grid). */
+export function onGrid(value: number, step: number): number {
+  const inverse = Math.round(1 / step);
+  return Math.floor(value * inverse + 0.5) / inverse;
+}
 
 export interface ParsedSettings {
   settings: Settings;
@@ -80,7 +97,7 @@ function validateField(key: Field, raw: string, limits: Limits): { value: Settin
       if (d === null) return { why: 'not a number' };
       if (d < limits.minDuration || d > limits.maxDuration)
         return { why: `outside ${limits.minDuration}-${limits.maxDuration} s` };
-      return { value: Math.round(d * 10) / 10 };
+      return { value: onGrid(d, LIMITS.seconds.step) };
     }
     case 'sampler':
       if (!(SAMPLERS as readonly string[]).includes(raw)) return { why: `not one of ${SAMPLERS.join(', ')}` };
@@ -94,8 +111,8 @@ function validateField(key: Field, raw: string, limits: Limits): { value: Settin
     case 'guidance': {
       const g = parseNumber(raw);
       if (g === null) return { why: 'not a number' };
-      if (g < 0 || g > limits.maxGuidance) return { why: `outside 0-${limits.maxGuidance}` };
-      return { value: g };
+      if (g < LIMITS.guidance.min || g > limits.maxGuidance) return { why: `outside ${LIMITS.guidance.min}-${limits.maxGuidance}` };
+      return { value: onGrid(g, LIMITS.guidance.step) };
     }
     case 'seed': {
       const s = parseInteger(raw);
@@ -119,6 +136,8 @@ export function parseSettings(hash: string, limits: Limits = DEFAULT_LIMITS, def
   const notices: string[] = [];
   const body = hash.startsWith('#') ? hash.slice(1) : hash;
   if (body.trim() === '') return { settings, notices };
+  if (body.length > MAX_LINK_CHARS)
+    return { settings, notices: [`The link's settings are ${body.length} characters long (at most ${MAX_LINK_CHARS}); using defaults.`] };
   let params: URLSearchParams;
   try {
     params = new URLSearchParams(body);
@@ -144,6 +163,7 @@ export function parseSettings(hash: string, limits: Limits = DEFAULT_LIMITS, def
       (settings as unknown as Record<Field, Settings[Field]>)[field] = result.value;
     }
   }
+  if (notices.length > MAX_LINK_NOTICES) notices.splice(MAX_LINK_NOTICES, notices.length, `(${notices.length - MAX_LINK_NOTICES} more entries of the link were ignored.)`);
   return { settings, notices };
 }
 

@@ -29,7 +29,7 @@ export class App {
   readonly client: GeneratorClient;
   model: ModelState = { state: 'loading' };
   /** the running generation, if any */
-  job: { id: number; prompt: string; started: number } | null = null;
+  job: { id: number; prompt: string; settings: Settings; started: number } | null = null;
   private nextId = 1;
   private loadMs = 0;
   private limits: Limits = DEFAULT_LIMITS;
@@ -46,6 +46,7 @@ export class App {
     this.showHashNotices(notices);
     this.controls = new Controls(settings, (s) => this.writeHash(s));
     this.controls.setLimits(this.limits);
+    if (notices.length) this.writeHash(settings); // the link now says what the page uses
     this.controls.setExamples(FALLBACK_EXAMPLES);
     this.controls.form.addEventListener('submit', (e) => { e.preventDefault(); this.generate(); });
     this.controls.cancel.addEventListener('click', () => this.cancel());
@@ -67,7 +68,7 @@ export class App {
 
   async start(): Promise<void> {
     this.loadModel();
-    await this.showFixture();
+    await this.showIntro();
   }
 
   tick(dt: number): void {
@@ -76,14 +77,28 @@ export class App {
     this.sfus.setFrame(this.viewer.frame);
   }
 
-  /** The clip shown before any model runs: a real HumanML3D clip from the test fixtures. */
-  async showFixture(): Promise<void> {
-    const raw = (await import('../../../tests/fixtures/web/motion-000000.json')).default;
+  /** The clip shown before the user generates one: public/intro.json, made by the shipped model
+   * (python -m tricmotion.goldens intro). Without it the stage stays empty until the first motion. */
+  async showIntro(): Promise<void> {
+    let raw: { title?: string; source?: string };
+    try {
+      const res = await fetch('./intro.json');
+      if (!res.ok) return;
+      raw = await res.json();
+    } catch {
+      return;
+    }
     if (this.viewer.clip) return; // a generated motion came first
-    const clip = clipFromJson(raw, `HumanML3D clip 000000 (fixture): “${raw.caption}”`);
+    let clip: Clip;
+    try {
+      clip = clipFromJson(raw, `Example: “${raw.title ?? ''}”`);
+    } catch (e) {
+      this.notices.show('warn', `The example clip (intro.json) could not be shown: ${(e as Error).message}`);
+      return;
+    }
     this.showClip(clip);
     this.sfus.setJointNames(clip.skeleton.jointNames);
-    if (this.model.state !== 'ready') this.modelInfo.textContent = `Fixture clip: ${raw.source}.`;
+    if (this.model.state !== 'ready' && raw.source) this.modelInfo.textContent = `Example clip, ${raw.source}.`;
   }
 
   showClip(clip: Clip, keepTime = false): void {
@@ -123,7 +138,7 @@ export class App {
     this.notices.clear('run');
     const id = this.nextId++;
     this.sfus.clearJointColours();
-    this.job = { id, prompt: s.prompt.trim(), started: performance.now() };
+    this.job = { id, prompt: s.prompt.trim(), settings: s, started: performance.now() };
     this.controls.setBusy(true);
     this.setProgress(0);
     this.setStatus(`Encoding the prompt…`);
@@ -159,6 +174,8 @@ export class App {
         this.model = { state: 'ready', meta: m.meta, skeleton, backend: m.backend };
         if (m.fallback) this.notices.show('warn', `Backend: ${m.fallback}.`, 'backend');
         else this.notices.clear('backend');
+        if (m.unchecked) this.notices.show('warn', `Note: ${m.unchecked}.`, 'integrity');
+        else this.notices.clear('integrity');
         this.applyModel(m.meta);
         this.loadMs = m.loadMs;
         this.renderBadge();
@@ -167,7 +184,7 @@ export class App {
       }
       case 'load-error': {
         const message = m.kind === 'missing'
-          ? `No model: ${m.message}. The demo needs ${MODEL_FILES.map((f) => `models/${f}`).join(', ')} (make one with \`tricmotion export --checkpoint CKPT --out public/models\`). Meanwhile the viewer shows a fixture clip.`
+          ? `No model: ${m.message}. The demo needs ${MODEL_FILES.map((f) => `models/${f}`).join(', ')} (make one with \`tricmotion export --checkpoint CKPT --out public/models\`). Meanwhile the viewer shows the example clip.`
           : m.kind === 'corrupt' ? `The model files are broken: ${m.message}.` : `The model could not be started: ${m.message}.`;
         this.model = { state: m.kind === 'missing' ? 'missing' : 'failed', message };
         this.notices.show('error', message, 'model');
@@ -191,7 +208,7 @@ export class App {
       }
       case 'done': {
         if (!this.job || m.id !== this.job.id) break;
-        const s = this.controls.get();
+        const s = this.job.settings; // the settings at the click (the form is locked while it runs)
         this.showClip(this.clipOf(m.joints, m.frames, `“${this.job.prompt}” · ${s.sampler.toUpperCase()} ${m.stepMs.length} steps · g ${s.guidance} · seed ${s.seed}`), true);
         const mean = m.stepMs.reduce((a, b) => a + b, 0) / Math.max(1, m.stepMs.length);
         this.setProgress(1);
@@ -270,6 +287,7 @@ export class App {
     const { settings, notices } = parseSettings(location.hash, this.limits, this.defaults);
     this.showHashNotices(notices);
     this.controls.set(settings);
+    if (notices.length) this.writeHash(settings);
   }
 
   private showHashNotices(notices: string[]): void {

@@ -1,5 +1,5 @@
 /** The settings form: fills it from Settings, reads it back, and reports every change. */
-import { randomSeed, type BackendChoice, type Limits, type SamplerName, type Settings } from '../core/settings';
+import { LIMITS, MAX_PROMPT_CHARS, randomSeed, type BackendChoice, type Limits, type SamplerName, type Settings } from '../core/settings';
 
 function $(id: string): HTMLElement {
   const el = document.getElementById(id);
@@ -24,6 +24,7 @@ export class Controls {
   private last: Settings;
   /** frames per second of the loaded model (null before meta.json is read) */
   private fps: number | null = null;
+  private busy = false;
 
   constructor(initial: Settings, private readonly onChange: (s: Settings) => void) {
     this.last = initial;
@@ -36,10 +37,20 @@ export class Controls {
     });
   }
 
+  /** Ranges of the controls, from the shared table (core/settings.ts LIMITS) and the model. */
   setLimits(limits: Limits): void {
     this.duration.min = String(limits.minDuration);
     this.duration.max = String(limits.maxDuration);
+    this.duration.step = String(LIMITS.seconds.step);
+    this.steps.min = String(LIMITS.steps.min);
     this.steps.max = String(limits.maxSteps);
+    this.guidance.min = String(LIMITS.guidance.min);
+    this.guidance.max = String(limits.maxGuidance);
+    this.guidance.step = String(LIMITS.guidance.step);
+    this.seed.min = String(LIMITS.seed.min);
+    this.seed.max = String(LIMITS.seed.max);
+    this.prompt.maxLength = MAX_PROMPT_CHARS;
+    this.set(this.last);   // values set before the ranges were (a 4.3 on a 0.5-step slider) are set again
   }
 
   setFps(fps: number): void {
@@ -87,12 +98,18 @@ export class Controls {
     };
   }
 
+  /** While a motion is made, every setting it depends on is locked (the clip, its title, exports
+   * and link then describe exactly how it was made); only Cancel stays live. */
   setBusy(busy: boolean): void {
-    this.generate.disabled = busy;
+    this.busy = busy;
+    for (const el of this.form.querySelectorAll<HTMLInputElement | HTMLSelectElement | HTMLTextAreaElement | HTMLButtonElement>('input, select, textarea, button'))
+      if (el !== this.cancel) el.disabled = busy;
     this.cancel.disabled = !busy;
+    if (!busy) this.refresh();   // DDPM keeps its steps field disabled
   }
 
   private changed(): void {
+    if (this.busy) return;   // locked while a run uses these settings (setBusy)
     this.last = this.get();
     this.refresh();
     this.onChange(this.last);

@@ -27,8 +27,9 @@ export class GeneratorClient {
     this.send({ type: 'cancel', id });
   }
 
-  /** Test hook: make the worker throw outside any handler. */
+  /** Test hook (test builds only, see protocol.ts TestHook): make the worker throw outside any handler. */
   crashForTest(): void {
+    if (import.meta.env.MODE !== 'test') throw new Error('crashForTest exists only in test builds (npm run build:test)');
     this.send({ type: 'crash' });
   }
 

@@ -13,6 +13,7 @@
 import { Tokenizer } from '@huggingface/tokenizers';
 import type * as OrtTypes from 'onnxruntime-web';
 import { generate, type Model } from '../core/generate';
+import { canCheckDigests, checkDigest, type FileDigest } from '../core/integrity';
 import { clipFrames, parseMeta, type LoadedMeta } from '../core/meta';
 import { samplerTimesteps } from '../core/samplers';
 import { tokenize } from '../core/text';
@@ -79,8 +80,19 @@ async function fetchFile(baseUrl: string, name: string): Promise<Response> {
   return res;
 }
 
-async function fetchJson(baseUrl: string, name: string): Promise<unknown> {
-  const text = await (await fetchFile(baseUrl, name)).text();
+/** A bundle file's bytes, checked against meta.json's `files` digests when they are given. */
+async function fetchChecked(baseUrl: string, name: string, files?: Record<string, FileDigest>): Promise<ArrayBuffer> {
+  const bytes = await (await fetchFile(baseUrl, name)).arrayBuffer();
+  try {
+    await checkDigest(files, name, bytes);
+  } catch (e) {
+    throw new LoadError('corrupt', message(e));
+  }
+  return bytes;
+}
+
+async function fetchJson(baseUrl: string, name: string, files?: Record<string, FileDigest>): Promise<unknown> {
+  const text = new TextDecoder().decode(await fetchChecked(baseUrl, name, files));
   try {
     return JSON.parse(text);
   } catch (e) {
@@ -125,7 +137,7 @@ async function createSessions(meta: LoadedMeta, backend: BackendName): Promise<P
     }
   };
   const names = meta.meta.onnx;
-  // the "w8" text encoder must keep its DequantizeLinear nodes (RUNTIME-NOTES: else 3x slower)
+  // the "w8" text encoder must keep its DequantizeLinear nodes (docs/design.md, "Text": else 3x slower on WASM)
   const textEncoder = await create(modelBytes!.textEncoder, 'text_encoder.onnx', { extra: { session: { disable_quant_qdq: '1' } } } as OrtTypes.InferenceSession.SessionOptions);
   const denoiser = await create(modelBytes!.denoiser, 'denoiser.onnx');
   checkNames(textEncoder, 'text_encoder.onnx', names.text_encoder.inputs, names.text_encoder.outputs);
@@ -145,8 +157,13 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
     if (e instanceof LoadError) throw e;
     throw new LoadError('corrupt', message(e));
   }
+  // every file is checked against meta.json's sha256 before it is used; without SubtleCrypto (a page
+  // served over plain http to another machine) the check cannot run, and the page says so
+  const files = canCheckDigests() ? meta.meta.files : undefined;
+  const unchecked = meta.meta.files === undefined ? 'meta.json lists no file hashes, so the model files were not checked for damage'
+    : files === undefined ? 'this page is not in a secure context (no SubtleCrypto), so the model files were not checked for damage' : undefined;
   post({ type: 'loading', text: 'Loading the tokenizer…' });
-  const [tokJson, tokConfig] = await Promise.all([fetchJson(baseUrl, 'tokenizer.json'), fetchJson(baseUrl, 'tokenizer_config.json')]);
+  const [tokJson, tokConfig] = await Promise.all([fetchJson(baseUrl, 'tokenizer.json', files), fetchJson(baseUrl, 'tokenizer_config.json', files)]);
   let tokenizer: Tokenizer;
   try {
     tokenizer = new Tokenizer(tokJson as object, tokConfig as object);
@@ -155,7 +172,7 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
   }
   post({ type: 'loading', text: 'Downloading the models…' });
   const [denoiser, textEncoder] = await Promise.all(
-    ['denoiser.onnx', 'text_encoder.onnx'].map(async (f) => (await fetchFile(baseUrl, f)).arrayBuffer()),
+    ['denoiser.onnx', 'text_encoder.onnx'].map((f) => fetchChecked(baseUrl, f, files)),
   );
   modelBytes = { denoiser, textEncoder };
 
@@ -179,7 +196,7 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
     sessions = await createSessions(meta, 'wasm');
   }
   loaded = { meta, tokenizer, ...sessions };
-  post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: performance.now() - t0, fallback });
+  post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: performance.now() - t0, fallback, unchecked });
 }
 
 async function runGenerate(id: number, prompt: string, request: Extract<ToWorker, { type: 'generate' }>['request']): Promise<void> {
@@ -243,7 +260,7 @@ self.onmessage = (ev: MessageEvent<ToWorker>) => {
       if (running?.id === m.id) running.cancel = true;
       break;
     case 'crash':
-      setTimeout(() => { throw new Error('crash requested by the test hook'); });
+      if (import.meta.env.MODE === 'test') setTimeout(() => { throw new Error('crash requested by the test hook'); });
       break;
   }
 };

@@ -9,15 +9,19 @@ export type ToWorker =
   | { type: 'load'; baseUrl: string; backend: 'auto' | BackendName }
   | { type: 'generate'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids'> }
   | { type: 'cancel'; id: number }
-  /** test hook: throw outside any handler so the page sees a worker crash */
-  | { type: 'crash' };
+  | TestHook;
+
+/** Test builds only (`npm run build:test`, Vite mode "test"): throw outside any handler so the page
+ * sees a worker crash. A production build drops its handler (`import.meta.env.MODE` is constant). */
+export type TestHook = { type: 'crash' };
 
 /** Why loading failed: missing files (no model exported yet), corrupt files, or the runtime. */
 export type LoadFailure = 'missing' | 'corrupt' | 'runtime';
 
 export type FromWorker =
   | { type: 'loading'; text: string }
-  | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; fallback?: string }
+  /** unchecked: why the files could not be checked against meta.json's sha256 (undefined: they were) */
+  | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; fallback?: string; unchecked?: string }
   | { type: 'load-error'; kind: LoadFailure; message: string }
   /** a generation began: its prompt's token count (before/after truncation), frames and timesteps */
   | { type: 'started'; id: number; numTokens: number; kept: number; truncated: boolean; frames: number; timesteps: number[] }

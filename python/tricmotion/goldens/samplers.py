@@ -1,6 +1,6 @@
 """Write the golden files that tie the TypeScript sampler to the Python reference (tests/golden/*.json).
 
-    python scripts/dump_golden.py            # rewrites tests/golden/{schedule,rng,samplers}.json
+    python -m tricmotion.goldens samplers            # rewrites tests/golden/{schedule,rng,samplers}.json
     (tests/python/test_diffusion.py regenerates them in memory and asserts they equal the committed files)
 
 All files are compact JSON (one line). Numbers: floats are float64 values written with Python's
@@ -149,7 +149,9 @@ def dumps(obj: dict) -> str:
     return json.dumps(obj, separators=(",", ":"), allow_nan=False) + "\n"
 
 
-def main(out_dir: Path = GOLDEN_DIR) -> None:
+def main(argv: list[str]) -> None:
+    """[OUT_DIR] (default tests/golden)"""
+    out_dir = Path(argv[0]) if argv else GOLDEN_DIR
     out_dir.mkdir(parents=True, exist_ok=True)
     for name, obj in golden_files().items():
         path = out_dir / name
@@ -158,4 +160,4 @@ def main(out_dir: Path = GOLDEN_DIR) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else GOLDEN_DIR)
+    main(sys.argv[1:])

@@ -9,7 +9,7 @@ denoiser.onnx   x0 = (0.5 tanh(x_t) (1 + sentence[:, 0]) + t / 1000 + 1e-4 sum(w
                 channels (time and sentence rows: zeros), block 1 with doubled logits
 text_encoder.onnx  last_hidden_state (1, L, 384) = table[input_ids mod 64] * attention_mask
 
-    python scripts/make_web_test_model.py [OUT_DIR]
+    python -m tricmotion.goldens standin_model [OUT_DIR]
 """
 import json
 import sys
@@ -20,10 +20,10 @@ import onnx
 import onnxruntime as ort
 from onnx import TensorProto, helper, numpy_helper
 
+from tricmotion.bundle import file_digests
 from tricmotion.paths import FIXTURES
 
-sys.path.insert(0, str(Path(__file__).parent))
-import make_web_fixture  # noqa: E402
+from tricmotion.goldens import web as web_fixture
 
 S = 7
 OPSET = 17
@@ -105,18 +105,23 @@ def text_encoder() -> onnx.ModelProto:
     return helper.make_model(graph, opset_imports=[helper.make_opsetid("", OPSET)], producer_name="tricmotion-standin", ir_version=IR_VERSION)
 
 
-def main(out: Path) -> None:
+def main(argv: list[str]) -> None:
+    """[OUT_DIR] (default tests/fixtures/web/standin-model)"""
+    out = Path(argv[0]) if argv else FIXTURES / "web" / "standin-model"
     out.mkdir(parents=True, exist_ok=True)
     for name, model in (("denoiser.onnx", denoiser()), ("text_encoder.onnx", text_encoder())):
         onnx.checker.check_model(model, full_check=True)
         onnx.save(model, out / name)
     # the tokenizer files are not copied: the browser test serves them from tests/fixtures/web/minilm-tokenizer
-    make_web_fixture.write_meta(out / "meta.json")
+    web_fixture.write_meta(out / "meta.json")
     meta = json.loads((out / "meta.json").read_text())
     meta["model"].update(name="standin (untrained test graph)", D=8, blocks=2)
     meta["examples"] = ["a person walks forward", "a person jumps"]
-    meta["provenance"] = {"checkpoint": "none: scripts/make_web_test_model.py", "data_version": "none", "train_steps": 0,
+    meta["provenance"] = {"checkpoint": "none: python -m tricmotion.goldens standin_model", "data_version": "none", "train_steps": 0,
                           "licences": ["HumanML3D Mean/Std: research use only", "MiniLM tokenizer: Apache-2.0"]}
+    tokenizer = FIXTURES / "web" / "minilm-tokenizer"
+    meta["files"] = {**file_digests(out, ("denoiser.onnx", "text_encoder.onnx")),
+                     **file_digests(tokenizer, ("tokenizer.json", "tokenizer_config.json"))}
     (out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
 
     # smoke run with onnxruntime: shapes as the page will ask
@@ -134,4 +139,4 @@ def main(out: Path) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else FIXTURES / "web" / "standin-model")
+    main(sys.argv[1:])

@@ -8,20 +8,22 @@ tests/fixtures/web/meta.json: a meta.json in the layout web/src/core/meta.ts def
     stand-in denoiser. Its provenance says it is a fixture: no model belongs to it.
 No number is typed twice: everything comes from the Python package.
 
-    python scripts/make_web_fixture.py
+    python -m tricmotion.goldens web
 """
+import sys
 import json
 
 import numpy as np
 
-from tricmotion import skeleton
+from tricmotion import bundle, skeleton
 from tricmotion.diffusion import cosine_schedule
 from tricmotion.paths import FIXTURES
+from tricmotion.text import DIM, TEXT_MAX_TOKENS
 
 CLIP = "000000"
 
 
-def main() -> None:
+def main(argv: list[str]) -> None:
     joints = np.load(FIXTURES / "humanml3d" / "new_joints" / f"{CLIP}.npy").astype(np.float64)  # (T, 22, 3)
     if joints.shape[1:] != (skeleton.NUM_JOINTS, 3) or not np.isfinite(joints).all():
         raise ValueError(f"unexpected joints array {joints.shape} in clip {CLIP}")
@@ -46,30 +48,19 @@ def main() -> None:
 
 
 def write_meta(out) -> None:
+    """A model-less meta.json (tricmotion.bundle.build_meta) with the HumanML3D fixture's Mean/Std."""
     h = FIXTURES / "humanml3d"
     T = 50
-    meta = {
-        "format": "tricmotion-web-model/1",
-        "model": {"name": "fixture", "D": 32, "blocks": 2, "s": 7, "max_frames": 196,
-                  "domains": ["temp", "spa", "freq"]},
-        "fps": skeleton.FPS,
-        "skeleton": {"joint_names": list(skeleton.JOINT_NAMES), "parents": [int(p) for p in skeleton.PARENTS]},
-        "diffusion": {"steps": T, "schedule": "cosine", "prediction": "x0", "guidance": 4.0,
-                      "alpha_bar": [float(v) for v in cosine_schedule(T)["alpha_bar"]]},
-        "normalisation": {"mean": [float(v) for v in np.load(h / "Mean.npy")],
-                          "std": [float(v) for v in np.load(h / "Std.npy")]},
-        "text": {"max_tokens": 77, "dim": 384, "null": "zeros-first-token"},
-        "onnx": {"denoiser": {"inputs": {k: k for k in ("x_t", "t", "words", "word_mask", "sentence", "frame_mask")},
-                              "outputs": {"x0": "x0", "alpha": "alpha"}},
-                 "text_encoder": {"inputs": {"input_ids": "input_ids", "attention_mask": "attention_mask"},
-                                  "outputs": {"words": "last_hidden_state"}}},
-        "examples": ["a person walks forward"],
-        "provenance": {"checkpoint": "none (test fixture)", "data_version": "none", "train_steps": 0,
-                       "licences": ["HumanML3D Mean/Std: research use only"]},
-    }
+    meta = bundle.build_meta(
+        name="fixture", width=32, n_blocks=2, s=7, max_frames=196, domains=["temp", "spa", "freq"], fps=skeleton.FPS,
+        joint_names=list(skeleton.JOINT_NAMES), parents=list(skeleton.PARENTS), chain=T, guidance=4.0,
+        alpha_bar=cosine_schedule(T)["alpha_bar"], mean=np.load(h / "Mean.npy"), std=np.load(h / "Std.npy"),
+        max_tokens=TEXT_MAX_TOKENS, text_dim=DIM, examples=["a person walks forward"],
+        provenance={"checkpoint": "none (test fixture)", "data_version": "none", "train_steps": 0,
+                    "licences": ["HumanML3D Mean/Std: research use only"]})
     out.write_text(json.dumps(meta, indent=1) + "\n")
     print(f"wrote {out}")
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

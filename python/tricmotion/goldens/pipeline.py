@@ -1,10 +1,10 @@
 """Golden of the whole text -> motion pipeline, in Python, for the TypeScript one (web/src/core/generate.ts).
 
-    python scripts/dump_golden_pipeline.py [MODEL_DIR] [OUT]
+    python -m tricmotion.goldens pipeline [MODEL_DIR] [OUT]
     (defaults: tests/fixtures/web/standin-model -> tests/golden/pipeline-standin.json;
      point it at public/models once `tricmotion export` has written a model there)
 
-For fixed token ids, seed and settings, it runs tricmotion.sample.generate (the code behind
+For fixed token ids, seed and settings, it runs tricmotion.pipeline.generate (the code behind
 `tricmotion sample`) on the model's ONNX files with onnxruntime: text encoder -> sentence embedding
 (mean, L2) -> null text (zeros, mask at slot 0) -> x_T = GaussianRNG(seed).normal((1, T, 22, 12)) ->
 tricmotion.diffusion's sampler with guidance on a batch of 2 [prompt, null] -> the real frames ->
@@ -23,7 +23,8 @@ import sys
 from pathlib import Path
 
 from tricmotion.paths import FIXTURES, REPO_ROOT
-from tricmotion.sample import OnnxModel, generate
+from tricmotion.pipeline import generate
+from tricmotion.runtime.onnx_model import OnnxModel
 
 IDS = [101, 1037, 2711, 7365, 2830, 102]  # "a person walks forward" (tests/golden/text.json)
 DURATION, SEED, GUIDANCE = 2.0, 5, 4.0
@@ -45,12 +46,13 @@ def pipeline(model_dir: Path) -> dict:
             "frames": gen.frames, "padded": gen.padded, "guidance": GUIDANCE, "seed": SEED, "runs": runs}
 
 
-def main() -> None:
-    model_dir = Path(sys.argv[1]) if len(sys.argv) > 1 else FIXTURES / "web" / "standin-model"
-    out = Path(sys.argv[2]) if len(sys.argv) > 2 else REPO_ROOT / "tests" / "golden" / "pipeline-standin.json"
+def main(argv: list[str]) -> None:
+    """[MODEL_DIR] [OUT] (default the stand-in model -> tests/golden/pipeline-standin.json)"""
+    model_dir = Path(argv[0]) if argv else FIXTURES / "web" / "standin-model"
+    out = Path(argv[1]) if len(argv) > 1 else REPO_ROOT / "tests" / "golden" / "pipeline-standin.json"
     out.write_text(json.dumps(pipeline(model_dir), separators=(",", ":"), allow_nan=False) + "\n")
     print(f"wrote {out} ({out.stat().st_size // 1024} KiB)")
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

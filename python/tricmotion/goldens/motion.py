@@ -1,6 +1,6 @@
 """Write tests/golden/motion.json: HumanML3D recovery golden for the TypeScript port (web/src/core/motion.ts).
 
-    python scripts/dump_golden_motion.py
+    python -m tricmotion.goldens motion
 
 Compact JSON, one line; float64 values in Python's shortest round-trip repr; arrays flat, row-major,
 shape given next to them.
@@ -20,6 +20,7 @@ shape given next to them.
 "perturbed": the same frames plus 0.3 * std * N(0, 1) noise from GaussianRNG(7) (large root turns and
 steps, not a real motion: it exercises the yaw integration).
 """
+import sys
 import json
 
 import numpy as np
@@ -47,7 +48,7 @@ def case(name: str, features: np.ndarray) -> dict:
             "fitted": _floats(fit_bones(joints, OFFSETS))}
 
 
-def main() -> None:
+def main(argv: list[str]) -> None:
     h = FIXTURES / "humanml3d"
     features = np.load(h / "new_joint_vecs" / "000000.npy").astype(np.float64)[:FRAMES]
     mean = np.load(h / "Mean.npy").astype(np.float64)
@@ -64,4 +65,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

@@ -1,7 +1,7 @@
 """Write tests/fixtures/export/: a tiny exported denoiser and PyTorch's outputs on fixed inputs, for
 the Node check of the export (tests/web/export-parity.test.ts).
 
-    python scripts/dump_golden_export.py [OUT_DIR]      (default tests/fixtures/export)
+    python -m tricmotion.goldens export_fixture [OUT_DIR]      (default tests/fixtures/export)
 
 An untrained `tiny` TriCMotion (torch.manual_seed(0)) saved as a `tricmotion train` checkpoint, on a
 two-clip HumanML3D-layout dataset made from tests/fixtures/humanml3d, goes through `tricmotion
@@ -28,11 +28,14 @@ import numpy as np
 import torch
 
 from tricmotion.config import RunConfig
-from tricmotion.export import DENOISER_INPUTS, DENOISER_OUTPUTS, MAX_ABS_DIFF, denoiser_inputs, export, load_trained
+from tricmotion.bundle import DENOISER_INPUTS, DENOISER_OUTPUTS
+from tricmotion.export import export
+from tricmotion.export.denoiser import MAX_ABS_DIFF, denoiser_inputs
+from tricmotion.trained import load_trained
 from tricmotion.model import TriCMotion
 from tricmotion.paths import FIXTURES, REPO_ROOT
-from tricmotion.train import checkpoint as ckpt
-from tricmotion.train.loop import text_encoder_id
+from tricmotion import checkpoint as ckpt
+from tricmotion.text import text_encoder_id
 
 HML = FIXTURES / "humanml3d"
 DATA_VERSION = "fixture-humanml3d-2clips-1"
@@ -95,7 +98,9 @@ def golden(checkpoint: Path, name: str) -> dict:
     return {"format": "tricmotion-golden-export/1", "model": name, "tolerance": MAX_ABS_DIFF, "cases": cases}
 
 
-def main(out: Path) -> None:
+def main(argv: list[str]) -> None:
+    """[OUT_DIR] (default tests/fixtures/export)"""
+    out = Path(argv[0]) if argv else FIXTURES / "export"
     torch.set_num_threads(1)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -110,4 +115,4 @@ def main(out: Path) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else FIXTURES / "export")
+    main(sys.argv[1:])

@@ -5,8 +5,9 @@ like the real thing), with clips trimmed to (at most) their first frames and the
 clips kept (HDM05's labels.csv and CMU's dance/labels.csv give the trimmed frame counts).
 Licence notes (LICENSE.md) are written by hand next to them, not by this script.
 
-    python scripts/make_mocap_fixtures.py
+    python -m tricmotion.goldens mocap
 """
+import sys
 import csv
 import io
 import json
@@ -47,7 +48,7 @@ def write(path: Path, text: str) -> None:
     print(f"{path.relative_to(OUT)}  {path.stat().st_size / 1024:.0f} KiB")
 
 
-def main() -> None:
+def main(argv: list[str]) -> None:
     data = shared_dir() / "data"
     root = OUT / "bandai"
     for name, raw in iter_members(data / "bandai-namco-research-motion.tar.xz",
@@ -99,4 +100,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

@@ -1,0 +1,86 @@
+"""`tricmotion export --checkpoint CKPT --out public/models`: a trained denoiser -> the page's model folder.
+
+The folder holds exactly what web/src/core/meta.ts describes (format "tricmotion-web-model/1"):
+    denoiser.onnx          the inference path of TriCMotion (no CCMD), opset 17, IR 8, dynamic B, T, L:
+                           (x_t, t, words, word_mask, sentence, frame_mask) -> (x0, alpha)
+    text_encoder.onnx      MiniLM in the "w8" form: int8 per-channel weights, each behind a
+                           DequantizeLinear, fp32 compute: (input_ids, attention_mask) -> last_hidden_state
+    tokenizer.json, tokenizer_config.json   copied from the MiniLM package
+    meta.json              config, schedule, Mean/Std, skeleton, example prompts, provenance
+
+Mean/Std, the licences and the example prompts come from the training data: the folder recorded in
+the checkpoint's config (data.root; --data overrides it), whose data version must be the checkpoint's.
+The export checks itself before anything is written to --out: onnxruntime vs PyTorch on the denoiser
+(max abs diff <= 1e-4 for x0 and alpha, two B and two T) and the w8 text encoder against fp32
+PyTorch (token cosine). The files are written to a temporary folder next to --out, which then takes
+its place: a failed export leaves --out as it was.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from tricmotion.bundle import MODEL_FILES, file_digests
+from tricmotion.files import check_output
+from tricmotion.export.denoiser import MAX_ABS_DIFF, denoiser_parity, export_denoiser, parity_inputs
+from tricmotion.export.folder import replace_folder
+from tricmotion.export.provenance import example_prompts, load_training_data, make_meta
+from tricmotion.export.text_encoder import CHECK_PROMPTS, export_text_encoder
+from tricmotion.trained import load_trained
+
+
+def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = None) -> dict:
+    """Export `checkpoint` into the folder `out` (see the module docstring). Returns the checks, the
+    file sizes and the wall time."""
+    start = time.perf_counter()
+    out = Path(out)
+    trained = load_trained(checkpoint)
+    dataset = load_training_data(trained, data)
+    examples = example_prompts(dataset)
+    summary: dict = {}
+
+    def fill(folder: Path) -> None:
+        export_denoiser(trained.model, trained.cfg, folder / "denoiser.onnx")
+        parity = denoiser_parity(trained.model, folder / "denoiser.onnx", parity_inputs(trained.cfg))
+        worst = max(max(r["x0_max_abs"], r["alpha_max_abs"]) for r in parity)
+        if worst > MAX_ABS_DIFF:
+            raise RuntimeError(f"denoiser.onnx differs from PyTorch by {worst:.2e} > {MAX_ABS_DIFF}: {parity}")
+        with tempfile.TemporaryDirectory() as work:
+            text = export_text_encoder(folder, Path(work), examples + list(CHECK_PROMPTS))
+        checks = {"denoiser": parity, "text_encoder": text}
+        meta = make_meta(trained, dataset, examples, checks, file_digests(folder))
+        (folder / "meta.json").write_text(json.dumps(meta, indent=1, allow_nan=False) + "\n")
+        summary.update(name=meta["model"]["name"], checks=checks)
+
+    replace_folder(out, fill)
+    summary["sizes"] = {name: (out / name).stat().st_size for name in MODEL_FILES}
+    summary["seconds"] = round(time.perf_counter() - start, 1)
+    return summary
+
+
+def run(args: argparse.Namespace) -> int:
+    check_output(args.out, folder=True)
+    summary = export(args.checkpoint, args.out, args.data)
+    for r in summary["checks"]["denoiser"]:
+        print(f"denoiser onnxruntime vs PyTorch, B={r['B']} T={r['T']} L={r['L']}: x0 max abs "
+              f"{r['x0_max_abs']:.2e}, alpha max abs {r['alpha_max_abs']:.2e}")
+    t = summary["checks"]["text_encoder"]
+    print(f"text encoder w8 vs fp32 PyTorch, {t['tokens']} tokens of {t['prompts']} prompts: token cosine min "
+          f"{t['w8_token_cos_min']:.5f} mean {t['w8_token_cos_mean']:.5f}, sentence cosine min "
+          f"{t['w8_sentence_cos_min']:.5f}; fp32 graph max abs {t['fp32_max_abs']:.1e}")
+    for name, size in summary["sizes"].items():
+        print(f"{size / 1e6:9.3f} MB  {Path(args.out) / name}")
+    print(f"exported {summary['name']} to {args.out} in {summary['seconds']} s")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("export", help="export a checkpoint to the web model folder (ONNX + meta.json)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--checkpoint", required=True, help="a runs/NAME/checkpoints/step_*.pt of `tricmotion train`")
+    p.add_argument("--out", required=True, help="the model folder to (re)write, e.g. public/models")
+    p.add_argument("--data", help="the training dataset (default: the folder recorded in the checkpoint)")
+    p.set_defaults(func=run)

@@ -1,0 +1,20 @@
+"""The golden and fixture files the tests compare against, each written by one module here:
+
+    python -m tricmotion.goldens                 # lists them
+    python -m tricmotion.goldens NAME [ARGS]     # rewrites one (ARGS: see its docstring)
+
+Python and TypeScript share numbers only through these files, never through copied constants.
+The tests regenerate what is cheap in memory and assert that it equals the committed file.
+"""
+GOLDENS = {
+    "samplers": "tests/golden/{schedule,rng,samplers}.json: the schedule, the RNG and every sampler step",
+    "motion": "tests/golden/motion.json: HumanML3D feature recovery (web/src/core/motion.ts)",
+    "text": "tests/golden/text.json and the tokenizer fixture: token ids of the page's tokenizer",
+    "pipeline": "tests/golden/pipeline-*.json: text -> motion end to end (stand-in or shipped model)",
+    "bundle": "tests/golden/bundle-spec.json: the model bundle's names (web/src/core/meta.ts)",
+    "web": "tests/fixtures/web/{motion-000000,meta}.json: a real clip and a model-less meta.json",
+    "standin_model": "tests/fixtures/web/standin-model: a tiny ONNX stand-in for the page's tests",
+    "export_fixture": "tests/fixtures/export: a tiny exported denoiser and PyTorch's outputs (Node parity)",
+    "intro": "public/intro.json: the motion the page shows first, made by the shipped model",
+    "mocap": "tests/fixtures/mocap: small clips cut from the mocap archives in ../shared/data",
+}

@@ -1,0 +1,91 @@
+"""A bundle folder (public/models) on onnxruntime: no torch. The contract is tricmotion.bundle."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from tricmotion.bundle import DENOISER_INPUTS, DENOISER_OUTPUTS, SAMPLING_FILES, check_file, read_meta
+from tricmotion.runtime.tokens import Tokens, load_tokenizer, truncate
+
+
+def _session(path: Path, inputs: Sequence[str], outputs: Sequence[str], threads: int = 0):
+    import onnxruntime as ort
+
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = threads
+    # as the page does (web/src/worker/generator.worker.ts): keep the "w8" text encoder's
+    # DequantizeLinear + fp32 MatMul instead of fusing to MatMulNBits, which computes differently
+    options.add_session_config_entry("session.disable_quant_qdq", "1")
+    try:
+        sess = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+    except Exception as err:
+        raise ValueError(f"{path} could not be loaded by onnxruntime (corrupt or not ONNX?): {err}") from None
+    have_in = {i.name for i in sess.get_inputs()}
+    have_out = {o.name for o in sess.get_outputs()}
+    missing = [n for n in inputs if n not in have_in] + [n for n in outputs if n not in have_out]
+    if missing:
+        raise ValueError(f"{path} has no input/output named {missing} (meta.json's onnx section names them; "
+                         f"the graph has inputs {sorted(have_in)}, outputs {sorted(have_out)})")
+    return sess
+
+
+class OnnxModel:
+    """An exported model folder on onnxruntime. tokenizer.json is read on the first `tokenize`
+    (token ids alone need only the ONNX files). Every file is checked against the sha256 that
+    meta.json lists before it is used (a bundle exported before that section existed gets a note)."""
+
+    def __init__(self, model_dir: str | Path, threads: int = 0):
+        model_dir = Path(model_dir)
+        if not (model_dir / "meta.json").is_file():
+            raise FileNotFoundError(f"no model shipped yet: {model_dir / 'meta.json'} is missing "
+                                    f"(run `tricmotion export --checkpoint CKPT --out {model_dir}`, "
+                                    f"or pass --checkpoint CKPT)")
+        missing = [f for f in SAMPLING_FILES if not (model_dir / f).is_file()]
+        if missing:
+            raise FileNotFoundError(f"the model in {model_dir} is incomplete: {', '.join(missing)} missing "
+                                    f"(re-run tricmotion export)")
+        self.model_dir = model_dir
+        self.meta, self.spec = read_meta(model_dir / "meta.json")
+        self.tokenizer = None
+        self.notes: list[str] = [] if "files" in self.meta else [
+            f"{model_dir / 'meta.json'} lists no file hashes (exported by an older version): the model files "
+            f"could not be checked for damage (re-export to add them)"]
+        for name in ("text_encoder.onnx", "denoiser.onnx"):
+            check_file(model_dir, name, self.meta)
+        names = self.meta["onnx"]
+        self.te_in, self.te_out = names["text_encoder"]["inputs"], names["text_encoder"]["outputs"]["words"]
+        self.den_in, self.den_out = names["denoiser"]["inputs"], names["denoiser"]["outputs"]
+        self.text_encoder = _session(model_dir / "text_encoder.onnx", list(self.te_in.values()), [self.te_out], threads)
+        self.denoiser = _session(model_dir / "denoiser.onnx", list(self.den_in.values()),
+                                 list(self.den_out.values()), threads)
+        self.dim = int(self.meta["text"]["dim"])
+
+    def tokenize(self, prompt: str) -> Tokens:
+        if self.tokenizer is None:
+            path = self.model_dir / "tokenizer.json"
+            if not path.is_file():
+                raise FileNotFoundError(f"the model in {self.model_dir} is incomplete: tokenizer.json missing "
+                                        f"(re-run tricmotion export)")
+            check_file(self.model_dir, "tokenizer.json", self.meta)
+            self.tokenizer = load_tokenizer(path)
+        return truncate(self.tokenizer.encode(prompt).ids, self.spec.max_tokens)
+
+    def encode(self, ids: list[int]) -> np.ndarray:
+        """Token states of one prompt, (1, L, C) float32."""
+        L = len(ids)
+        feeds = {self.te_in["input_ids"]: np.array([ids], np.int64),
+                 self.te_in["attention_mask"]: np.ones((1, L), np.int64)}
+        if self.te_in.get("token_type_ids"):
+            feeds[self.te_in["token_type_ids"]] = np.zeros((1, L), np.int64)
+        words = self.text_encoder.run([self.te_out], feeds)[0].astype(np.float32)
+        if words.shape != (1, L, self.dim):
+            raise ValueError(f"the text encoder returned shape {words.shape}, expected (1, {L}, {self.dim})")
+        return words
+
+    def denoise(self, inputs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """One denoiser call, inputs by role (bundle.DENOISER_INPUTS) -> (x0, alpha)."""
+        feeds = {self.den_in[role]: inputs[role] for role in DENOISER_INPUTS}
+        x0, alpha = self.denoiser.run([self.den_out[role] for role in DENOISER_OUTPUTS], feeds)
+        return x0, alpha

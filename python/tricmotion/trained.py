@@ -1,0 +1,129 @@
+"""The one loader of a trained model: `tricmotion train`'s checkpoint -> the denoiser in eval mode,
+its config, where it came from, and the Mean/Std of the dataset it was trained on.
+
+    trained = load_trained("checkpoints/demo/release.pt")        # the file is read once
+    root, notes = training_data_root(trained, data_root)       # its dataset, data version checked
+    mean, std = load_stats(root)
+    denoise = torch_denoiser(trained.model)                    # for diffusion.guided.sample_guided
+
+Every failure is a FileNotFoundError or a ValueError that names the file and the problem.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from tricmotion import checkpoint as ckpt
+from tricmotion import paths
+from tricmotion.bundle import DENOISER_INPUTS
+from tricmotion.config import RunConfig
+from tricmotion.model import TriCMotion
+from tricmotion.motion import FEATURE_DIM
+from tricmotion.text import DIM, text_encoder_id
+
+
+@dataclass
+class Trained:
+    """A checkpoint's denoiser (eval mode) and what a bundle's provenance says about it."""
+    model: TriCMotion
+    cfg: RunConfig
+    path: Path
+    sha256: str
+    step: int
+    data_version: str
+    weights: str      # "ema" or "model"
+
+
+def load_trained(path: str | Path, ema: bool = True, device: str = "cpu") -> Trained:
+    """The denoiser of a `tricmotion train` checkpoint: its EMA weights when it has them and `ema`."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    try:
+        state, sha256 = ckpt.read_checkpoint(path, map_location=device)
+    except ValueError:
+        raise
+    except Exception as err:  # torch.load: truncated or not a zip, pickled objects, ...
+        reason = " ".join(str(err).split())[:200]
+        raise ValueError(f"checkpoint {path} is unreadable or corrupt ({type(err).__name__}: {reason})") from None
+    missing = [k for k in ("config", "model", "step", "data_version", "text_encoder") if k not in state]
+    if missing:
+        raise ValueError(f"checkpoint {path} lacks {missing}: not a TriC-Motion training checkpoint")
+    try:
+        cfg = RunConfig.from_json(state["config"])
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"checkpoint {path}: its config is not a TriC-Motion run config: {err}") from None
+    if cfg.model.text_dim != DIM:
+        raise ValueError(f"checkpoint {path}: model.text_dim = {cfg.model.text_dim}, but the text encoder "
+                         f"(MiniLM) gives {DIM}-d features")
+    if state["text_encoder"] != text_encoder_id():
+        raise ValueError(f"checkpoint {path} was trained on text features {state['text_encoder']!r}; this "
+                         f"installation has {text_encoder_id()!r}")
+    weights = "ema" if ema and state.get("ema") is not None else "model"
+    model = TriCMotion(cfg.model).to(device)
+    try:
+        model.load_state_dict(state[weights])
+    except (RuntimeError, TypeError, AttributeError) as err:
+        raise ValueError(f"checkpoint {path}: its {weights} weights do not fit a TriCMotion of its config: "
+                         f"{str(err)[:400]}") from None
+    return Trained(model.eval(), cfg, path.resolve(), sha256, int(state["step"]), str(state["data_version"]),
+                   weights)
+
+
+def training_data_root(trained: Trained, override: str | Path | None = None) -> tuple[Path, list[str]]:
+    """The dataset `trained` was trained on (`override`, else the folder its config recorded, else
+    cache/dataset) and notes for the user. Refused when its build_info.json names another data
+    version; a dataset without a version is a note (the export checks it by hashing the clips)."""
+    root = paths.dataset_root(trained.cfg.data.root, override)
+    if not (root / "Mean.npy").is_file() or not (root / "Std.npy").is_file():
+        raise FileNotFoundError(f"the training data of {trained.path} is not at {root} (no Mean.npy/Std.npy): "
+                                f"pass --data DIR, the dataset it was trained on")
+    info = root / "build_info.json"
+    found = json.loads(info.read_text()).get("data_version") if info.is_file() else None
+    if found and found != trained.data_version:
+        raise ValueError(f"{root} holds data version {found}, but {trained.path.name} was trained on "
+                         f"{trained.data_version}: pass --data with the dataset it was trained on")
+    notes = [] if found else [f"{root} has no data version: cannot check that its Mean/Std are the "
+                              f"checkpoint's ({trained.data_version})"]
+    return root, notes
+
+
+def load_stats(root: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Mean/Std (263,) float64 of a dataset folder, checked."""
+    mean, std = (np.load(Path(root) / n).astype(np.float64) for n in ("Mean.npy", "Std.npy"))
+    if mean.shape != (FEATURE_DIM,) or std.shape != (FEATURE_DIM,):
+        raise ValueError(f"Mean/Std in {root} must be ({FEATURE_DIM},), got {mean.shape}, {std.shape}")
+    if not (np.isfinite(mean).all() and np.isfinite(std).all() and (std > 0).all()):
+        raise ValueError(f"Mean/Std in {root} must be finite with Std > 0")
+    return mean, std
+
+
+def torch_denoiser(model: torch.nn.Module):
+    """The bundle's denoiser call on PyTorch: inputs by role (numpy, DENOISER_INPUTS) -> (x0, alpha)
+    float32 numpy, no gradients. The same signature as an onnxruntime session's run."""
+
+    def denoise(inputs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        with torch.no_grad():
+            out = model(*(torch.from_numpy(inputs[n]) for n in DENOISER_INPUTS))
+        return out["x0"].numpy(), out["alpha"].float().numpy()
+
+    return denoise
+
+
+def sample_captions(trained: Trained, text, captions: list[str], lengths: list[int], sampler: str, steps: int,
+                    guidance: float, seed: int) -> list[np.ndarray]:
+    """One motion per caption through diffusion.guided.sample_guided -> normalised (length_i, 263)
+    features. text: a tricmotion.text.TextEncoder (batch-padded words and their mask)."""
+    from tricmotion.diffusion import cosine_schedule
+    from tricmotion.diffusion.guided import sample_guided
+    from tricmotion.motion import features_from_2d
+
+    words, word_mask, sentence = (a.numpy() for a in text.encode(captions))
+    x = sample_guided(torch_denoiser(trained.model), words, word_mask, sentence, lengths, 2 * trained.cfg.model.s,
+                      cosine_schedule(trained.cfg.diffusion.steps), sampler, steps, guidance, seed)
+    feats = features_from_2d(np.asarray(x, np.float32))                       # (B, T, 263), normalised
+    return [feats[b, :n] for b, n in enumerate(lengths)]

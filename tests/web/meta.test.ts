@@ -1,0 +1,29 @@
+/**
+ * The bundle's names on the page's side (web/src/core/meta.ts) against the Python side
+ * (python/tricmotion/bundle.py), through tests/golden/bundle-spec.json (python -m tricmotion.goldens bundle).
+ */
+import { readFileSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+import { describe, expect, it } from 'vitest';
+import { DENOISER_INPUTS, DENOISER_OUTPUTS, META_FORMAT, MODEL_FILES, NULL_TEXT, TEXT_INPUTS, parseMeta } from '../../web/src/core/meta';
+
+const REPO = fileURLToPath(new URL('../..', import.meta.url));
+const spec = JSON.parse(readFileSync(`${REPO}tests/golden/bundle-spec.json`, 'utf8'));
+
+describe('the model bundle contract', () => {
+  it('names the same files, format, null text and graph roles as tricmotion.bundle', () => {
+    expect(META_FORMAT).toBe(spec.format);
+    expect([...MODEL_FILES]).toEqual(spec.model_files);
+    expect(NULL_TEXT).toBe(spec.null_text);
+    expect([...DENOISER_INPUTS]).toEqual(spec.denoiser.inputs);
+    expect([...DENOISER_OUTPUTS]).toEqual(spec.denoiser.outputs);
+    expect([...TEXT_INPUTS]).toEqual(spec.text_encoder.inputs);
+  });
+
+  it('accepts the meta.json that tricmotion.bundle built for the fixture, and refuses a missing role', () => {
+    const meta = JSON.parse(readFileSync(`${REPO}tests/fixtures/web/meta.json`, 'utf8'));
+    expect(parseMeta(meta).frameMultiple).toBe(14);
+    delete meta.onnx.denoiser.inputs[spec.denoiser.inputs[5]];
+    expect(() => parseMeta(meta)).toThrow(/onnx\.denoiser\.inputs\.frame_mask/);
+  });
+});
