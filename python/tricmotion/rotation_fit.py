@@ -1,0 +1,214 @@
+"""Joint rotations for a joint-position clip on a fixed skeleton, for the BVH and glTF exports.
+
+One algorithm with web/src/core/fit.ts (tests/golden/bvh.json, scripts/dump_golden_bvh.py, ties them).
+
+`fit_rotations`: frame by frame, joints in depth-first order, each joint's local rotation (in its
+parent's frame) is chosen so that forward kinematics of the rest offsets lands on the clip:
+  - the root stays at the clip's root position;
+  - a joint with one child: the previous frame's rotation turned the shortest way onto the child's
+    new direction (frame 0 starts from the identity). The child lands exactly; the rotation is
+    continuous in time, also where a bone swings past the point opposite its rest direction (an arm
+    raised over the head), where the shortest turn from the rest would flip;
+  - a joint with several children (pelvis, spine3): the least-squares rotation of all its child
+    bones (Kabsch: SVD of the cross-covariance, reflections excluded). The fixed skeleton cannot
+    always match the clip's arrangement of those bones; this is the fit error;
+  - targets are measured from the joint's forward-kinematics position, so errors do not pile up
+    down a chain; leaves keep the identity (their twist is not seen in positions).
+`euler_zxy_continuous`: BVH channels (R = Rz Rx Ry) that change least from frame to frame: of the
+two equivalent triples (z, x, y) and (z + 180, 180 - x, y + 180), each wrapped by 360 degrees to
+the previous frame's, the nearer; at gimbal lock (|x| = 90 degrees) y keeps the previous value.
+`continuous_quaternions`: the same rotations as unit quaternions with no sign flips over time.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+_TINY = 1e-12
+PROCRUSTES_ITERATIONS = 10
+LOCK = 1e-6   # |cos x| below this counts as gimbal lock: y keeps the previous frame's value
+
+
+@dataclass(frozen=True)
+class Fit:
+    local: np.ndarray        # (F, J, 3, 3) local rotations, parent frame
+    fk: np.ndarray           # (F, J, 3) forward kinematics of the offsets with them, metres
+    max_error: float         # max over frames and joints of |fk - clip|, metres
+    mean_error: float        # mean of the same
+
+
+def children_of(parents: Sequence[int]) -> list[list[int]]:
+    """children[j]: the joints whose parent is j, in index order."""
+    children: list[list[int]] = [[] for _ in parents]
+    for j, p in enumerate(parents):
+        if p >= 0:
+            children[p].append(j)
+    return children
+
+
+def depth_first(children: list[list[int]]) -> list[int]:
+    """Joint order of the file: depth-first from the root (joint 0), children in index order."""
+    order, stack = [], [0]
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(reversed(children[j]))
+    return order
+
+
+def shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The shortest rotation matrix taking direction a (3,) to direction b (3,); the identity where
+    either is (nearly) zero, a half turn about an axis perpendicular to a where they are opposite."""
+    na, nb = np.linalg.norm(a), np.linalg.norm(b)
+    if na < _TINY or nb < _TINY:
+        return np.eye(3)
+    u, v = a / na, b / nb
+    c = float(u @ v)
+    if c < -1 + 1e-12:
+        axis = np.array([0.0, -u[2], u[1]]) if abs(u[0]) < 0.9 else np.array([-u[1], u[0], 0.0])
+        axis /= np.linalg.norm(axis)
+        return 2 * np.outer(axis, axis) - np.eye(3)
+    w = np.cross(u, v)
+    k = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+    return np.eye(3) + k + k @ k / (1 + c)                                       # Rodrigues
+
+
+def best_rotation(rest: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Least-squares rotations R with R rest_c ~ target_c for all c: rest (C, 3), target (..., C, 3)
+    -> (..., 3, 3). Kabsch: H = sum_c rest_c target_c^T = U S V^T, R = V diag(1, 1, det(V U^T)) U^T."""
+    U, _, Vt = np.linalg.svd(np.einsum("ca,...cb->...ab", rest, target))
+    V, Ut = np.swapaxes(Vt, -1, -2), np.swapaxes(U, -1, -2)
+    D = np.broadcast_to(np.eye(3), V.shape).copy()
+    D[..., 2, 2] = np.where(np.linalg.det(V @ Ut) < 0, -1.0, 1.0)
+    return V @ D @ Ut
+
+
+def mean_arrangement(vectors: np.ndarray, lengths: np.ndarray, iterations: int = PROCRUSTES_ITERATIONS) -> np.ndarray:
+    """The arrangement of C bones (each at its length) that every frame's bone vectors (F, C, 3)
+    match best up to a rotation: generalised Procrustes from frame 0's, `iterations` rounds of
+    (rotate every frame onto the mean, average, restore the lengths). -> (C, 3)"""
+    unit = lambda v: v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), _TINY)  # noqa: E731
+    mean = unit(vectors[0]) * lengths[:, None]
+    for _ in range(iterations):
+        R = best_rotation(mean, vectors)                                         # (F, 3, 3)
+        mean = unit(np.einsum("fba,fcb->ca", R, vectors) / len(vectors)) * lengths[:, None]
+    return mean
+
+
+def rest_offsets(joints: np.ndarray, parents: Sequence[int], skeleton: np.ndarray | None = None) -> np.ndarray:
+    """The offsets (J, 3) the rotations are fitted on: the skeleton's (default: frame 0's bone vectors),
+    except the child bones of a joint with several children (pelvis: hips and spine1; spine3: neck and
+    collars), which take the clip's mean arrangement (mean_arrangement, at the skeleton's lengths),
+    turned onto the skeleton's as closely as it goes. The root's offset is zero.
+    joints (F, J, 3), skeleton (J, 3) or None -> (J, 3)"""
+    joints = np.asarray(joints, np.float64)
+    bones = np.array([np.zeros(3) if p < 0 else joints[0, j] - joints[0, p] for j, p in enumerate(parents)])
+    offsets = bones if skeleton is None else np.array(skeleton, np.float64)
+    offsets[0] = 0.0
+    for j, kids in enumerate(children_of(parents)):
+        if len(kids) > 1:
+            mean = mean_arrangement(joints[:, kids] - joints[:, j, None], np.linalg.norm(offsets[kids], axis=-1))
+            offsets[kids] = mean @ best_rotation(mean, offsets[kids]).T
+    return offsets
+
+
+def fit_rotations(joints: np.ndarray, parents: Sequence[int], offsets: np.ndarray) -> Fit:
+    """Local rotations that put the skeleton (rest offsets (J, 3), parent to joint; the root's is
+    ignored) onto the clip (F, J, 3); see the module docstring."""
+    joints = np.asarray(joints, np.float64)
+    offsets = np.asarray(offsets, np.float64)
+    F, J = joints.shape[:2]
+    children = children_of(parents)
+    order = depth_first(children)
+    local = np.broadcast_to(np.eye(3), (F, J, 3, 3)).copy()
+    fk = np.empty((F, J, 3))
+    world = np.empty((J, 3, 3))                                                  # this frame's
+    for t in range(F):
+        for j in order:
+            p = parents[j]
+            parent_world = np.eye(3) if p < 0 else world[p]
+            fk[t, j] = joints[t, 0] if p < 0 else fk[t, p] + parent_world @ offsets[j]
+            kids = children[j]
+            # the child joints, seen from this joint's solved position, in the parent's frame (C, 3)
+            targets = (joints[t, kids] - fk[t, j]) @ parent_world
+            if len(kids) == 1:
+                previous = local[t - 1, j] if t > 0 else np.eye(3)
+                local[t, j] = shortest_arc(previous @ offsets[kids[0]], targets[0]) @ previous
+            elif kids:
+                local[t, j] = best_rotation(offsets[kids], targets)
+            world[j] = parent_world @ local[t, j]
+    error = np.linalg.norm(fk - joints, axis=-1)                                 # (F, J)
+    return Fit(local, fk, float(error.max()), float(error.mean()))
+
+
+def euler_zxy(m: np.ndarray) -> np.ndarray:
+    """Angles (z, x, y) in radians with m = Rz(z) Rx(x) Ry(y), x in [-90, 90] degrees.
+    (..., 3, 3) -> (..., 3); at gimbal lock y is 0."""
+    x = np.arcsin(np.clip(m[..., 2, 1], -1.0, 1.0))
+    free = np.sqrt(np.maximum(0.0, 1 - m[..., 2, 1] ** 2)) >= LOCK
+    y = np.where(free, np.arctan2(-m[..., 2, 0], m[..., 2, 2]), 0.0)
+    z = np.where(free, np.arctan2(-m[..., 0, 1], m[..., 1, 1]), np.arctan2(m[..., 1, 0], m[..., 0, 0]))
+    return np.stack([z, x, y], axis=-1)
+
+
+def _near(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a shifted by whole turns to within half a turn of b."""
+    return a + 2 * np.pi * np.round((b - a) / (2 * np.pi))
+
+
+def nearest_euler(m: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """The (z, x, y) of m (J, 3, 3) nearest the previous frame's (J, 3), radians -> (J, 3)."""
+    e = euler_zxy(m)
+    lock = np.sqrt(np.maximum(0.0, 1 - m[:, 2, 1] ** 2)) < LOCK
+    # at the lock only z + sin(x) y is defined: keep the previous y
+    sx = np.sign(m[:, 2, 1])
+    e[lock, 2] = previous[lock, 2]
+    e[lock, 0] = e[lock, 0] - sx[lock] * previous[lock, 2]
+    other = np.stack([e[:, 0] + np.pi, np.pi - e[:, 1], e[:, 2] + np.pi], axis=-1)   # the same rotation
+    a, b = _near(e, previous), _near(other, previous)
+    b[lock] = a[lock]
+    pick_b = ((b - previous) ** 2).sum(-1) < ((a - previous) ** 2).sum(-1)
+    return np.where(pick_b[:, None], b, a)
+
+
+def euler_zxy_continuous(local: np.ndarray) -> np.ndarray:
+    """BVH angles (z, x, y) in degrees of local rotations (F, J, 3, 3), each frame the equivalent
+    triple nearest the previous frame's (frame 0: nearest zero). -> (F, J, 3)"""
+    F, J = local.shape[:2]
+    out = np.empty((F, J, 3))
+    previous = np.zeros((J, 3))
+    for t in range(F):
+        previous = out[t] = nearest_euler(local[t], previous)
+    return np.degrees(out)
+
+
+def matrix_to_quat(m: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z) of rotation matrices. (..., 3, 3) -> (..., 4); Shepperd's method
+    (the largest of w, x, y, z is computed from the diagonal, the others from it)."""
+    m = np.asarray(m, np.float64)
+    tr = np.trace(m, axis1=-2, axis2=-1)
+    d = np.stack([tr, m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]], axis=-1)       # (..., 4)
+    k = np.argmax(d, axis=-1)
+    q = np.empty(m.shape[:-2] + (4,))
+    r = lambda a, b: m[..., a, b]  # noqa: E731
+    candidates = [
+        np.stack([1 + tr, r(2, 1) - r(1, 2), r(0, 2) - r(2, 0), r(1, 0) - r(0, 1)], -1),
+        np.stack([r(2, 1) - r(1, 2), 1 + 2 * r(0, 0) - tr, r(0, 1) + r(1, 0), r(0, 2) + r(2, 0)], -1),
+        np.stack([r(0, 2) - r(2, 0), r(0, 1) + r(1, 0), 1 + 2 * r(1, 1) - tr, r(1, 2) + r(2, 1)], -1),
+        np.stack([r(1, 0) - r(0, 1), r(0, 2) + r(2, 0), r(1, 2) + r(2, 1), 1 + 2 * r(2, 2) - tr], -1),
+    ]
+    for i, c in enumerate(candidates):
+        q = np.where((k == i)[..., None], c, q)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def continuous_quaternions(local: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z) of local rotations (F, J, 3, 3), each frame's sign the one
+    nearer the previous frame's (frame 0: w >= 0). -> (F, J, 4)"""
+    q = matrix_to_quat(local)
+    q[0] *= np.where(q[0, :, :1] < 0, -1.0, 1.0)
+    for t in range(1, len(q)):
+        q[t] *= np.where((q[t] * q[t - 1]).sum(-1, keepdims=True) < 0, -1.0, 1.0)
+    return q
