@@ -4,6 +4,9 @@ export interface Skeleton {
   jointNames: string[];
   /** parents[j] is the parent joint of j, -1 for the root (joint 0) */
   parents: number[];
+  /** rest offsets (J, 3) in metres, parent to joint, when known (a model's skeleton.offsets): the
+   * bones the exports fit their rotations on (else frame 0's bones) */
+  offsets?: [number, number, number][];
 }
 
 export interface Clip {
@@ -18,7 +21,7 @@ export interface Clip {
 
 /** Check a skeleton read from JSON: names and parents of equal length, one root first, parents before children. */
 export function parseSkeleton(raw: unknown): Skeleton {
-  const s = raw as { joint_names?: unknown; parents?: unknown };
+  const s = raw as { joint_names?: unknown; parents?: unknown; offsets?: unknown };
   if (!s || !Array.isArray(s.joint_names) || !Array.isArray(s.parents))
     throw new Error('skeleton: expected {joint_names: string[], parents: number[]}');
   const jointNames = s.joint_names.map(String);
@@ -29,7 +32,11 @@ export function parseSkeleton(raw: unknown): Skeleton {
     if (j === 0 ? p !== -1 : !(Number.isInteger(p) && p >= 0 && p < j))
       throw new Error(`skeleton: joint ${j} (${jointNames[j]}) has parent ${p}; the root must be joint 0 and parents must come first`);
   });
-  return { jointNames, parents };
+  if (s.offsets === undefined || s.offsets === null) return { jointNames, parents };
+  const ok = Array.isArray(s.offsets) && s.offsets.length === parents.length && s.offsets.every((r) =>
+    Array.isArray(r) && r.length === 3 && r.every((v) => typeof v === 'number' && Number.isFinite(v)));
+  if (!ok) throw new Error(`skeleton: offsets must be ${parents.length} rows of 3 finite numbers`);
+  return { jointNames, parents, offsets: (s.offsets as number[][]).map((r) => [r[0], r[1], r[2]]) };
 }
 
 /** children[j]: the joints whose parent is j */

@@ -154,7 +154,7 @@ export function parseMeta(raw: unknown): LoadedMeta {
   if (typeof fps !== 'number' || !(fps > 0)) throw new MetaError('fps', `must be a positive number, got ${JSON.stringify(fps)}`);
   let skeleton: Skeleton;
   try {
-    skeleton = parseSkeleton(m.skeleton);
+    skeleton = parseSkeleton({ ...(m.skeleton as object), offsets: undefined });   // offsets: checked below
   } catch (e) {
     throw new MetaError('skeleton', `is invalid: ${(e as Error).message}`);
   }

@@ -1,5 +1,6 @@
-/** The export buttons: BVH, JSON of joint positions, PNG of the canvas, WebM video of one loop. */
+/** The export buttons: BVH, glTF binary (GLB), JSON of joint positions, PNG of the canvas, WebM video of one loop. */
 import { toBvh } from '../core/bvh';
+import { toGlb } from '../core/gltf';
 import { clipToJson } from '../core/clip';
 import type { MotionViewer } from '../viewer/motion-viewer';
 import type { Notices } from './notices';
@@ -13,6 +14,11 @@ function download(blob: Blob, name: string): void {
   a.click();
   a.remove();
   setTimeout(() => URL.revokeObjectURL(url), 10_000);
+}
+
+/** How far the file's skeleton lands from the motion: the rotation fit's error. */
+function fitNote(maxError: number, meanError: number): string {
+  return `on the skeleton the joints are within ${(maxError * 1000).toFixed(1)} mm of the motion, ${(meanError * 1000).toFixed(1)} mm on average`;
 }
 
 function slug(title: string): string {
@@ -31,6 +37,7 @@ export class Exports {
           .catch((e: unknown) => notices.show('error', `Export failed: ${e instanceof Error ? e.message : String(e)}`, 'export'));
       });
     on('export-bvh', () => this.bvh());
+    on('export-glb', () => this.glb());
     on('export-json', () => this.json());
     on('export-png', () => this.png());
     on('export-webm', () => this.webm());
@@ -43,13 +50,16 @@ export class Exports {
 
   bvh(): void {
     const clip = this.clip();
-    const { text, maxError } = toBvh(clip);
+    const { text, maxError, meanError } = toBvh(clip);
     download(new Blob([text], { type: 'text/plain' }), `${slug(clip.title)}.bvh`);
-    const mm = maxError * 1000;
-    this.notices.show(mm > 1 ? 'warn' : 'info',
-      mm > 1
-        ? `BVH saved. Its bones keep the first frame's lengths, so joints move up to ${mm.toFixed(1)} mm from the generated positions.`
-        : `BVH saved (joints within ${mm.toFixed(3)} mm of the motion).`, 'export');
+    this.notices.show('info', `BVH saved (${fitNote(maxError, meanError)}). In Blender: File > Import > Motion Capture (.bvh), Forward -Z, Up Y, Scale FPS off, Update Scene FPS on.`, 'export');
+  }
+
+  async glb(): Promise<void> {
+    const clip = this.clip();
+    const { data, maxError, meanError } = await toGlb(clip);
+    download(new Blob([data], { type: 'model/gltf-binary' }), `${slug(clip.title)}.glb`);
+    this.notices.show('info', `GLB saved (${fitNote(maxError, meanError)}). In Blender: set the scene to ${clip.fps} fps, then File > Import > glTF 2.0.`, 'export');
   }
 
   json(): void {
