@@ -1,7 +1,8 @@
 """Text -> motion in Python: the browser's pipeline (web/src/core/generate.ts), and `tricmotion sample`.
 
     tricmotion sample "a person walks forward" --seconds 6 --seed 42 --sampler dpm --steps 10 \
-        --guidance 4 --out walk.bvh          (.npy: joints (F, 22, 3); .json: the page's JSON export)
+        --guidance 4 --out walk.bvh          (.npy: joints (F, 22, 3); .json: the page's JSON export;
+                                              .glb: glTF binary of the animated skeleton)
 
 Pipeline, the same steps as the page's (scripts/dump_golden_pipeline.py runs `generate` to write
 tests/golden/pipeline-standin.json, which the TypeScript pipeline is tested against; that file is
@@ -45,7 +46,7 @@ MODEL_FILES = ("meta.json", "text_encoder.onnx", "denoiser.onnx")   # + tokenize
 MIN_SECONDS, MAX_SECONDS, MAX_GUIDANCE = 2.0, 9.8, 20.0
 DEFAULTS = {"seconds": 6.0, "sampler": "dpm", "steps": 10, "guidance": 4.0, "seed": 42}
 MAX_SEED = 2**32 - 1
-OUTPUT_KINDS = (".npy", ".json", ".bvh")
+OUTPUT_KINDS = (".npy", ".json", ".bvh", ".glb")
 
 
 # ---- the model interface ---------------------------------------------------------------------------
@@ -489,7 +490,7 @@ def write_atomic(path: Path, data: bytes) -> None:
 
 
 def encode_output(kind: str, gen: Generation, spec: ModelSpec, title: str) -> tuple[bytes, str]:
-    """The file's bytes for an output kind (.npy, .json, .bvh) and a note for the user."""
+    """The file's bytes for an output kind (.npy, .json, .bvh, .glb) and a note for the user."""
     if kind == ".npy":
         import io
 
@@ -498,12 +499,22 @@ def encode_output(kind: str, gen: Generation, spec: ModelSpec, title: str) -> tu
         return buf.getvalue(), f"joints {gen.joints.shape} float32"
     if kind == ".json":
         return clip_json(gen.joints, spec, title).encode(), "the page's JSON export schema"
-    from tricmotion.bvh_export import to_bvh
+    if kind == ".glb":
+        from tricmotion.glb_export import glb_with_fit
 
-    text, err = to_bvh(gen.joints, spec.parents, spec.joint_names, spec.fps)
-    mm = err * 1000
-    return text.encode(), (f"its bones keep the first frame's lengths, so joints move up to {mm:.1f} mm from the "
-                           f"generated positions" if mm > 1 else f"joints within {mm:.3f} mm of the motion")
+        data, fit = glb_with_fit(gen.joints, spec.parents, spec.joint_names, spec.fps, title, spec.offsets)
+        return data, f"{_fit_note(fit)}; in Blender set the scene to {spec.fps:g} fps, then File > Import > glTF 2.0"
+    from tricmotion.bvh_export import bvh_with_fit
+
+    text, fit = bvh_with_fit(gen.joints, spec.parents, spec.joint_names, spec.fps, spec.offsets)
+    return text.encode(), (f"{_fit_note(fit)}; in Blender: File > Import > Motion Capture (.bvh), Forward -Z, Up Y, "
+                           f"Scale FPS off, Update Scene FPS on")
+
+
+def _fit_note(fit) -> str:
+    """The exports' rotation fit error: how far the file's skeleton lands from the generated joints."""
+    return (f"on the skeleton the joints are within {fit.max_error * 1000:.1f} mm of the motion "
+            f"({fit.mean_error * 1000:.1f} mm on average)")
 
 
 # ---- the command -----------------------------------------------------------------------------------
@@ -556,11 +567,12 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sample", help="text -> motion (.npy, .json or .bvh) on the shipped ONNX model or a checkpoint",
+    p = sub.add_parser("sample", help="text -> motion (.npy, .json, .bvh or .glb) on the shipped ONNX model or a checkpoint",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("prompt", help="what the motion should show")
     p.add_argument("--out", required=True,
-                   help="output file: .npy (joints (F, 22, 3), metres, Y up, 20 fps), .json or .bvh")
+                   help="output file: .npy (joints (F, 22, 3), metres, Y up, 20 fps), .json, .bvh or .glb "
+                        "(glTF binary: the animated skeleton)")
     p.add_argument("--seconds", type=float, default=DEFAULTS["seconds"],
                    help=f"clip length, {MIN_SECONDS:g}..{MAX_SECONDS:g} s, on the page's 0.1 s grid "
                         f"(default %(default)s)")

@@ -1,5 +1,5 @@
 """BVH export (tricmotion.bvh_export): round trips through the project's own BVH reader, the rotation
-solvers, Euler unwrapping, bad input."""
+solvers, Euler unwrapping, bad input. The rotation fit itself: test_rotation_fit.py."""
 import numpy as np
 import pytest
 
@@ -47,7 +47,8 @@ def test_layout_matches_the_browser_conventions():
     assert joint_nodes == [JOINT_NAMES[j] for j in order]
     assert skel.channels[0] == ("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")
     assert all(skel.channels[skel.index(n)] == ("Zrotation", "Xrotation", "Yrotation") for n in joint_nodes[1:])
-    # offsets are frame 0's bone vectors; one End Site on each leaf, 5 cm along its bone
+    # without a skeleton the offsets are frame 0's bone vectors (HumanML3D clips keep their bones, so the
+    # mean arrangement at pelvis and spine3 is frame 0's); one End Site on each leaf, 5 cm along its bone
     for j, p in enumerate(PARENTS):
         if p >= 0:
             np.testing.assert_allclose(skel.offsets[skel.index(JOINT_NAMES[j])], joints[0, j] - joints[0, p], atol=1e-6)
@@ -114,17 +115,17 @@ def test_best_rotation_recovers_a_rotation():
 def test_shortest_arc():
     rng = np.random.default_rng(1)
     rest = np.array([0.0, -0.4, 0.05])
-    target = rng.normal(size=(30, 3))
-    target = np.concatenate([target, [-rest * 2, rest * 3, np.zeros(3)]])     # opposite, same, zero
-    m = shortest_arc(rest, target)
-    turned = m @ rest
     unit = lambda v: v / np.linalg.norm(v, axis=-1, keepdims=True)  # noqa: E731
-    np.testing.assert_allclose(unit(turned[:-1]), unit(target[:-1]), atol=1e-10)
-    np.testing.assert_allclose(m[-1], np.eye(3))                                # zero target: identity
-    # the shortest turn: its angle is the angle between the two directions (trace = 1 + 2 cos)
-    cos = np.einsum("fa,a->f", unit(target[:30]), unit(rest))
-    np.testing.assert_allclose(np.trace(m[:30], axis1=1, axis2=2), 1 + 2 * cos, atol=1e-10)
-    np.testing.assert_allclose(np.trace(m[30]), -1.0, atol=1e-10)              # opposite: a half turn
+    for target in rng.normal(size=(30, 3)):
+        m = shortest_arc(rest, target)
+        np.testing.assert_allclose(unit(m @ rest), unit(target), atol=1e-10)
+        # the shortest turn: its angle is the angle between the two directions (trace = 1 + 2 cos)
+        assert np.trace(m) == pytest.approx(1 + 2 * unit(target) @ unit(rest), abs=1e-10)
+    np.testing.assert_allclose(shortest_arc(rest, np.zeros(3)), np.eye(3))     # zero target: identity
+    np.testing.assert_allclose(shortest_arc(rest, 3 * rest), np.eye(3), atol=1e-12)
+    half = shortest_arc(rest, -2 * rest)                                        # opposite: a half turn
+    assert np.trace(half) == pytest.approx(-1.0, abs=1e-10)
+    np.testing.assert_allclose(unit(half @ rest), -unit(rest), atol=1e-10)
 
 
 def test_euler_zxy_inverts_the_readers_matrices():
@@ -158,3 +159,38 @@ def test_bad_skeleton_and_fps():
     bad[3] = 5
     with pytest.raises(ValueError, match="parents must be -1 for joint 0"):
         to_bvh(joints, bad, JOINT_NAMES, FPS)
+
+
+def test_the_golden_file_is_what_the_exporter_writes():
+    """tests/golden/bvh.json (scripts/dump_golden_bvh.py) ties the page's exporter to this one."""
+    from tricmotion.paths import REPO_ROOT
+    import json
+
+    golden = json.loads((REPO_ROOT / "tests" / "golden" / "bvh.json").read_text())
+    for case in golden["cases"]:
+        joints = np.float32(case["joints"]).astype(np.float64).reshape(case["frames"], 22, 3)
+        offsets = None if case["offsets"] is None else np.reshape(case["offsets"], (22, 3))
+        text, max_error = to_bvh(joints, case["parents"], case["joint_names"], case["fps"], offsets)
+        assert text == case["bvh"], case["name"]
+        assert max_error == pytest.approx(case["max_error"], abs=1e-12)
+        back = read_back(text)
+        assert np.linalg.norm(back - joints, axis=-1).max() < max_error + TOL   # the file's FK: the fit error
+
+
+def test_a_model_skeleton_gives_the_offsets_and_the_error_is_reported():
+    """With the skeleton's offsets the single-child bones are the skeleton's; the clip's joints are
+    reproduced within the reported error."""
+    from tricmotion.motion import fit_bones, target_bone_lengths
+    from tricmotion.skeleton import RAW_OFFSETS
+
+    skeleton = RAW_OFFSETS * target_bone_lengths()[:, None]
+    joints = fit_bones(np.load(FIXTURES / "humanml3d" / "new_joints" / "012314.npy")[:40], skeleton).astype(np.float64)
+    text, max_error = to_bvh(joints, PARENTS, JOINT_NAMES, FPS, skeleton)
+    skel = parse_bvh(text).skeleton
+    for j in (4, 7, 16, 18, 20):                                                # knee, ankle, shoulder, elbow, wrist
+        np.testing.assert_allclose(skel.offsets[skel.index(JOINT_NAMES[j])], skeleton[j], atol=1e-6)
+    error = np.linalg.norm(read_back(text) - joints, axis=-1)
+    assert error.max() == pytest.approx(max_error, abs=TOL)
+    assert max_error < 0.03                                                     # mocap: pelvis/spine3 nearly rigid
+    with pytest.raises(ValueError, match=r"offsets must be \(22, 3\)"):
+        to_bvh(joints, PARENTS, JOINT_NAMES, FPS, skeleton[:5])

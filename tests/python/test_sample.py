@@ -116,7 +116,7 @@ def test_seconds_follow_the_pages_grid(model_dir, tmp_path):
     assert np.load(out).shape == (196, 22, 3)
 
 
-def test_json_and_bvh_outputs(model_dir, tmp_path):
+def test_json_bvh_and_glb_outputs(model_dir, tmp_path, capsys):
     args = ("--seconds", 2.5, "--seed", 3, "--steps", 3)
     assert cli(model_dir, tmp_path / "m.npy", *args) == 0
     joints = np.load(tmp_path / "m.npy")
@@ -127,12 +127,24 @@ def test_json_and_bvh_outputs(model_dir, tmp_path):
     assert clip["title"] == GOLDEN_PROMPT and clip["fps"] == 20 and clip["frames"] == 50
     assert clip["skeleton"] == {"joint_names": list(JOINT_NAMES), "parents": [int(p) for p in PARENTS]}
     assert np.abs(np.asarray(clip["joints"]) - joints).max() <= 5e-6 + 1e-7  # rounded to 0.01 mm
+    capsys.readouterr()
     assert cli(model_dir, tmp_path / "m.bvh", *args) == 0
     bvh = parse_bvh((tmp_path / "m.bvh").read_text())
     assert bvh.num_frames == 50 and bvh.fps == pytest.approx(20)
     pos = bvh_positions(bvh)[:, [bvh.skeleton.index(n) for n in JOINT_NAMES]]
-    # frame 0 is the rest pose and the root follows the clip; bones keep frame 0's lengths
-    assert np.abs(pos[0] - joints[0]).max() < 1e-4 and np.abs(pos[:, 0] - joints[:, 0]).max() < 1e-5
+    # the root follows the clip; the other joints are within the fit error the message gives
+    message = capsys.readouterr().err
+    found = re.search(r"joints are within ([0-9.]+) mm of the motion \(([0-9.]+) mm on average\)", message)
+    assert found, message
+    assert np.abs(pos[:, 0] - joints[:, 0]).max() < 1e-5
+    assert np.linalg.norm(pos - joints, axis=-1).max() * 1000 == pytest.approx(float(found[1]), abs=0.1 + 0.01)
+    assert "Forward -Z, Up Y, Scale FPS off, Update Scene FPS on" in message
+    assert cli(model_dir, tmp_path / "m.glb", *args) == 0
+    from tricmotion.glb_export import read_glb
+
+    doc, _ = read_glb((tmp_path / "m.glb").read_bytes())
+    assert [n["name"] for n in doc["nodes"]] == list(JOINT_NAMES) and doc["asset"]["extras"]["frames"] == 50
+    assert doc["asset"]["extras"]["fit_error_m"]["max"] * 1000 == pytest.approx(float(found[1]), abs=0.06)
 
 
 def test_long_prompts_are_truncated_and_said_so(model_dir, tmp_path, capsys):
@@ -189,7 +201,7 @@ def test_unknown_sampler_and_output_kind(model_dir, tmp_path, capsys):
         cli(model_dir, tmp_path / "m.npy", "--sampler", "euler")
     assert exit_.value.code == 2 and "invalid choice: 'euler'" in capsys.readouterr().err
     assert cli(model_dir, tmp_path / "m.txt") == 2
-    assert "--out must end in .npy, .json, .bvh" in capsys.readouterr().err
+    assert "--out must end in .npy, .json, .bvh, .glb" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
 
 
