@@ -125,15 +125,18 @@ def render(clip: dict, spec: dict) -> None:
     cam.rotation_quaternion = (centre - cam.location).to_track_quat("-Z", "Y")
     cam.data.lens = 40
     scene.camera = cam
+    scene.world = bpy.data.worlds.new("sky")
+    scene.world.color = (0.93, 0.94, 0.96)
     scene.render.engine = "BLENDER_WORKBENCH"
     scene.display.shading.light = "STUDIO"
     scene.display.shading.color_type = "MATERIAL"
     scene.display.shading.show_shadows = True
     scene.display.shading.show_cavity = True
-    scene.render.resolution_x, scene.render.resolution_y = spec.get("size", (800, 450))
+    scene.render.resolution_x, scene.render.resolution_y = spec.get("size", (640, 360))
     scene.render.resolution_percentage = 100
     scene.render.image_settings.file_format = "PNG"
     scene.render.image_settings.color_mode = "RGB"
+    scene.render.image_settings.compression = 100
     scene.render.filepath = spec["png"]
     bpy.ops.render.render(write_still=True)
 

@@ -66,17 +66,20 @@ def main() -> int:
                 fit = files[i]["bvh_fit"]
                 row = f"{clip.name:<11} {label:<6} {jumps:>15} {fit[0]:>9.4f}/{fit[1]:<8.4f}"
                 if seen:
-                    b = compare(clip, seen[clip.name]["bvh"], fit[0])
+                    b = compare(clip, seen[clip.name]["bvh"], fit[0], fk=files[i]["fk"] if label == "after" else None)
                     row += (f" {b['whole_max']:>17.4f} {b['half_max_all']:>13.3f} {b['half_max_smooth']:>11.3f}"
                             f" ({b['smooth_steps']}/{b['steps']})")
+                    if "whole_vs_fk" in b:
+                        row += f"   Blender vs the file's FK {b['whole_vs_fk']:.1e} m"
                 print(row)
             if runs["after"][1]:
                 files, seen = runs["after"]
-                g = compare(clip, seen[clip.name]["glb"], files[i]["glb_fit"][0], Path(files[i]["glb"]).read_bytes())
+                g = compare(clip, seen[clip.name]["glb"], files[i]["glb_fit"][0], Path(files[i]["glb"]).read_bytes(),
+                            files[i]["fk"])
                 print(f"{clip.name:<11} {'GLB':<6} {'':>15} {files[i]['glb_fit'][0]:>9.4f}/{files[i]['glb_fit'][1]:<8.4f}"
                       f" {g['whole_max']:>17.4f} {g['half_max_all']:>13.3f} {g['half_max_smooth']:>11.3f}"
                       f" ({g['smooth_steps']}/{g['steps']}) {g['half_vs_slerp']:>12.5f}"
-                      f"   fps {g['fps']:g}, {g['frames']} frames")
+                      f"   Blender vs the file's FK {g['whole_vs_fk']:.1e} m, fps {g['fps']:g}, {g['frames']} frames")
     return 0
 
 

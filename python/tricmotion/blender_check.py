@@ -81,14 +81,15 @@ def write_exports(clip: Clip, folder: Path, bvh_module=None) -> dict:
     bvh, glb = folder / f"{clip.name}.bvh", folder / f"{clip.name}.glb"
     if bvh_module is None:
         text, fit = bvh_with_fit(clip.joints, clip.parents, clip.names, clip.fps, clip.offsets)
-        bvh_fit = (fit.max_error, fit.mean_error)
+        bvh_fit, fk = (fit.max_error, fit.mean_error), fit.fk
     else:
         text, max_error = bvh_module.to_bvh(clip.joints, clip.parents, clip.names, clip.fps)
-        bvh_fit = (max_error, float("nan"))
+        bvh_fit, fk = (max_error, float("nan")), None
     bvh.write_text(text)
     data, fit = glb_with_fit(clip.joints, clip.parents, clip.names, clip.fps, clip.prompt, clip.offsets)
     glb.write_bytes(data)
-    return {"bvh": str(bvh), "glb": str(glb), "bvh_fit": bvh_fit, "glb_fit": (fit.max_error, fit.mean_error)}
+    return {"bvh": str(bvh), "glb": str(glb), "bvh_fit": bvh_fit, "glb_fit": (fit.max_error, fit.mean_error),
+            "fk": fk if fk is not None else fit.fk}                           # (F, J, 3) FK of the files' rotations
 
 
 def run_probe(clips: list[Clip], files: list[dict], out_dir: Path, render: dict | None = None,
@@ -169,8 +170,10 @@ def half_frame_fk(glb: bytes) -> np.ndarray:
     return pos
 
 
-def compare(clip: Clip, seen: dict, fit_max: float, glb_bytes: bytes | None = None) -> dict:
-    """Blender's reading of one file (probe output for one clip and format) against the clip."""
+def compare(clip: Clip, seen: dict, fit_max: float, glb_bytes: bytes | None = None,
+            fk: np.ndarray | None = None) -> dict:
+    """Blender's reading of one file (probe output for one clip and format) against the clip, and
+    against the file's own forward kinematics `fk` (F, J, 3) when given."""
     whole, half = np.array(seen["whole"]), np.array(seen["half"])
     report = {"fps": seen["fps"], "frames": seen["frames"]}
     if whole.shape != clip.joints.shape:
@@ -183,6 +186,8 @@ def compare(clip: Clip, seen: dict, fit_max: float, glb_bytes: bytes | None = No
     report.update(whole_max=float(err.max()), whole_mean=float(err.mean()), fit_max=fit_max,
                   half_max_all=float(dev.max()), half_max_smooth=float(dev[smooth].max(initial=0.0)),
                   smooth_steps=int(smooth.sum()), steps=len(smooth))
+    if fk is not None:
+        report["whole_vs_fk"] = float(np.linalg.norm(whole - fk, axis=-1).max())
     if glb_bytes is not None:
         report["half_vs_slerp"] = float(np.linalg.norm(half - half_frame_fk(glb_bytes), axis=-1).max())
     return report

@@ -116,11 +116,15 @@ describe('page with the fixture motion', () => {
     await page.close();
   });
 
-  it('exports BVH, JSON, PNG and WebM of the shown clip', async () => {
+  it('exports BVH, GLB, JSON, PNG and WebM of the shown clip', async () => {
     const { page } = await openPage();
     const bvh = await downloadOf(page, '#export-bvh');
     expect(bvh.name).toMatch(/\.bvh$/);
     expect(bvh.body.toString('utf8')).toMatch(/^HIERARCHY\nROOT pelvis\n[\s\S]*MOTION\nFrames: 116\n/);
+    const glb = await downloadOf(page, '#export-glb');
+    expect(glb.name).toMatch(/\.glb$/);
+    expect(glb.body.subarray(0, 4).toString('ascii')).toBe('glTF');
+    expect(JSON.parse(glb.body.subarray(20, 20 + glb.body.readUInt32LE(12)).toString('utf8')).animations).toHaveLength(1);
     const json = await downloadOf(page, '#export-json');
     const parsed = JSON.parse(json.body.toString('utf8'));
     expect(parsed.joints).toHaveLength(116);
