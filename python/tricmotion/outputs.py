@@ -1,4 +1,5 @@
-"""The files `tricmotion sample` writes: joints (.npy), the page's JSON export (.json), BVH (.bvh)."""
+"""The files `tricmotion sample` writes: joints (.npy), the page's JSON export (.json), BVH (.bvh) and
+glTF binary (.glb), the last two with rotations fitted to the skeleton (rotation_fit.py)."""
 from __future__ import annotations
 
 import io
@@ -8,7 +9,7 @@ import numpy as np
 
 from tricmotion.bundle import ModelSpec
 
-OUTPUT_KINDS = (".npy", ".json", ".bvh")
+OUTPUT_KINDS = (".npy", ".json", ".bvh", ".glb")
 
 
 def clip_json(joints: np.ndarray, spec: ModelSpec, title: str) -> str:
@@ -21,18 +22,28 @@ def clip_json(joints: np.ndarray, spec: ModelSpec, title: str) -> str:
 
 
 def encode_output(kind: str, joints: np.ndarray, spec: ModelSpec, title: str) -> tuple[bytes, str]:
-    """The file's bytes for an output kind (.npy, .json, .bvh) of joints (F, 22, 3), and a note for the user."""
+    """The file's bytes for an output kind (.npy, .json, .bvh, .glb) of joints (F, 22, 3), and a note for the user."""
     if kind == ".npy":
         buf = io.BytesIO()
         np.save(buf, joints.astype(np.float32))
         return buf.getvalue(), f"joints {joints.shape} float32"
     if kind == ".json":
         return clip_json(joints, spec, title).encode(), "the page's JSON export schema"
-    if kind == ".bvh":
-        from tricmotion.bvh_export import to_bvh
+    if kind == ".glb":
+        from tricmotion.glb_export import glb_with_fit
 
-        text, err = to_bvh(joints, spec.parents, spec.joint_names, spec.fps)
-        mm = err * 1000
-        return text.encode(), (f"its bones keep the first frame's lengths, so joints move up to {mm:.1f} mm from "
-                               f"the generated positions" if mm > 1 else f"joints within {mm:.3f} mm of the motion")
+        data, fit = glb_with_fit(joints, spec.parents, spec.joint_names, spec.fps, title, spec.offsets)
+        return data, f"{_fit_note(fit)}; in Blender set the scene to {spec.fps:g} fps, then File > Import > glTF 2.0"
+    if kind == ".bvh":
+        from tricmotion.bvh_export import bvh_with_fit
+
+        text, fit = bvh_with_fit(joints, spec.parents, spec.joint_names, spec.fps, spec.offsets)
+        return text.encode(), (f"{_fit_note(fit)}; in Blender: File > Import > Motion Capture (.bvh), Forward -Z, "
+                               f"Up Y, Scale FPS off, Update Scene FPS on")
     raise ValueError(f"unknown output kind {kind!r}: one of {', '.join(OUTPUT_KINDS)}")
+
+
+def _fit_note(fit) -> str:
+    """The exports' rotation fit error: how far the file's skeleton lands from the generated joints."""
+    return (f"on the skeleton the joints are within {fit.max_error * 1000:.1f} mm of the motion "
+            f"({fit.mean_error * 1000:.1f} mm on average)")

@@ -1,7 +1,8 @@
 """`tricmotion sample`: text -> motion on the shipped ONNX model (or a training checkpoint), to a file.
 
     tricmotion sample "a person walks forward" --seconds 6 --seed 42 --sampler dpm --steps 10 \
-        --guidance 4 --out walk.bvh          (.npy: joints (F, 22, 3); .json: the page's JSON export)
+        --guidance 4 --out walk.bvh          (.npy: joints (F, 22, 3); .json: the page's JSON export;
+                                              .glb: glTF binary of the animated skeleton)
 
 The same pipeline as the page's (tricmotion.pipeline): the same seed and settings give the same
 motion. The model behind it is a runtime.Model: an exported folder (public/models, on
@@ -77,11 +78,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sample", help="text -> motion (.npy, .json or .bvh) on the shipped ONNX model or a checkpoint",
+    p = sub.add_parser("sample", help="text -> motion (.npy, .json, .bvh or .glb) on the shipped ONNX model or a checkpoint",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("prompt", help="what the motion should show")
     p.add_argument("--out", required=True,
-                   help="output file: .npy (joints (F, 22, 3), metres, Y up, 20 fps), .json or .bvh")
+                   help="output file: .npy (joints (F, 22, 3), metres, Y up, 20 fps), .json, .bvh or .glb "
+                        "(glTF binary: the animated skeleton)")
     p.add_argument("--seconds", type=float, default=DEFAULTS["seconds"],
                    help=f"clip length, {MIN_SECONDS:g}..{MAX_SECONDS:g} s, on the page's 0.1 s grid "
                         f"(default %(default)s)")

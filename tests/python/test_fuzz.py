@@ -15,7 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import shutil
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -286,7 +286,7 @@ def train_cmd(*args, config=True, out="newrun"):
 def resumed(step_from: int, note: str = ""):
     def check(e, err):
         import re
-        assert f"resumed from" in err or "resumed from" in err, err
+        assert "resumed from" in err or "resumed from" in err, err
         assert re.search(rf"step_{step_from:09d}\.pt \(step {step_from}\)", err), err
         if note:
             assert re.search(note, err), err
