@@ -212,7 +212,9 @@ export class App {
         this.showClip(this.clipOf(m.joints, m.frames, `“${this.job.prompt}” · ${s.sampler.toUpperCase()} ${m.stepMs.length} steps · g ${s.guidance} · seed ${s.seed}`), true);
         const mean = m.stepMs.reduce((a, b) => a + b, 0) / Math.max(1, m.stepMs.length);
         this.setProgress(1);
-        this.setStatus(`Done in ${(m.totalMs / 1000).toFixed(2)} s on ${m.backend === 'webgpu' ? 'WebGPU' : 'WASM'} · text ${m.textMs.toFixed(0)} ms · ${mean.toFixed(0)} ms/step`);
+        // what the user waited (click to the clip on screen) first; the model's own time apart
+        const waited = (performance.now() - this.job.started) / 1000;
+        this.setStatus(`Done: ${waited.toFixed(2)} s from click to clip · model ${(m.totalMs / 1000).toFixed(2)} s on ${m.backend === 'webgpu' ? 'WebGPU' : 'WASM'} (text ${m.textMs.toFixed(0)} ms, ${mean.toFixed(0)} ms/step)`);
         this.finishJob();
         break;
       }

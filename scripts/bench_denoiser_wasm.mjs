@@ -1,0 +1,53 @@
+// Denoiser call time of ONNX files on onnxruntime-web's WASM build (run in Node: the page's kernels
+// without the page) next to onnxruntime-node, at the page's shapes (B = 2, T = 196, L = 8):
+//     node scripts/bench_denoiser_wasm.mjs public/models/denoiser.onnx [other.onnx ...] [--threads 2] [--calls 20]
+// A benchmark, not a test: run it on an idle machine; it prints the median and min per call and the
+// largest difference of x0 from the first file's (parity of a quantised or rewritten graph).
+import * as ortNode from 'onnxruntime-node';
+import { parseArgs } from 'node:util';
+import { readFileSync } from 'node:fs';
+import { loadavg } from 'node:os';
+
+const { values, positionals } = parseArgs({ allowPositionals: true, options: { threads: { type: 'string', default: '2' }, calls: { type: 'string', default: '20' } } });
+const threads = Number(values.threads), calls = Number(values.calls);
+const ortWeb = await import('onnxruntime-web/wasm');
+ortWeb.env.wasm.numThreads = threads;
+const B = 2, T = 196, L = 8, J = 22, C = 384;
+let seed = 1;
+const rand = () => ((seed = (seed * 1103515245 + 12345) % 2147483648) / 2147483648) * 2 - 1;
+function feeds(ort) {
+  const f32 = (n) => Float32Array.from({ length: n }, rand);
+  return {
+    x_t: new ort.Tensor('float32', f32(B * T * J * 12), [B, T, J, 12]),
+    t: new ort.Tensor('int64', BigInt64Array.from([30n, 30n]), [B]),
+    words: new ort.Tensor('float32', f32(B * L * C), [B, L, C]),
+    word_mask: new ort.Tensor('bool', Uint8Array.from({ length: B * L }, () => 1), [B, L]),
+    sentence: new ort.Tensor('float32', f32(B * C), [B, C]),
+    frame_mask: new ort.Tensor('bool', Uint8Array.from({ length: B * T }, () => 1), [B, T]),
+  };
+}
+async function time(ort, session) {
+  seed = 1;
+  const inputs = feeds(ort);
+  for (let i = 0; i < 3; i++) await session.run(inputs);
+  const ms = [];
+  let x0;
+  for (let i = 0; i < calls; i++) {
+    const t0 = performance.now();
+    x0 = (await session.run(inputs)).x0.data;
+    ms.push(performance.now() - t0);
+  }
+  ms.sort((a, b) => a - b);
+  return { median: ms[ms.length >> 1], min: ms[0], x0 };
+}
+console.log(`load ${loadavg().map((v) => v.toFixed(2)).join(' ')}; ${threads} threads, ${calls} calls, B=${B} T=${T} L=${L}`);
+let reference;
+for (const file of positionals) {
+  const bytes = readFileSync(file);
+  const web = await time(ortWeb, await ortWeb.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' }));
+  const node = await time(ortNode, await ortNode.InferenceSession.create(bytes, { intraOpNumThreads: threads, graphOptimizationLevel: 'all' }));
+  reference ??= web.x0;
+  let diff = 0;
+  for (let i = 0; i < reference.length; i++) diff = Math.max(diff, Math.abs(reference[i] - web.x0[i]));
+  console.log(`${file} (${(bytes.length / 1e6).toFixed(2)} MB): wasm median ${web.median.toFixed(1)} ms (min ${web.min.toFixed(1)}), node median ${node.median.toFixed(1)} ms (min ${node.min.toFixed(1)}), wasm/node ${(web.median / node.median).toFixed(2)}x; x0 max abs diff vs the first ${diff.toExponential(2)}`);
+}
