@@ -7,10 +7,14 @@ import * as ortNode from 'onnxruntime-node';
 import { parseArgs } from 'node:util';
 import { readFileSync } from 'node:fs';
 import { loadavg } from 'node:os';
+import { fileURLToPath } from 'node:url';
 
 const { values, positionals } = parseArgs({ allowPositionals: true, options: { threads: { type: 'string', default: '2' }, calls: { type: 'string', default: '20' } } });
 const threads = Number(values.threads), calls = Number(values.calls);
-const ortWeb = await import('onnxruntime-web/wasm');
+// the WASM-only build, loaded from its files (the bundle would fetch its .wasm over http)
+const dist = new URL('../node_modules/onnxruntime-web/dist/', import.meta.url);
+const ortWeb = await import(new URL('ort.wasm.min.mjs', dist).href);
+ortWeb.env.wasm.wasmPaths = fileURLToPath(dist);
 ortWeb.env.wasm.numThreads = threads;
 const B = 2, T = 196, L = 8, J = 22, C = 384;
 let seed = 1;
