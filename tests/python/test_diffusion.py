@@ -279,6 +279,77 @@ def test_torch_and_numpy_paths_agree():
         assert np.allclose(a, b.numpy(), rtol=1e-12, atol=1e-12)
 
 
+# ---- inpainting (edits) -----------------------------------------------------------------------------
+
+INPAINT_SAMPLERS = [(sample_ddpm, {}), (sample_ddim, {"steps": 10, "eta": 1.0}), (sample_dpmpp_2m, {"steps": 8})]
+
+
+def _known_case(shape=(2, 6, 22, 4)):
+    known = GaussianRNG(11).normal(shape).astype(np.float64)
+    known_mask = np.zeros(shape, bool)
+    known_mask[0, :2] = True            # a kept time range
+    known_mask[1, :, [0, 3]] = True     # kept joint rows
+    return known, known_mask
+
+
+@pytest.mark.parametrize("sampler, kw", INPAINT_SAMPLERS)
+def test_inpainting_keeps_the_known_part_exactly_and_follows_q_at_each_step(sampler, kw):
+    """The output's known part is x0_known bit for bit; at every step the known part of the state
+    entering it is sqrt(ab) x0_known + sqrt(1 - ab) eps with eps the step's first draw; padded frames
+    stay 0 even where the mask says known."""
+    known, known_mask = _known_case()
+    frame_mask = np.ones((2, 6), bool)
+    frame_mask[1, 4:] = False
+    rng = GaussianRNG(5)
+    draws = []
+    seen = []
+    out = sampler(lambda x, t: np.tanh(x) + 0.5, rng.normal(known.shape).astype(np.float64), SCHED,
+                  noise_fn=lambda s: draws.append(rng.normal(s)) or draws[-1], disable=True, callback=seen.append,
+                  frame_mask=frame_mask, known=known, known_mask=known_mask, **kw)
+    kept = known_mask & frame_mask[:, :, None, None]
+    assert np.array_equal(out[kept], known[kept]) and not out[1, 4:].any()
+    assert not np.array_equal(out[~known_mask], np.zeros_like(out[~known_mask]))
+    per_step = 1 if sampler is sample_dpmpp_2m else 2          # inpainting draw, then the sampler's
+    for d in seen[:-1]:
+        eps = draws[per_step * d["i"]]
+        noisy = SCHED["sqrt_alpha_bar"][d["t"]] * known + SCHED["sqrt_one_minus_alpha_bar"][d["t"]] * eps
+        np.testing.assert_allclose(d["x"][kept], noisy[kept], rtol=0, atol=1e-12)
+        assert np.array_equal(d["denoised"][kept], known[kept])
+
+
+def test_inpainting_with_nothing_known_is_the_plain_deterministic_sampler_and_checks_its_arguments():
+    x = GaussianRNG(6).normal((1, 4, 22, 4)).astype(np.float64)
+    zero = np.zeros(x.shape, bool)
+    plain = sample_dpmpp_2m(lambda x, t: np.tanh(x), x, SCHED, steps=6, disable=True)
+    edited = sample_dpmpp_2m(lambda x, t: np.tanh(x), x, SCHED, steps=6, disable=True,
+                             noise_fn=GaussianRNG(1).normal, known=np.ones(x.shape), known_mask=zero)
+    np.testing.assert_array_equal(plain, edited)
+    with pytest.raises(ValueError, match="both known"):
+        sample_dpmpp_2m(lambda x, t: x, x, SCHED, steps=3, disable=True, known=x)
+    with pytest.raises(ValueError, match="shape of x"):
+        sample_dpmpp_2m(lambda x, t: x, x, SCHED, steps=3, disable=True, noise_fn=GaussianRNG(1).normal,
+                        known=x[:, :2], known_mask=zero[:, :2])
+    with pytest.raises(ValueError, match="pass noise_fn"):
+        sample_dpmpp_2m(lambda x, t: x, x, SCHED, steps=3, disable=True, known=x, known_mask=zero)
+
+
+def test_sample_guided_pads_the_known_values_and_keeps_them():
+    def denoise(inputs):
+        return 0.9 * inputs["x_t"], np.zeros((inputs["x_t"].shape[0], 1, 1, 22, 3), np.float32)
+
+    B, L, C = 1, 3, 4
+    args = (np.ones((B, L, C), np.float32), np.ones((B, L), bool), np.ones((B, C), np.float32), [10], 14, SCHED)
+    known = GaussianRNG(2).normal((1, 10, 22, 12)).astype(np.float64)
+    known_mask = np.zeros(known.shape, bool)
+    known_mask[0, 6:] = True
+    out = sample_guided(denoise, *args, "dpm", 5, 2.0, seed=3, known=known, known_mask=known_mask)
+    assert out.shape == (1, 14, 22, 12)
+    np.testing.assert_array_equal(out[0, 6:10], known[0, 6:])
+    assert not out[0, 10:].any()
+    with pytest.raises(ValueError, match="known_mask must be"):
+        sample_guided(denoise, *args, "dpm", 5, 2.0, seed=3, known=known, known_mask=known_mask[:, :, :4])
+
+
 # ---- classifier-free guidance through the bundle's denoiser call (diffusion/guided.py) ------------------------------------------------------
 
 def test_guided_model_fn_one_denoiser_call_on_prompts_and_null_text():
@@ -356,7 +427,7 @@ def _assert_same(a, b, path="$"):
 def test_golden_files_are_current():
     mod = _golden_module()
     files = mod.golden_files()
-    assert set(files) == {"schedule.json", "rng.json", "samplers.json"}
+    assert set(files) == {"schedule.json", "rng.json", "samplers.json", "inpainting.json"}
     total = 0
     for name, obj in files.items():
         path = mod.GOLDEN_DIR / name

@@ -65,15 +65,33 @@ def guided_model_fn(denoise: Denoise, words: np.ndarray, word_mask: np.ndarray, 
 def sample_guided(denoise: Denoise, words: np.ndarray, word_mask: np.ndarray, sentence: np.ndarray,
                   lengths: list[int], frame_multiple: int, schedule: dict, sampler: str, steps: int,
                   guidance: float, seed: int, n_joints: int = 22, callback: Callable | None = None,
-                  progress: bool = False) -> np.ndarray:
+                  progress: bool = False, known: np.ndarray | None = None,
+                  known_mask: np.ndarray | None = None) -> np.ndarray:
     """One motion per prompt row -> the clean sample (B, T, J, 12) float64, normalised 2D layout,
-    zero past each row's length. callback gets the sampler's dict at every step (see sampling.py)."""
+    zero past each row's length. callback gets the sampler's dict at every step (see sampling.py).
+    known (B, F, J, 12) normalised 2D values and known_mask (B, F, J, 12) bool, F <= T (zero-padded to
+    T here): an edit, the masked part kept (inpainting, sampling.py's noise order)."""
     if len(lengths) != words.shape[0]:
         raise ValueError(f"{len(lengths)} lengths for {words.shape[0]} prompts")
     T = padded_length(lengths, frame_multiple)
     frame_mask = frame_mask_of(lengths, T)
     rng = GaussianRNG(seed)
-    x = rng.normal((len(lengths), T, n_joints, 12)).astype(np.float64)          # x_T
+    shape = (len(lengths), T, n_joints, 12)
+    x = rng.normal(shape).astype(np.float64)                                       # x_T
     model_fn = guided_model_fn(denoise, words, word_mask, sentence, frame_mask, guidance)
+    inpaint = {} if known is None and known_mask is None else {
+        "known": _padded(known, shape, np.float64, "known"), "known_mask": _padded(known_mask, shape, bool, "known_mask")}
     return SAMPLERS[sampler](model_fn, x, schedule, callback=callback, disable=not progress, noise_fn=rng.normal,
-                             frame_mask=frame_mask, steps=steps)
+                             frame_mask=frame_mask, steps=steps, **inpaint)
+
+
+def _padded(a: np.ndarray | None, shape: tuple, dtype, name: str) -> np.ndarray:
+    """(B, F <= T, J, C) -> (B, T, J, C), zeros after F."""
+    if a is None:
+        raise ValueError("an edit needs both known and known_mask")
+    a = np.asarray(a)
+    if a.ndim != 4 or a.shape[0] != shape[0] or a.shape[1] > shape[1] or a.shape[2:] != shape[2:]:
+        raise ValueError(f"{name} must be (B, F <= {shape[1]}, {shape[2]}, {shape[3]}) with B = {shape[0]}, got {a.shape}")
+    out = np.zeros(shape, dtype)
+    out[:, :a.shape[1]] = a
+    return out

@@ -10,6 +10,12 @@ Noise order (the browser draws the same, from the same seed, with rng.GaussianRN
     x_T = rng.normal(shape) is drawn by the caller; then the DDPM sampler draws rng.normal(shape) once
     at every step with t > 0 (none at t = 0); DDIM draws once per step only when eta > 0 and
     t_prev >= 0; DPM-Solver++ 2M draws nothing.
+With inpainting (known, known_mask given: an edit), every step i at timestep t FIRST draws
+    eps = rng.normal(shape) (one draw of the whole shape), and the known part of the state entering the
+    step becomes q(x_t | x0_known) = sqrt(alpha_bar[t]) x0_known + sqrt(1 - alpha_bar[t]) eps; then the
+    model runs, the known part of its x0 estimate is set to x0_known, and the sampler draws as above.
+    After the last step the known part of the output is set to x0_known exactly. Without known the
+    draws are those of the first paragraph (no extra draw).
 Keep the sampler state in float64 for parity with the browser; the model sees float32.
 """
 from __future__ import annotations
@@ -19,6 +25,8 @@ from typing import Any, Callable
 
 import numpy as np
 from tqdm.auto import trange
+
+from .schedule import q_sample
 
 
 # ---- timesteps -------------------------------------------------------------------------------------
@@ -109,6 +117,11 @@ def dpmpp_2m_step(schedule: dict, x, x0, t: int, t_prev: int, x0_last=None, t_la
     return c_x * x + (c_d * (1.0 + 0.5 / r)) * x0 - (c_d * (0.5 / r)) * x0_last
 
 
+def replace_known(x, known, known_mask):
+    """Inpainting's replacement: known_mask * known + (1 - known_mask) * x, known_mask 0/1 of x's shape."""
+    return known_mask * known + (1.0 - known_mask) * x
+
+
 # ---- the sampling loop -----------------------------------------------------------------------------
 
 def _like(a, x):
@@ -139,20 +152,44 @@ def _frame_mask(frame_mask, x):
     return m.reshape(*m.shape, *([1] * (x.ndim - 2)))
 
 
+def _known(known, known_mask, x, mask):
+    """The inpainting arguments as (x0_known, known_mask 0/1), both of x's kind and shape (padded frames
+    zero), or None when there is nothing known. Both must be given together, with x's shape."""
+    if known is None and known_mask is None:
+        return None
+    if known is None or known_mask is None:
+        raise ValueError("inpainting needs both known (the clean values) and known_mask")
+    for name, a in (("known", known), ("known_mask", known_mask)):
+        if tuple(a.shape) != tuple(x.shape):
+            raise ValueError(f"{name} must have the shape of x {tuple(x.shape)}, got {tuple(a.shape)}")
+    m = (_like(known_mask, x) != 0) * 1.0
+    m = m if mask is None else m * mask
+    k = _like(known, x) * m
+    return k, _like(m, x)
+
+
 def _sample(step: Callable, model_fn: Callable, x, timesteps: list[int], extra_args: dict | None,
-            callback: Callable | None, disable: bool | None, frame_mask):
-    """Runs the chain x_{timesteps[0]} -> clean. step(i, x, denoised, t, t_prev) -> x_{t_prev}."""
+            callback: Callable | None, disable: bool | None, frame_mask, schedule: dict,
+            noise_fn: Callable | None = None, known=None, known_mask=None):
+    """Runs the chain x_{timesteps[0]} -> clean. step(i, x, denoised, t, t_prev) -> x_{t_prev}.
+    known, known_mask (x's shape): inpainting, in the noise order of the module docstring."""
     extra_args = {} if extra_args is None else extra_args
     mask = _frame_mask(frame_mask, x)
     x = x if mask is None else x * mask
+    inpaint = _known(known, known_mask, x, mask)
     t_prevs = timesteps[1:] + [-1]
     for i in trange(len(timesteps), disable=disable, desc="sampling"):
         t, t_prev = timesteps[i], t_prevs[i]
+        if inpaint is not None:
+            noisy = q_sample(inpaint[0], _t_batch(x, t), _noise(noise_fn, x, "inpainting"), schedule)   # q(x_t | x0_known)
+            x = replace_known(x, noisy, inpaint[1])
         out = model_fn(x, _t_batch(x, t), **extra_args)
         denoised, alpha = (out["x0"], out.get("alpha")) if isinstance(out, dict) else (out, None)
         if tuple(denoised.shape) != tuple(x.shape):
             raise ValueError(f"model_fn returned x0 of shape {tuple(denoised.shape)} for x of shape {tuple(x.shape)}")
         denoised = _like(denoised, x) if mask is None else _like(denoised, x) * mask
+        if inpaint is not None:
+            denoised = replace_known(denoised, *inpaint)
         if callback is not None:
             info = {"i": i, "t": t, "x": x, "denoised": denoised}
             if alpha is not None:
@@ -160,7 +197,7 @@ def _sample(step: Callable, model_fn: Callable, x, timesteps: list[int], extra_a
             callback(info)
         x = step(i, x, denoised, t, t_prev)
         x = x if mask is None else x * mask
-    return x
+    return x if inpaint is None else replace_known(x, *inpaint)
 
 
 def _noise(noise_fn: Callable | None, x, name: str):
@@ -174,13 +211,16 @@ def _noise(noise_fn: Callable | None, x, name: str):
 
 def sample_ddpm(model_fn: Callable, x, schedule: dict, extra_args: dict | None = None,
                 callback: Callable | None = None, disable: bool | None = None,
-                noise_fn: Callable | None = None, frame_mask=None, steps: int | None = None):
+                noise_fn: Callable | None = None, frame_mask=None, steps: int | None = None,
+                known=None, known_mask=None):
     """Ancestral DDPM over all T steps (steps, if given, must be T).
 
     x: x_T (B, T_frames, ...); model_fn(x_t, t_batch, **extra_args) returns the (guided) x0 estimate or
     a dict {"x0", "alpha"?}; frame_mask (B, T_frames), True = real frame: padded frames of x and of the
     x0 estimate are kept at 0 (the model gets its own mask through extra_args); callback(dict(i, t, x,
-    denoised, alpha?)) once per step, x being the state entering the step. Returns the clean sample."""
+    denoised, alpha?)) once per step, x being the state entering the step; known, known_mask (x's shape,
+    mask true/1 = known): inpainting, the known part of x_t from q(x_t | known) at every step (noise
+    order in the module docstring), known exactly in the output. Returns the clean sample."""
     T = len(schedule["alpha_bar"])
     if steps is not None and steps != T:
         raise ValueError(f"sample_ddpm: DDPM runs all T = {T} steps, got steps = {steps} (use ddim or dpm)")
@@ -189,12 +229,14 @@ def sample_ddpm(model_fn: Callable, x, schedule: dict, extra_args: dict | None =
         noise = _noise(noise_fn, x, "sample_ddpm") if t > 0 else None
         return ddpm_step(schedule, x, denoised, t, noise)
 
-    return _sample(step, model_fn, x, list(range(T - 1, -1, -1)), extra_args, callback, disable, frame_mask)
+    return _sample(step, model_fn, x, list(range(T - 1, -1, -1)), extra_args, callback, disable, frame_mask,
+                   schedule, noise_fn, known, known_mask)
 
 
 def sample_ddim(model_fn: Callable, x, schedule: dict, extra_args: dict | None = None,
                 callback: Callable | None = None, disable: bool | None = None,
-                noise_fn: Callable | None = None, frame_mask=None, steps: int = 50, eta: float = 0.0):
+                noise_fn: Callable | None = None, frame_mask=None, steps: int = 50, eta: float = 0.0,
+                known=None, known_mask=None):
     """DDIM over timestep_subsequence(T, steps), eta = 0 (deterministic) by default; arguments as
     sample_ddpm."""
     timesteps = timestep_subsequence(len(schedule["alpha_bar"]), steps)
@@ -203,14 +245,16 @@ def sample_ddim(model_fn: Callable, x, schedule: dict, extra_args: dict | None =
         noise = _noise(noise_fn, x, "sample_ddim") if eta > 0 and t_prev >= 0 else None
         return ddim_step(schedule, x, denoised, t, t_prev, noise, eta)
 
-    return _sample(step, model_fn, x, timesteps, extra_args, callback, disable, frame_mask)
+    return _sample(step, model_fn, x, timesteps, extra_args, callback, disable, frame_mask,
+                   schedule, noise_fn, known, known_mask)
 
 
 def sample_dpmpp_2m(model_fn: Callable, x, schedule: dict, extra_args: dict | None = None,
                     callback: Callable | None = None, disable: bool | None = None,
-                    noise_fn: Callable | None = None, frame_mask=None, steps: int = 10):
+                    noise_fn: Callable | None = None, frame_mask=None, steps: int = 10,
+                    known=None, known_mask=None):
     """DPM-Solver++(2M) over timestep_subsequence(T, steps): first step first order, then second order,
-    last step (to the clean data) first order. Deterministic: noise_fn is not used."""
+    last step (to the clean data) first order. Deterministic: noise_fn is used only by inpainting."""
     timesteps = timestep_subsequence(len(schedule["alpha_bar"]), steps)
     last: dict[str, Any] = {"x0": None, "t": None}
 
@@ -219,7 +263,8 @@ def sample_dpmpp_2m(model_fn: Callable, x, schedule: dict, extra_args: dict | No
         last["x0"], last["t"] = denoised, t
         return x_next
 
-    return _sample(step, model_fn, x, timesteps, extra_args, callback, disable, frame_mask)
+    return _sample(step, model_fn, x, timesteps, extra_args, callback, disable, frame_mask,
+                   schedule, noise_fn, known, known_mask)
 
 
 SAMPLERS = {"ddpm": sample_ddpm, "ddim": sample_ddim, "dpm": sample_dpmpp_2m}

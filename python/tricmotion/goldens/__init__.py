@@ -7,7 +7,7 @@ Python and TypeScript share numbers only through these files, never through copi
 The tests regenerate what is cheap in memory and assert that it equals the committed file.
 """
 GOLDENS = {
-    "samplers": "tests/golden/{schedule,rng,samplers}.json: the schedule, the RNG and every sampler step",
+    "samplers": "tests/golden/{schedule,rng,samplers,inpainting}.json: the schedule, the RNG, every sampler step, inpainting",
     "motion": "tests/golden/motion.json: HumanML3D feature recovery (web/src/core/motion.ts)",
     "text": "tests/golden/text.json and the tokenizer fixture: token ids of the page's tokenizer",
     "pipeline": "tests/golden/pipeline-*.json: text -> motion end to end (stand-in or shipped model)",

@@ -1,6 +1,6 @@
 """Write the golden files that tie the TypeScript sampler to the Python reference (tests/golden/*.json).
 
-    python -m tricmotion.goldens samplers            # rewrites tests/golden/{schedule,rng,samplers}.json
+    python -m tricmotion.goldens samplers            # rewrites tests/golden/{schedule,rng,samplers,inpainting}.json
     (tests/python/test_diffusion.py regenerates them in memory and asserts they equal the committed files)
 
 All files are compact JSON (one line). Numbers: floats are float64 values written with Python's
@@ -40,6 +40,16 @@ samplers.json  {"format": "tricmotion-golden-samplers/1", "T": 50, "shape": [B, 
     Each run starts a fresh rng = GaussianRNG(seed): x_init = rng.normal(shape), then the sampler draws its
     step noise from that same rng (noise order in tricmotion/diffusion/sampling.py). All sampler math is
     float64. Expect agreement to ~1e-12 (libm ulps in tanh/log/cos).
+
+inpainting.json {"format": "tricmotion-golden-inpainting/1", the same T, shape, seed, guidance, frame_mask,
+                fake_denoiser as samplers.json, and
+                "known": [floats]          x0_known, shape `shape`: GaussianRNG(KNOWN_SEED).normal(shape) / 2
+                "known_mask": [ints 0/1]   shape `shape`: clip 0 keeps its first 2 frames (all joints,
+                                           channels), clip 1 keeps joint rows 0 and 3 in every frame (its
+                                           padded frames included: the frame mask wins) and channel 1 of
+                                           joint 5 in frame 2
+                "runs": [{as samplers.json's runs, the sampler given known and known_mask}]}
+    The rng order of an edit: x_init, then at every step one inpainting draw before the sampler's own.
 """
 from __future__ import annotations
 
@@ -57,10 +67,13 @@ GOLDEN_DIR = REPO_ROOT / "tests" / "golden"
 T = 50
 SHAPE = (2, 6, 22, 4)  # (B, frames, joints, channels): small, to keep the files under 1 MB
 SEED = 1234
+KNOWN_SEED = 77
 GUIDANCE = 4.0
 FAKE = {"cond": {"A": 1.5, "a": 0.8, "b": 0.25, "d": 0.1}, "uncond": {"A": 1.0, "a": 0.5, "b": -0.1, "d": 0.0}}
 RUNS = [("ddpm_50", "ddpm", 50, None), ("ddim_10", "ddim", 10, 0.0), ("ddim_10_eta1", "ddim", 10, 1.0),
         ("ddim_50", "ddim", 50, 0.0), ("dpm_10", "dpm", 10, None), ("dpm_20", "dpm", 20, None)]
+INPAINT_RUNS = [("ddpm_50", "ddpm", 50, None), ("ddim_10", "ddim", 10, 0.0), ("ddim_10_eta1", "ddim", 10, 1.0),
+                ("dpm_10", "dpm", 10, None)]
 KAT = [((0x00000000, 0x00000000), (0x00000000, 0x00000000)),
        ((0xFFFFFFFF, 0xFFFFFFFF), (0xFFFFFFFF, 0xFFFFFFFF)),
        ((0x13198A2E, 0x03707344), (0x243F6A88, 0x85A308D3))]
@@ -110,13 +123,28 @@ def fake_denoiser(schedule: dict):
     return model_fn
 
 
-def golden_samplers() -> dict:
-    sched = cosine_schedule(T)
+def _frame_mask() -> np.ndarray:
+    """(B, F) 1 = real frame: the second clip is 2 frames shorter."""
     mask = np.ones(SHAPE[:2], dtype=np.int64)
-    mask[1, -2:] = 0  # the second clip is 2 frames shorter
-    x_init = GaussianRNG(SEED).normal(SHAPE).astype(np.float64)
-    runs = []
-    for name, sampler, steps, eta in RUNS:
+    mask[1, -2:] = 0
+    return mask
+
+
+def known_values() -> tuple[np.ndarray, np.ndarray]:
+    """x0_known (SHAPE) float64 and known_mask (SHAPE) int 0/1 of inpainting.json (module docstring)."""
+    known = GaussianRNG(KNOWN_SEED).normal(SHAPE).astype(np.float64) / 2
+    known_mask = np.zeros(SHAPE, dtype=np.int64)
+    known_mask[0, :2] = 1
+    known_mask[1, :, [0, 3]] = 1
+    known_mask[1, 2, 5, 1] = 1
+    return known, known_mask
+
+
+def _runs(runs: list, inpaint: dict) -> list[dict]:
+    """Every run of `runs` from a fresh GaussianRNG(SEED), its first 3 steps and its output."""
+    sched = cosine_schedule(T)
+    out = []
+    for name, sampler, steps, eta in runs:
         rng = GaussianRNG(SEED)
         x = rng.normal(SHAPE).astype(np.float64)
         first = []
@@ -129,19 +157,35 @@ def golden_samplers() -> dict:
         if eta is not None:
             kwargs["eta"] = eta
         final = SAMPLERS[sampler](fake_denoiser(sched), x, sched, callback=callback, disable=True,
-                                  noise_fn=rng.normal, frame_mask=mask, **kwargs)
-        runs.append({"name": name, "sampler": sampler, "steps": steps, "eta": eta,
-                     "timesteps": timestep_subsequence(T, steps), "first_steps": first, "final": _floats(final)})
-    return {"format": "tricmotion-golden-samplers/1", "T": T, "shape": list(SHAPE), "seed": SEED,
-            "guidance": GUIDANCE, "frame_mask": [int(v) for v in mask.ravel()], "x_init": _floats(x_init),
+                                  noise_fn=rng.normal, frame_mask=_frame_mask(), **kwargs, **inpaint)
+        out.append({"name": name, "sampler": sampler, "steps": steps, "eta": eta,
+                    "timesteps": timestep_subsequence(T, steps), "first_steps": first, "final": _floats(final)})
+    return out
+
+
+def _common() -> dict:
+    return {"T": T, "shape": list(SHAPE), "seed": SEED, "guidance": GUIDANCE,
+            "frame_mask": [int(v) for v in _frame_mask().ravel()],
+            "x_init": _floats(GaussianRNG(SEED).normal(SHAPE).astype(np.float64)),
             "fake_denoiser": {"formula": "x0_v = A_v * tanh(a_v * x_t) * sqrt_alpha_bar[t] + b_v + d_v * t / T; "
-                                         "x0 = x0_uncond + guidance * (x0_cond - x0_uncond)", **FAKE},
-            "runs": runs}
+                                         "x0 = x0_uncond + guidance * (x0_cond - x0_uncond)", **FAKE}}
+
+
+def golden_samplers() -> dict:
+    return {"format": "tricmotion-golden-samplers/1", **_common(), "runs": _runs(RUNS, {})}
+
+
+def golden_inpainting() -> dict:
+    known, known_mask = known_values()
+    return {"format": "tricmotion-golden-inpainting/1", **_common(), "known": _floats(known),
+            "known_mask": [int(v) for v in known_mask.ravel()],
+            "runs": _runs(INPAINT_RUNS, {"known": known, "known_mask": known_mask})}
 
 
 def golden_files() -> dict[str, dict]:
     """Every golden file's content, by file name."""
-    return {"schedule.json": golden_schedule(), "rng.json": golden_rng(), "samplers.json": golden_samplers()}
+    return {"schedule.json": golden_schedule(), "rng.json": golden_rng(), "samplers.json": golden_samplers(),
+            "inpainting.json": golden_inpainting()}
 
 
 def dumps(obj: dict) -> str:
