@@ -6,6 +6,7 @@ import { readJson } from './fixtures';
 
 const goldenSchedule = readJson('golden/schedule.json');
 const golden = readJson('golden/samplers.json');
+const goldenInpainting = readJson('golden/inpainting.json');
 
 /** max |a - b| / (1 + |b|) */
 function relErr(a: ArrayLike<number>, b: ArrayLike<number>): number {
@@ -35,17 +36,18 @@ describe('cosine schedule against tests/golden/schedule.json', () => {
   });
 });
 
-describe('samplers against tests/golden/samplers.json (fake closed-form denoiser)', () => {
-  const s: Schedule = cosineSchedule(golden.T);
-  const [B, F] = golden.shape;
+/** Every run of a golden file (samplers.json, or inpainting.json with its known values and mask). */
+function goldenRuns(g: typeof golden, inpaint: { known: number[]; knownMask: number[] } | undefined) {
+  const s: Schedule = cosineSchedule(g.T);
+  const [B, F] = g.shape;
   const fake = (x: Float64Array, t: number, p: { A: number; a: number; b: number; d: number }) =>
-    x.map((v) => p.A * Math.tanh(p.a * v) * s.sqrt_alpha_bar[t] + p.b + (p.d * t) / golden.T);
+    x.map((v) => p.A * Math.tanh(p.a * v) * s.sqrt_alpha_bar[t] + p.b + (p.d * t) / g.T);
 
-  for (const run of golden.runs) {
+  for (const run of g.runs) {
     it(`${run.name}: first steps and final sample to 1e-9 relative`, async () => {
-      const rng = new GaussianRNG(golden.seed);
-      const x = rng.normal(golden.shape.reduce((a: number, b: number) => a * b, 1));
-      expect(relErr(x, golden.x_init)).toBe(0);
+      const rng = new GaussianRNG(g.seed);
+      const x = rng.normal(g.shape.reduce((a: number, b: number) => a * b, 1));
+      expect(relErr(x, g.x_init)).toBe(0);
       const first: { i: number; t: number; x: Float64Array; denoised: Float64Array }[] = [];
       const final = await sample({
         kind: run.sampler as SamplerKind,
@@ -53,24 +55,44 @@ describe('samplers against tests/golden/samplers.json (fake closed-form denoiser
         steps: run.steps,
         eta: run.eta ?? 0,
         x,
-        frameMask: golden.frame_mask,
+        frameMask: g.frame_mask,
         framesTotal: B * F,
-        model: async (xt, t) => ({ x0: guidedX0(fake(xt, t, golden.fake_denoiser.cond), fake(xt, t, golden.fake_denoiser.uncond), golden.guidance) }),
+        ...inpaint,
+        model: async (xt, t) => ({ x0: guidedX0(fake(xt, t, g.fake_denoiser.cond), fake(xt, t, g.fake_denoiser.uncond), g.guidance) }),
         noise: (n) => rng.normal(n),
         onStep: (info) => { if (info.i < 3) first.push({ i: info.i, t: info.t, x: info.x.slice(), denoised: info.denoised.slice() }); },
       });
-      expect(samplerTimesteps(run.sampler, golden.T, run.steps)).toEqual(run.timesteps);
-      run.first_steps.forEach((g: { i: number; t: number; x: number[]; denoised: number[] }, k: number) => {
-        expect(first[k].t).toBe(g.t);
-        expect(relErr(first[k].x, g.x)).toBeLessThan(1e-9);
-        expect(relErr(first[k].denoised, g.denoised)).toBeLessThan(1e-9);
+      expect(samplerTimesteps(run.sampler, g.T, run.steps)).toEqual(run.timesteps);
+      run.first_steps.forEach((gs: { i: number; t: number; x: number[]; denoised: number[] }, k: number) => {
+        expect(first[k].t).toBe(gs.t);
+        expect(relErr(first[k].x, gs.x)).toBeLessThan(1e-9);
+        expect(relErr(first[k].denoised, gs.denoised)).toBeLessThan(1e-9);
       });
       expect(relErr(final, run.final)).toBeLessThan(1e-9);
       // padded frames stay exactly zero
       const per = final.length / (B * F);
-      golden.frame_mask.forEach((m: number, f: number) => { if (!m) expect(Array.from(final.subarray(f * per, (f + 1) * per)).every((v) => v === 0)).toBe(true); });
+      g.frame_mask.forEach((m: number, f: number) => { if (!m) expect(Array.from(final.subarray(f * per, (f + 1) * per)).every((v) => v === 0)).toBe(true); });
+      // an edit's known part is the known values bit for bit (in real frames)
+      if (inpaint) inpaint.knownMask.forEach((m, i) => { if (m && g.frame_mask[Math.floor(i / per)]) expect(final[i]).toBe(inpaint.known[i]); });
     });
   }
+}
+
+describe('inpainting against tests/golden/inpainting.json (known values + mask)', () => {
+  expect(goldenInpainting.format).toBe('tricmotion-golden-inpainting/1');
+  goldenRuns(goldenInpainting, { known: goldenInpainting.known, knownMask: goldenInpainting.known_mask });
+
+  it('needs both known and knownMask of x\'s length', async () => {
+    const s = cosineSchedule(golden.T);
+    const base = { kind: 'dpm' as const, schedule: s, steps: 3, x: [0, 0], model: async (x: Float64Array) => ({ x0: x }), noise: (n: number) => new Float64Array(n) };
+    await expect(sample({ ...base, known: [1, 2] })).rejects.toThrow(/both known and knownMask/);
+    await expect(sample({ ...base, known: [1], knownMask: [1] })).rejects.toThrow(/must have x's length 2/);
+  });
+});
+
+describe('samplers against tests/golden/samplers.json (fake closed-form denoiser)', () => {
+  const s: Schedule = cosineSchedule(golden.T);
+  goldenRuns(golden, undefined);
 
   it('checks its arguments', async () => {
     expect(() => ddimStep(s, [0], [0], 3, 3)).toThrow(/t_prev must be < t/);

@@ -5,6 +5,10 @@
  *
  * The state is float64; the model sees float32. Noise order: x_T is drawn by the caller; DDPM draws
  * once per step with t > 0; DDIM once per step when eta > 0 and t_prev >= 0; DPM-Solver++ never.
+ * Inpainting (an edit: `known` and `knownMask`) draws first at every step, as sampling.py says:
+ * eps (the whole shape), the known part of x_t := sqrt(ab[t]) known + sqrt(1 - ab[t]) eps; the known
+ * part of the x0 estimate := known; after the last step the known part := known exactly.
+ * tests/golden/inpainting.json ties the two.
  */
 import type { Schedule } from './schedule';
 
@@ -79,6 +83,17 @@ export function dpmpp2mStep(s: Schedule, x: ArrayLike<number>, x0: ArrayLike<num
   return combine(cX, x, cD * (1 + 0.5 / r), x0, -cD * (0.5 / r), x0Last);
 }
 
+/** A draw of q(x_t | x0) = sqrt(ab[t]) x0 + sqrt(1 - ab[t]) noise (the forward process). */
+export function qSample(s: Schedule, x0: ArrayLike<number>, t: number, noise: ArrayLike<number>): Float64Array {
+  return combine(s.sqrt_alpha_bar[t], x0, s.sqrt_one_minus_alpha_bar[t], noise);
+}
+
+/** Inpainting's replacement: mask * known + (1 - mask) * x, mask 0/1; x is changed in place and returned. */
+export function replaceKnown(x: Float64Array, known: ArrayLike<number>, mask: ArrayLike<number>): Float64Array {
+  for (let i = 0; i < x.length; i++) x[i] = mask[i] * known[i] + (1 - mask[i]) * x[i];
+  return x;
+}
+
 /** What the model returns for one step: the guided x0 estimate and optionally the S-Fus weights. */
 export interface ModelOutput<A = unknown> {
   x0: ArrayLike<number>;
@@ -108,6 +123,10 @@ export interface SampleOptions<A = unknown> {
   frameMask?: ArrayLike<number>;
   /** B * F (the mask's size); needed with frameMask */
   framesTotal?: number;
+  /** inpainting: the clean known values, x's layout and length (normalised 2D for motions) */
+  known?: ArrayLike<number>;
+  /** inpainting: 1 = known (kept), 0 = generated, x's length; padded frames are never known */
+  knownMask?: ArrayLike<number>;
   /** the (guided) model at timestep t */
   model: (x: Float64Array, t: number) => Promise<ModelOutput<A>>;
   /** n standard normal values (the same generator that drew x_T) */
@@ -139,15 +158,18 @@ export async function sample<A = unknown>(o: SampleOptions<A>): Promise<Float64A
     return n;
   };
   let x = applyMask(Float64Array.from(o.x), o.frameMask, framesTotal);
+  const inpaint = knownOf(o, framesTotal);
   let x0Last: Float64Array | undefined;
   let tLast: number | undefined;
   for (let i = 0; i < timesteps.length; i++) {
     await o.checkpoint?.();
     const t = timesteps[i];
     const tPrev = i + 1 < timesteps.length ? timesteps[i + 1] : -1;
+    if (inpaint) x = replaceKnown(x, qSample(o.schedule, inpaint.known, t, noise('inpainting')), inpaint.mask);
     const out = await o.model(x, t);
     if (out.x0.length !== x.length) throw new Error(`sample: the model returned ${out.x0.length} values for x of ${x.length}`);
     const denoised = applyMask(Float64Array.from(out.x0), o.frameMask, framesTotal);
+    if (inpaint) replaceKnown(denoised, inpaint.known, inpaint.mask);
     await o.onStep?.({ i, t, x, denoised, alpha: out.alpha });
     let next: Float64Array;
     if (o.kind === 'ddpm') next = ddpmStep(o.schedule, x, denoised, t, t > 0 ? noise('ddpm') : undefined);
@@ -159,5 +181,16 @@ export async function sample<A = unknown>(o: SampleOptions<A>): Promise<Float64A
     }
     x = applyMask(next, o.frameMask, framesTotal);
   }
-  return x;
+  return inpaint ? replaceKnown(x, inpaint.known, inpaint.mask) : x;
+}
+
+/** The inpainting arguments as float64 (known, mask 0/1), zero in padded frames, or undefined. */
+function knownOf(o: SampleOptions<unknown>, framesTotal: number): { known: Float64Array; mask: Float64Array } | undefined {
+  if (o.known === undefined && o.knownMask === undefined) return undefined;
+  if (o.known === undefined || o.knownMask === undefined) throw new Error('sample: inpainting needs both known and knownMask');
+  if (o.known.length !== o.x.length || o.knownMask.length !== o.x.length)
+    throw new Error(`sample: known (${o.known.length}) and knownMask (${o.knownMask.length}) must have x's length ${o.x.length}`);
+  const mask = applyMask(Float64Array.from(o.knownMask, (m) => (m ? 1 : 0)), o.frameMask, framesTotal);
+  const known = Float64Array.from(o.known, (v, i) => v * mask[i]);
+  return { known, mask };
 }
