@@ -21,6 +21,7 @@ COMMANDS = {
     "train": ("tricmotion.train.cli", "train a TriC-Motion denoiser (1 process, or DDP under torchrun)"),
     "export": ("tricmotion.export", "export a checkpoint to the web model folder (ONNX + meta.json)"),
     "sample": ("tricmotion.sample", "text -> motion (.npy, .json or .bvh) on the shipped ONNX model or a checkpoint"),
+    "edit": ("tricmotion.edit_cli", "edit a motion JSON: in-between, body part, extend (chains past 9.8 s)"),
     "eval": ("tricmotion.evaluate", "sample a checkpoint on the test split and score it (T2M protocol)"),
     "checks": ("tricmotion.action_check", "per-label action checks: calibrate them on GT, run them on a model"),
 }

@@ -223,6 +223,27 @@ def _check_joints(joints: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------------------------- features
 
+def root_yaw(pos: np.ndarray) -> np.ndarray:
+    """Root yaw quaternions per frame of normalised joints, from the smoothed facing direction (frame 0:
+    identity), as joints_to_features takes them. (T, 22, 3) -> (T, 4)"""
+    r_hip, l_hip, r_shoulder, l_shoulder = FACE_JOINTS
+    across = _unit((pos[:, l_hip] - pos[:, r_hip]) + (pos[:, r_shoulder] - pos[:, l_shoulder]),
+                   "hip/shoulder axis")
+    forward = gaussian_filter1d(_forward(across), FACING_SMOOTH_SIGMA, axis=0, mode="nearest")
+    yaw = _yaw_to_face_z(forward)                                                  # (T, 4)
+    yaw[0] = (1.0, 0.0, 0.0, 0.0)
+    return yaw
+
+
+def root_turn(joints: np.ndarray) -> np.ndarray:
+    """The root angular velocity feature without HumanML3D's sign flip: arcsin of the y part of the yaw
+    step quaternion taken with w >= 0, so that integrating it gives back the facing when it crosses
+    180 degrees (joints_to_features keeps the quirk for the data). (T, 22, 3) -> (T-1,) float32"""
+    yaw = root_yaw(normalize_joints(joints))
+    step = qmul(yaw[1:], qinv(yaw[:-1]))                                           # (T-1, 4)
+    return np.arcsin(np.clip(np.sign(step[:, 0] + 1e-300) * step[:, 2], -1.0, 1.0)).astype(np.float32)
+
+
 def joints_to_features(joints: np.ndarray, feet_threshold: float = 0.002) -> np.ndarray:
     """HumanML3D's 263-dim features of a clip. Joints in metres, Y up, 20 fps.
 
@@ -231,14 +252,7 @@ def joints_to_features(joints: np.ndarray, feet_threshold: float = 0.002) -> np.
     """
     pos = normalize_joints(joints)                                                 # (T, 22, 3)
     n = len(pos)
-
-    # Root yaw per frame from the smoothed facing direction (frame 0: identity).
-    r_hip, l_hip, r_shoulder, l_shoulder = FACE_JOINTS
-    across = _unit((pos[:, l_hip] - pos[:, r_hip]) + (pos[:, r_shoulder] - pos[:, l_shoulder]),
-                   "hip/shoulder axis")
-    forward = gaussian_filter1d(_forward(across), FACING_SMOOTH_SIGMA, axis=0, mode="nearest")
-    yaw = _yaw_to_face_z(forward)                                                  # (T, 4)
-    yaw[0] = (1.0, 0.0, 0.0, 0.0)
+    yaw = root_yaw(pos)                                                            # (T, 4)
 
     # Root: yaw velocity, XZ velocity (in the next frame's yaw), height.
     yaw_step = qmul(yaw[1:], qinv(yaw[:-1]))                                       # (T-1, 4)

@@ -12,23 +12,26 @@ from tricmotion.bundle import ModelSpec
 OUTPUT_KINDS = (".npy", ".json", ".bvh", ".glb")
 
 
-def clip_json(joints: np.ndarray, spec: ModelSpec, title: str) -> str:
-    """The page's JSON export (web/src/core/clip.ts clipToJson): joints rounded to 0.01 mm."""
+def clip_json(joints: np.ndarray, spec: ModelSpec, title: str, segments: list[dict] | None = None) -> str:
+    """The page's JSON export (web/src/core/clip.ts clipToJson): joints rounded to 0.01 mm; an edited
+    motion adds "segments", the edits that made it (tricmotion edit)."""
     rounded = np.floor(joints.astype(np.float64) * 1e5 + 0.5) / 1e5 + 0.0     # Math.round; + 0.0: no -0
     fps = int(spec.fps) if float(spec.fps).is_integer() else spec.fps
+    extra = {} if segments is None else {"segments": segments}
     return json.dumps({"title": title, "fps": fps, "frames": int(len(joints)), "units": "metres, Y up",
                        "skeleton": {"joint_names": list(spec.joint_names), "parents": list(spec.parents)},
-                       "joints": rounded.tolist()}, separators=(",", ":"))
+                       **extra, "joints": rounded.tolist()}, separators=(",", ":"))
 
 
-def encode_output(kind: str, joints: np.ndarray, spec: ModelSpec, title: str) -> tuple[bytes, str]:
+def encode_output(kind: str, joints: np.ndarray, spec: ModelSpec, title: str,
+                  segments: list[dict] | None = None) -> tuple[bytes, str]:
     """The file's bytes for an output kind (.npy, .json, .bvh, .glb) of joints (F, 22, 3), and a note for the user."""
     if kind == ".npy":
         buf = io.BytesIO()
         np.save(buf, joints.astype(np.float32))
         return buf.getvalue(), f"joints {joints.shape} float32"
     if kind == ".json":
-        return clip_json(joints, spec, title).encode(), "the page's JSON export schema"
+        return clip_json(joints, spec, title, segments).encode(), "the page's JSON export schema"
     if kind == ".glb":
         from tricmotion.glb_export import glb_with_fit
 

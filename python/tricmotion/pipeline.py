@@ -71,12 +71,22 @@ def sentence_of(words: np.ndarray) -> np.ndarray:
     return (pooled / max(np.linalg.norm(pooled), 1e-12)).astype(np.float32)[None]
 
 
-def generate(model, ids: list[int], seconds: float, sampler: str, steps: int, guidance: float, seed: int,
-             callback: Callable[[dict], None] | None = None, progress: bool = False) -> Generation:
-    """One prompt's token ids -> motion (see the module docstring). `model` is a runtime.Model;
-    callback gets the sampler's dict (i, t, x, denoised (1, T, 22, 12), alpha) at every step."""
+def joints_of(x2d: np.ndarray, spec: ModelSpec) -> np.ndarray:
+    """The normalised 2D layout (F, 22, 12) -> joints (F, 22, 3) float32 on the model's bones (as shown)."""
     from tricmotion.motion import features_from_2d, features_to_joints, fit_bones
 
+    joints = features_to_joints(features_from_2d(x2d) * spec.std + spec.mean)
+    if not np.isfinite(joints).all():
+        raise RuntimeError("the model produced non-finite joint positions")
+    return joints if spec.offsets is None else fit_bones(joints, spec.offsets)
+
+
+def generate(model, ids: list[int], seconds: float, sampler: str, steps: int, guidance: float, seed: int,
+             callback: Callable[[dict], None] | None = None, progress: bool = False,
+             known: np.ndarray | None = None, known_mask: np.ndarray | None = None) -> Generation:
+    """One prompt's token ids -> motion (see the module docstring). `model` is a runtime.Model;
+    callback gets the sampler's dict (i, t, x, denoised (1, T, 22, 12), alpha) at every step.
+    known, known_mask (F, 22, 12): an edit (tricmotion.edit), the masked part of `known` kept."""
     spec = model.spec
     check_settings(spec, seconds, sampler, steps, guidance, seed)
     if not 2 <= len(ids) <= spec.max_tokens:
@@ -93,11 +103,7 @@ def generate(model, ids: list[int], seconds: float, sampler: str, steps: int, gu
 
     out = sample_guided(model.denoise, words, np.ones(words.shape[:2], bool), sentence_of(words), [frames],
                         spec.frame_multiple, cosine_schedule(spec.chain), sampler, steps, guidance, seed,
-                        n_joints=len(spec.parents), callback=on_step, progress=progress)
+                        n_joints=len(spec.parents), callback=on_step, progress=progress,
+                        known=None if known is None else known[None], known_mask=None if known_mask is None else known_mask[None])
     x2d = out[0, :frames]
-    joints = features_to_joints(features_from_2d(x2d) * spec.std + spec.mean)
-    if not np.isfinite(joints).all():
-        raise RuntimeError("the model produced non-finite joint positions")
-    if spec.offsets is not None:
-        joints = fit_bones(joints, spec.offsets)
-    return Generation(joints, frames, T, x2d, np.stack(alphas), timesteps)
+    return Generation(joints_of(x2d, spec), frames, T, x2d, np.stack(alphas), timesteps)

@@ -31,41 +31,16 @@ def run(args: argparse.Namespace) -> int:
     kind = out.suffix.lower()
     if kind not in OUTPUT_KINDS:
         raise ValueError(f"--out must end in {', '.join(OUTPUT_KINDS)}, got {out.name!r}")
-    try:
-        prompt = args.prompt.encode("utf-8").decode("utf-8").strip()
-    except UnicodeError:
-        raise ValueError("the prompt is not valid UTF-8 text") from None
-    if not prompt:
-        raise ValueError("the prompt is empty")
-    if len(prompt) > LIMITS["prompt_chars"]["max"]:
-        raise ValueError(f"the prompt has {len(prompt)} characters; at most {LIMITS['prompt_chars']['max']}")
-    if args.model is not None and args.checkpoint is not None:
-        raise ValueError("pass either --model (an exported folder) or --checkpoint, not both")
-    if args.data is not None and args.checkpoint is None:
-        raise ValueError("--data goes with --checkpoint (an exported model carries its own Mean/Std)")
-    check_number("--seconds", args.seconds, "seconds")
-    seconds = on_grid(args.seconds, "seconds")                        # the page's 0.1 s grid, Math.round
-    if seconds != args.seconds:
-        print(f"note: --seconds {args.seconds:g} rounded to {seconds:g} (the {LIMITS['seconds']['step']:g} s grid "
-              f"the page uses)", file=sys.stderr)
-    check_number("--guidance", args.guidance, "guidance")
-    guidance = on_grid(args.guidance, "guidance")
-    if guidance != args.guidance:
-        print(f"note: --guidance {args.guidance:g} rounded to {guidance:g} (the {LIMITS['guidance']['step']:g} grid "
-              f"the page uses)", file=sys.stderr)
+    prompt = checked_prompt(args.prompt)
+    check_model_args(args)
+    seconds = gridded("--seconds", args.seconds, "seconds")             # the page's 0.1 s grid, Math.round
+    guidance = gridded("--guidance", args.guidance, "guidance")
     check_number("--seed", args.seed, "seed", integer=True)
     check_number("--threads", args.threads, "threads", integer=True)
     model = load_model(args.model, args.checkpoint, args.data, args.threads)
-    steps = args.steps
-    if steps is None:
-        steps = model.spec.chain if args.sampler == "ddpm" else DEFAULTS["steps"]
+    steps = steps_of(args, model)
     check_settings(model.spec, seconds, args.sampler, steps, guidance, args.seed)
-    for note in model.notes:
-        print(f"warning: {note}", file=sys.stderr)
-    tokens = model.tokenize(prompt)
-    if tokens.truncated:
-        print(f"warning: the prompt has {tokens.num_tokens} tokens; the model reads only the first "
-              f"{len(tokens.ids)} (the rest was cut off)", file=sys.stderr)
+    tokens = tokens_of(model, prompt)
     t0 = time.perf_counter()
     gen = generate(model, tokens.ids, seconds, args.sampler, steps, guidance, args.seed, progress=True)
     took = time.perf_counter() - t0
@@ -77,16 +52,55 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub) -> None:
-    p = sub.add_parser("sample", help="text -> motion (.npy, .json, .bvh or .glb) on the shipped ONNX model or a checkpoint",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("prompt", help="what the motion should show")
-    p.add_argument("--out", required=True,
-                   help="output file: .npy (joints (F, 22, 3), metres, Y up, 20 fps), .json, .bvh or .glb "
-                        "(glTF binary: the animated skeleton)")
-    p.add_argument("--seconds", type=float, default=DEFAULTS["seconds"],
-                   help=f"clip length, {MIN_SECONDS:g}..{MAX_SECONDS:g} s, on the page's 0.1 s grid "
-                        f"(default %(default)s)")
+def checked_prompt(text: str) -> str:
+    """The prompt, stripped; a ValueError when it is not UTF-8, empty or too long."""
+    try:
+        prompt = text.encode("utf-8").decode("utf-8").strip()
+    except UnicodeError:
+        raise ValueError("the prompt is not valid UTF-8 text") from None
+    if not prompt:
+        raise ValueError("the prompt is empty")
+    if len(prompt) > LIMITS["prompt_chars"]["max"]:
+        raise ValueError(f"the prompt has {len(prompt)} characters; at most {LIMITS['prompt_chars']['max']}")
+    return prompt
+
+
+def check_model_args(args: argparse.Namespace) -> None:
+    if args.model is not None and args.checkpoint is not None:
+        raise ValueError("pass either --model (an exported folder) or --checkpoint, not both")
+    if args.data is not None and args.checkpoint is None:
+        raise ValueError("--data goes with --checkpoint (an exported model carries its own Mean/Std)")
+
+
+def gridded(name: str, value: float, key: str) -> float:
+    """value within LIMITS[key], rounded to its grid (the page's), with a note when it moved."""
+    check_number(name, value, key)
+    out = on_grid(value, key)
+    if out != value:
+        print(f"note: {name} {value:g} rounded to {out:g} (the {LIMITS[key]['step']:g} grid the page uses)",
+              file=sys.stderr)
+    return out
+
+
+def steps_of(args: argparse.Namespace, model) -> int:
+    if args.steps is not None:
+        return args.steps
+    return model.spec.chain if args.sampler == "ddpm" else DEFAULTS["steps"]
+
+
+def tokens_of(model, prompt: str):
+    """The prompt's tokens; the model's notes and a truncation are warned about."""
+    for note in model.notes:
+        print(f"warning: {note}", file=sys.stderr)
+    tokens = model.tokenize(prompt)
+    if tokens.truncated:
+        print(f"warning: the prompt has {tokens.num_tokens} tokens; the model reads only the first "
+              f"{len(tokens.ids)} (the rest was cut off)", file=sys.stderr)
+    return tokens
+
+
+def add_run_options(p) -> None:
+    """--seed, --sampler, --steps, --guidance, --model, --checkpoint, --data, --threads (sample and edit)."""
     p.add_argument("--seed", type=int, default=DEFAULTS["seed"], help=f"0..{MAX_SEED} (default %(default)s)")
     p.add_argument("--sampler", choices=tuple(SAMPLERS), default=DEFAULTS["sampler"],
                    help="dpm = DPM-Solver++(2M), ddim, ddpm (default %(default)s)")
@@ -101,4 +115,17 @@ def register(sub) -> None:
     p.add_argument("--threads", type=int, default=0,
                    help=f"intra-op threads, 0..{LIMITS['threads']['max']} (default 0: the runtime's choice; "
                         f"1 helps on a crowded CPU)")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sample", help="text -> motion (.npy, .json, .bvh or .glb) on the shipped ONNX model or a checkpoint",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("prompt", help="what the motion should show")
+    p.add_argument("--out", required=True,
+                   help="output file: .npy (joints (F, 22, 3), metres, Y up, 20 fps), .json, .bvh or .glb "
+                        "(glTF binary: the animated skeleton)")
+    p.add_argument("--seconds", type=float, default=DEFAULTS["seconds"],
+                   help=f"clip length, {MIN_SECONDS:g}..{MAX_SECONDS:g} s, on the page's 0.1 s grid "
+                        f"(default %(default)s)")
+    add_run_options(p)
     p.set_defaults(func=run)

@@ -1,0 +1,139 @@
+"""`tricmotion edit`: edit a motion JSON (the page's JSON export, or `tricmotion sample/edit --out x.json`).
+
+    tricmotion edit walk.json "a person waves" --between 2:4 --out a.json     # regenerate 2 s..4 s, keep the rest
+    tricmotion edit walk.json "a person waves with the right hand" --part right_arm --out b.json
+    tricmotion edit walk.json "a person turns left" --extend 5 --out c.json   # 5 s more; chain: edit c.json ...
+
+--part regenerates a body part (tricmotion/body_parts.json: lower, upper, left_arm, right_arm, arms,
+legs, head) and keeps the rest; --between A:B (seconds) regenerates that range and keeps the frames
+before and after it; --extend S continues the motion for S more seconds, the last
+edit_overlap_seconds of it kept and inpainted across the seam. The output JSON lists the chain of
+segments that made it (input's first); .bvh/.glb/.npy take the whole chain. The edit's figures (how
+far kept joints moved, the kept range's offset before/after re-anchoring) are printed (tricmotion.edit).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from tricmotion.files import check_output, write_atomic
+from tricmotion.limits import LIMITS, check_number
+from tricmotion.outputs import OUTPUT_KINDS, encode_output
+from tricmotion.pipeline import check_settings, joints_of
+from tricmotion.runtime import load_model
+from tricmotion.sample import add_run_options, check_model_args, checked_prompt, gridded, steps_of, tokens_of
+
+
+def parse_range(text: str) -> tuple[float, float]:
+    """'A:B' seconds -> (A, B); A or B may be left out (the clip's start or end: None)."""
+    parts = text.split(":")
+    if len(parts) != 2:
+        raise ValueError(f"--between must be START:END in seconds (e.g. 2:4.5), got {text!r}")
+    try:
+        return tuple(float(p) if p.strip() else None for p in parts)    # type: ignore[return-value]
+    except ValueError:
+        raise ValueError(f"--between must be START:END in seconds (e.g. 2:4.5), got {text!r}") from None
+
+
+def plan(args: argparse.Namespace, x2d: np.ndarray, spec) -> tuple[np.ndarray, np.ndarray, dict]:
+    """(x2d to edit, known mask, the segment it adds) for --between, --part or --extend."""
+    from tricmotion import edit
+
+    frames = len(x2d)
+    if args.between is not None:
+        a, b = parse_range(args.between)
+        a, b = 0.0 if a is None else a, frames / spec.fps if b is None else b
+        if a < 0 or b > frames / spec.fps + 1e-9:
+            raise ValueError(f"--between {args.between}: the range runs past the clip (0..{frames / spec.fps:g} s)")
+        start, stop = round(a * spec.fps), round(b * spec.fps)
+        return x2d, edit.between_mask(frames, start, stop, x2d.shape[1]), {"kind": "between", "start": a, "end": b}
+    if args.part is not None:
+        return x2d, edit.part_mask(frames, args.part, spec.joint_names), {"kind": "part", "part": args.part}
+    seconds = gridded("--extend", args.extend, "extend_seconds")
+    total = frames / spec.fps + seconds
+    if total > LIMITS["chain_seconds"]["max"]:
+        raise ValueError(f"--extend {seconds:g}: the motion would be {total:g} s long; at most "
+                         f"{LIMITS['chain_seconds']['max']:g} s")
+    x, mask = edit.extended(x2d, round(seconds * spec.fps))
+    return x, mask, {"kind": "extend", "seconds": seconds}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Inputs checked before the model loads; problems are ValueErrors (one line, exit 2)."""
+    from tricmotion import edit
+
+    out = check_output(args.out)
+    kind = out.suffix.lower()
+    if kind not in OUTPUT_KINDS:
+        raise ValueError(f"--out must end in {', '.join(OUTPUT_KINDS)}, got {out.name!r}")
+    chosen = [n for n in ("between", "part", "extend") if getattr(args, n) is not None]
+    if len(chosen) != 1:
+        raise ValueError("choose one edit: --between START:END, --part NAME or --extend SECONDS")
+    prompt = checked_prompt(args.prompt)
+    check_model_args(args)
+    guidance = gridded("--guidance", args.guidance, "guidance")
+    check_number("--seed", args.seed, "seed", integer=True)
+    check_number("--threads", args.threads, "threads", integer=True)
+    clip = edit.read_clip_json(args.clip)
+    segments = list(clip.get("segments") or [{"kind": "clip", "prompt": clip.get("title", ""),
+                                              "seconds": len(clip["joints"]) / clip["fps"]}])
+    if len(segments) + 1 > LIMITS["chain_segments"]["max"]:
+        raise ValueError(f"{args.clip} has {len(segments)} segments already; a motion has at most "
+                         f"{LIMITS['chain_segments']['max']}")
+    model = load_model(args.model, args.checkpoint, args.data, args.threads)
+    spec = model.spec
+    if float(clip["fps"]) != float(spec.fps):
+        raise ValueError(f"{args.clip} is at {clip['fps']} fps; the model makes {spec.fps:g} fps")
+    x2d = edit.clip_to_x2d(clip["joints"], spec)
+    x, mask, segment = plan(args, x2d, spec)
+    steps = steps_of(args, model)
+    check_settings(spec, LIMITS["seconds"]["min"], args.sampler, steps, guidance, args.seed)
+    tokens = tokens_of(model, prompt)
+    t0 = time.perf_counter()
+    result = edit.run_edit(model, tokens.ids, x, mask, args.sampler, steps, guidance, args.seed,
+                           anchor=not args.no_anchor, progress=True)
+    took = time.perf_counter() - t0
+    theta, shift = edit.world_transform(joints_of(x2d, spec), clip["joints"])
+    joints = (edit.turn_y(joints_of(result["x2d"], spec).astype(np.float64), theta) + shift).astype(np.float32)
+    kept = edit_figures(joints, clip["joints"], mask)
+    segments.append({**segment, "prompt": prompt, "seed": args.seed, "sampler": args.sampler, "steps": steps,
+                     "guidance": guidance})
+    data, note = encode_output(kind, joints, spec, " / ".join(s["prompt"] for s in segments), segments)
+    write_atomic(out, data)
+    b, a = result["offset_before"], result["offset_after"]
+    print(f"wrote {out}: {len(joints)} frames ({len(joints) / spec.fps:g} s), {len(segments)} segments, "
+          f"{len(result['windows'])} window(s) in {took:.2f} s; kept joints within {kept * 1000:.3f} mm of the input "
+          f"(relative to the root); kept range after generated frames off by {b['metres']:.3f} m / "
+          f"{b['degrees']:.1f} deg before re-anchoring, {a['metres']:.4f} m / {a['degrees']:.2f} deg after; {note}",
+          file=sys.stderr)
+    return 0
+
+
+def edit_figures(joints: np.ndarray, original: np.ndarray, mask: np.ndarray) -> float:
+    """Largest change (m) of a kept joint's position relative to the root, over the input's frames."""
+    F = len(original)
+    kept = mask[:F, :, 0]                                                # (F, J) joint rows kept
+    rel = lambda j: j - j[:, :1]                                         # noqa: E731
+    diff = np.linalg.norm(rel(joints[:F].astype(np.float64)) - rel(original), axis=-1)
+    return float(diff[kept].max()) if kept.any() else 0.0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("edit", help="edit a motion JSON: in-between, body part, extend (chains past 9.8 s)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("clip", help="a motion JSON (the page's JSON export or tricmotion sample/edit --out x.json)")
+    p.add_argument("prompt", help="what the regenerated part should show")
+    p.add_argument("--out", required=True, help="output file: .json (keeps the chain of segments), .npy, .bvh or .glb")
+    p.add_argument("--between", metavar="START:END", help="regenerate this time range (seconds), keep the rest")
+    p.add_argument("--part", help="regenerate this body part (lower, upper, left_arm, right_arm, arms, legs, head), "
+                                  "keep the rest")
+    p.add_argument("--extend", type=float, metavar="SECONDS",
+                   help=f"continue the motion for {LIMITS['extend_seconds']['min']:g}.."
+                        f"{LIMITS['extend_seconds']['max']:g} more seconds")
+    p.add_argument("--no-anchor", action="store_true",
+                   help="leave a kept range after generated frames where the generated root path puts it")
+    add_run_options(p)
+    p.set_defaults(func=run)
