@@ -47,6 +47,9 @@ export interface GenerateRequest {
   steps: number;
   guidance: number;
   seed: number;
+  /** an edit (core/edit.ts): clean known values and 1 = kept, each (frames, J, 12) normalised 2D */
+  known?: ArrayLike<number>;
+  knownMask?: ArrayLike<number>;
 }
 
 export interface GenerateStep {
@@ -109,6 +112,13 @@ export async function generate(
 
   const rng = new GaussianRNG(req.seed);
   const xT = rng.normal(T * perFrame);
+  const padded = (a: ArrayLike<number> | undefined, name: string) => {
+    if (a === undefined) return undefined;
+    if (a.length !== frames * perFrame) throw new Error(`${name} has ${a.length} values; the clip needs ${frames} x ${J} x ${CHANNELS_2D}`);
+    const out = new Float64Array(T * perFrame);
+    out.set(a);
+    return out;
+  };
   const total = samplerTimesteps(req.sampler, meta.schedule.T, req.steps).length;
   const stepMs: number[] = [];
   let last = now();
@@ -121,6 +131,8 @@ export async function generate(
     frameMask: frameMask1,
     framesTotal: T,
     noise: (n) => rng.normal(n),
+    known: padded(req.known, 'known'),
+    knownMask: padded(req.knownMask, 'knownMask'),
     checkpoint: hooks.checkpoint,
     model: async (xt, t) => {
       const n = xt.length;

@@ -185,7 +185,7 @@ export async function sample<A = unknown>(o: SampleOptions<A>): Promise<Float64A
 }
 
 /** The inpainting arguments as float64 (known, mask 0/1), zero in padded frames, or undefined. */
-function knownOf(o: SampleOptions<unknown>, framesTotal: number): { known: Float64Array; mask: Float64Array } | undefined {
+function knownOf<A>(o: SampleOptions<A>, framesTotal: number): { known: Float64Array; mask: Float64Array } | undefined {
   if (o.known === undefined && o.knownMask === undefined) return undefined;
   if (o.known === undefined || o.knownMask === undefined) throw new Error('sample: inpainting needs both known and knownMask');
   if (o.known.length !== o.x.length || o.knownMask.length !== o.x.length)
