@@ -103,3 +103,30 @@ describe('generate() with a stand-in model', () => {
     await expect(generate(meta, m, req)).rejects.toThrow(/returned 18 values for 6 tokens x 384/);
   });
 });
+
+describe('edits through generate (core/edit.ts runEdit)', () => {
+  it('extends twice past 9.8 s in windows, regenerates the upper body, and keeps every kept value bit for bit', async () => {
+    const { extended, partMask, runEdit } = await import('../../web/src/core/edit');
+    const J = meta.joints;
+    const per = J * 12;
+    const req = { ids: [101, 2711, 102], sampler: 'dpm' as const, steps: 3, guidance: 4, seed: 5 };
+    const first = await generate(meta, standIn(), { ...req, duration: 6 });
+    let chain = first.x2d;
+    for (const seconds of [7.8, 7.8]) {
+      const frames = chain.length / per;
+      const e = extended(chain, frames, seconds * meta.meta.fps, J);
+      const r = await runEdit(meta, standIn(), req, e.x2d, e.mask);
+      expect(Array.from(r.x2d.subarray(0, chain.length))).toEqual(Array.from(chain));
+      chain = r.x2d;
+    }
+    const frames = chain.length / per;
+    expect(frames).toBe(120 + 2 * 156);
+    const mask = partMask(frames, 'upper', meta.skeleton.jointNames);
+    const model = standIn();
+    const r = await runEdit(meta, model, req, chain, mask);
+    expect(r.windows.length).toBeGreaterThan(2);
+    for (let i = 0; i < chain.length; i++) if (mask[i]) expect(r.x2d[i]).toBe(chain[i]);
+    expect(r.x2d.some((v, i) => !mask[i] && v !== chain[i])).toBe(true);
+    await expect(runEdit(meta, standIn(), req, chain, new Uint8Array(chain.length).fill(1))).rejects.toThrow(/nothing left to generate/);
+  });
+});
