@@ -52,7 +52,7 @@ def plan(args: argparse.Namespace, x2d: np.ndarray, spec) -> tuple[np.ndarray, n
         return x2d, edit.between_mask(frames, start, stop, x2d.shape[1]), {"kind": "between", "start": a, "end": b}
     if args.part is not None:
         return x2d, edit.part_mask(frames, args.part, spec.joint_names), {"kind": "part", "part": args.part}
-    seconds = gridded("--extend", args.extend, "extend_seconds")
+    seconds = gridded("--extend", args.extend, "extend_seconds", " s")
     total = frames / spec.fps + seconds
     if total > LIMITS["chain_seconds"]["max"]:
         raise ValueError(f"--extend {seconds:g}: the motion would be {total:g} s long; at most "

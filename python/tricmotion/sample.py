@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--out must end in {', '.join(OUTPUT_KINDS)}, got {out.name!r}")
     prompt = checked_prompt(args.prompt)
     check_model_args(args)
-    seconds = gridded("--seconds", args.seconds, "seconds")             # the page's 0.1 s grid, Math.round
+    seconds = gridded("--seconds", args.seconds, "seconds", " s")             # the page's 0.1 s grid, Math.round
     guidance = gridded("--guidance", args.guidance, "guidance")
     check_number("--seed", args.seed, "seed", integer=True)
     check_number("--threads", args.threads, "threads", integer=True)
@@ -72,12 +72,12 @@ def check_model_args(args: argparse.Namespace) -> None:
         raise ValueError("--data goes with --checkpoint (an exported model carries its own Mean/Std)")
 
 
-def gridded(name: str, value: float, key: str) -> float:
+def gridded(name: str, value: float, key: str, unit: str = "") -> float:
     """value within LIMITS[key], rounded to its grid (the page's), with a note when it moved."""
     check_number(name, value, key)
     out = on_grid(value, key)
     if out != value:
-        print(f"note: {name} {value:g} rounded to {out:g} (the {LIMITS[key]['step']:g} grid the page uses)",
+        print(f"note: {name} {value:g} rounded to {out:g} (the {LIMITS[key]['step']:g}{unit} grid the page uses)",
               file=sys.stderr)
     return out
 
