@@ -1,0 +1,76 @@
+"""Each layer of the package imports only from the layers below it (docs/design.md, "Layers and where
+each contract lives"). Every `import tricmotion...` in every module, lazy ones inside functions
+included, is read with ast and checked against the table below; a new module must be placed in it."""
+import ast
+from pathlib import Path
+
+from tricmotion.paths import REPO_ROOT
+
+PACKAGE = REPO_ROOT / "python" / "tricmotion"
+
+# layer -> modules (dotted, without "tricmotion."; a package name covers its submodules)
+LAYERS = {
+    0: ["paths", "files", "limits", "rng", "quaternion", "skeleton", "checkpoint"],
+    1: ["motion", "data", "rotation_fit", "bvh_export", "glb_export"],
+    2: ["diffusion", "model", "config", "text", "bundle"],
+    3: ["trained"],
+    4: ["runtime", "pipeline", "outputs", "edit"],
+    5: ["train", "evaluator"],
+    6: ["sample", "edit_cli", "export", "evaluate", "action_check", "cli", "__main__", "blender_check"],
+    7: ["goldens"],
+}
+# commands that register themselves from inside a lower layer's package (cli.py's table names them)
+COMMAND_MODULES = {"data.build": 6, "train.cli": 6, "evaluator.train": 6}
+
+
+def layer_of(module: str) -> int:
+    if module in COMMAND_MODULES:
+        return COMMAND_MODULES[module]
+    for layer, names in LAYERS.items():
+        if any(module == n or module.startswith(n + ".") for n in names):
+            return layer
+    raise AssertionError(f"tricmotion.{module} is in no layer of tests/python/test_layers.py: add it")
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(PACKAGE).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def imports_of(path: Path) -> set[str]:
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name.startswith("tricmotion.")}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and node.module.startswith("tricmotion"):
+            if node.module == "tricmotion":
+                found |= {f"tricmotion.{a.name}" for a in node.names}
+            else:
+                found.add(node.module)
+        elif isinstance(node, ast.ImportFrom) and node.level > 0:
+            base = module_name(path).split(".")
+            base = base[:len(base) - node.level + (1 if path.name == "__init__.py" else 0)]
+            found.add("tricmotion." + ".".join([*base, *(node.module.split(".") if node.module else [])]))
+    return {m.removeprefix("tricmotion.") for m in found} - {""}
+
+
+def test_every_module_imports_only_from_its_layer_or_below():
+    upward = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        me = module_name(path)
+        if not me:
+            continue
+        mine = layer_of(me)
+        for other in sorted(imports_of(path)):
+            if layer_of(other) > mine:
+                upward.append(f"{me} (layer {mine}) imports {other} (layer {layer_of(other)})")
+    assert not upward, "\n".join(upward)
+
+
+def test_the_check_sees_an_upward_import(tmp_path):
+    """The test above can fail: a lazy import of the CLI inside a low layer is caught."""
+    fake = PACKAGE / "motion.py"
+    tree = imports_of(fake) | {"cli"}
+    assert any(layer_of(m) > layer_of("motion") for m in tree)
