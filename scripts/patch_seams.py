@@ -1,0 +1,65 @@
+"""Does the motion jump where one temporal patch (s = 7 frames) meets the next? Joint acceleration
+(the largest change of a joint's frame-to-frame displacement, mm/frame^2) by frame index mod s, on
+motions from the shipped model, next to the same on GT clips of the test split.
+
+    python scripts/patch_seams.py [--model public/models] [--seeds 2] [--seconds 6]
+
+A model whose output head writes each token's s frames independently shows large values at the
+seams (frames 0 and s-1 mod s) and small ones inside a patch; GT has no such pattern.
+"""
+import argparse
+
+import numpy as np
+
+from tricmotion.pipeline import generate
+from tricmotion.runtime.onnx_model import OnnxModel
+
+PROMPTS = ["a person walks forward", "a person turns around", "a person lies down on the floor",
+           "a person jumps", "a person waves with the right hand", "a person runs"]
+
+
+def acceleration_by_phase(joints: np.ndarray, s: int) -> dict[int, list[float]]:
+    """joints (F, J, 3) -> {frame index mod s: [max over joints of |d(step length)| at that frame]}."""
+    step = np.linalg.norm(np.diff(joints, axis=0), axis=-1)          # (F-1, J)
+    acc = np.abs(np.diff(step, axis=0)).max(-1)                      # (F-2,), centred on frames 1..F-2
+    out: dict[int, list[float]] = {k: [] for k in range(s)}
+    for t, a in enumerate(acc):
+        out[(t + 1) % s].append(float(a))
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--model", default="public/models")
+    p.add_argument("--seeds", type=int, default=2)
+    p.add_argument("--seconds", type=float, default=6.0)
+    p.add_argument("--gt-clips", type=int, default=100, help="test clips for the GT row (0: skip)")
+    args = p.parse_args()
+    model = OnnxModel(args.model, threads=1)
+    s = model.spec.frame_multiple // 2
+    gen: dict[int, list[float]] = {k: [] for k in range(s)}
+    for prompt in PROMPTS:
+        for seed in range(args.seeds):
+            g = generate(model, model.tokenize(prompt).ids, args.seconds, "dpm", 10, 4.0, seed)
+            for k, v in acceleration_by_phase(g.joints.astype(np.float64), s).items():
+                gen[k] += v
+    rows = {"generated": gen}
+    if args.gt_clips:
+        from tricmotion import paths
+        from tricmotion.data.dataset import load_split
+        from tricmotion.motion import features_to_joints
+
+        test = load_split(paths.dataset_root(None), "test")
+        gt: dict[int, list[float]] = {k: [] for k in range(s)}
+        for clip in test.clips[:args.gt_clips]:
+            for k, v in acceleration_by_phase(features_to_joints(clip.features), s).items():
+                gt[k] += v
+        rows["GT (test clips, from frame 0)"] = gt
+    print(f"{model.spec.name}: joint acceleration by frame mod {s}, median (p95), mm/frame^2")
+    for name, by in rows.items():
+        print(f"  {name:<30} " + "  ".join(f"{k}: {np.median(v) * 1000:5.1f} ({np.quantile(v, 0.95) * 1000:5.1f})"
+                                            for k, v in by.items()))
+
+
+if __name__ == "__main__":
+    main()
