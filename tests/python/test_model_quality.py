@@ -265,3 +265,24 @@ def test_foot_contact_loss_sees_planted_feet_that_slide():
     assert float(loss) == pytest.approx(4.0, rel=1e-3)                  # (2 cm)^2
     loss.backward()
     assert x_slide.grad.abs().sum() > 0
+
+
+def test_joint_velocity_loss_is_zero_on_x0_and_sees_a_seam_jump():
+    from tricmotion.motion import features_to_2d, joints_to_features
+    from tricmotion.train.losses import joint_velocity_loss
+    mean, std = (torch.from_numpy(np.load(HML / n).astype(np.float32)) for n in ("Mean.npy", "Std.npy"))
+    joints = _gt_joints()[:29]
+    norm = lambda j: torch.from_numpy(features_to_2d((joints_to_features(j) - mean.numpy()) / std.numpy()))[None].float()  # noqa: E731
+    x0 = norm(joints)
+    mask = torch.ones(1, x0.shape[1], dtype=torch.bool)
+    assert float(joint_velocity_loss(x0, x0, mask, mean, std)) < 1e-6
+    jumped = joints.copy()
+    jumped[14:, 20] += np.array([0.0, 0.05, 0.0])                     # the right wrist jumps 5 cm at frame 14
+    x_hat = norm(jumped).requires_grad_()
+    loss = joint_velocity_loss(x_hat, x0, mask, mean, std)
+    # one frame pair of one of 22 joints moves 5 cm: 25 cm^2 / 22 joints / (frames - 1) pairs, about
+    assert float(loss) == pytest.approx(25 / 22 / (x0.shape[1] - 1), rel=0.25)
+    loss.backward()
+    assert x_hat.grad.abs().sum() > 0
+    mask[:, 14:] = False                                               # the jump past the clip's end is not counted
+    assert float(joint_velocity_loss(x_hat, x0, mask, mean, std)) < 1e-3

@@ -119,6 +119,21 @@ def foot_contact_loss(x0_hat: torch.Tensor, x0: torch.Tensor, frame_mask: torch.
     return (step * w).sum() / w.sum().clamp_min(1.0)
 
 
+def joint_velocity_loss(x0_hat: torch.Tensor, x0: torch.Tensor, frame_mask: torch.Tensor, mean: torch.Tensor,
+                        std: torch.Tensor) -> torch.Tensor:
+    """L_vel (MDM's velocity term): mean |v_hat(t) - v(t)|^2 (cm^2) of every joint's frame-to-frame
+    displacement, the x0 estimate's against x0's, over pairs of real frames. It sees what the
+    per-token output head leaves between one temporal patch and the next (scripts/patch_seams.py).
+    x0_hat, x0 (B,T,22,12) normalised; mean, std (263,)."""
+    def velocity(x):
+        joints = features_to_joints_torch(features_from_2d(x.float()) * std + mean)       # (B,T,22,3)
+        return joints[:, 1:] - joints[:, :-1]                                            # (B,T-1,22,3)
+
+    err = (velocity(x0_hat) - velocity(x0)).square().sum(-1).mean(-1) * 1e4            # (B,T-1) cm^2
+    w = (frame_mask[:, 1:] & frame_mask[:, :-1]).to(err.dtype)
+    return (err * w).sum() / w.sum().clamp_min(1.0)
+
+
 def drop_text(words: torch.Tensor, word_mask: torch.Tensor, sentence: torch.Tensor,
               null: tuple[torch.Tensor, torch.Tensor, torch.Tensor], p: float,
               generator: torch.Generator | None = None):
@@ -148,12 +163,13 @@ def drop_text(words: torch.Tensor, word_mask: torch.Tensor, sentence: torch.Tens
 def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf: float,
                      fcf_weights: list[float], lambda_p: float = 0.0,
                      encoder: MotionEncoder | None = None, lambda_bone: float = 0.0, lambda_foot: float = 0.0,
-                     norm: tuple[torch.Tensor, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+                     lambda_vel: float = 0.0, norm: tuple[torch.Tensor, torch.Tensor] | None = None
+                     ) -> dict[str, torch.Tensor]:
     """One training step's loss terms. batch: x0 (B,T,22,12), frame_mask (B,T), words, word_mask,
     sentence (already CFG-dropped). Draws t ~ U{0..T-1} and the noise from torch's global RNG.
-    norm: the data's (mean, std) (263,), which L_bone and L_foot need.
+    norm: the data's (mean, std) (263,), which L_bone, L_foot and L_vel need.
 
-    Returns {"loss", "simple", "fcf", "fcf_1".."fcf_J", "p", "bone", "foot"}; "loss" carries the gradient."""
+    Returns {"loss", "simple", "fcf", "fcf_1".."fcf_J", "p", "bone", "foot", "vel"}; "loss" carries the gradient."""
     x0, frame_mask = batch["x0"], batch["frame_mask"]
     n_steps = len(schedule["alpha_bar"])
     t = torch.randint(0, n_steps, (x0.shape[0],), device=x0.device)                     # (B,)
@@ -176,13 +192,16 @@ def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf
     if encoder is not None and lambda_p > 0:
         terms["p"] = perceptual_loss(encoder, x0_hat, x0, frame_mask)
         loss = loss + lambda_p * terms["p"]
-    if (lambda_bone > 0 or lambda_foot > 0) and norm is None:
-        raise ValueError("lambda_bone or lambda_foot > 0 needs the data's (mean, std)")
+    if (lambda_bone > 0 or lambda_foot > 0 or lambda_vel > 0) and norm is None:
+        raise ValueError("lambda_bone, lambda_foot or lambda_vel > 0 needs the data's (mean, std)")
     if lambda_bone > 0:
         terms["bone"] = bone_length_loss(x0_hat, frame_mask, *norm)
         loss = loss + lambda_bone * terms["bone"]
     if lambda_foot > 0:
         terms["foot"] = foot_contact_loss(x0_hat, x0, frame_mask, *norm)
         loss = loss + lambda_foot * terms["foot"]
+    if lambda_vel > 0:
+        terms["vel"] = joint_velocity_loss(x0_hat, x0, frame_mask, *norm)
+        loss = loss + lambda_vel * terms["vel"]
     terms["loss"] = loss
     return terms
