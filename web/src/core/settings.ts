@@ -146,6 +146,7 @@ export function parseSettings(hash: string, limits: Limits = DEFAULT_LIMITS, def
   }
   const seen = new Set<string>();
   for (const [key, raw] of params) {
+    if (key === 'seg') continue; // the chain's segments: core/chain.ts parseChain
     if (!(FIELDS as readonly string[]).includes(key)) {
       notices.push(`Ignored unknown setting "${shorten(key)}" in the link.`);
       continue;

@@ -23,6 +23,10 @@ export class GeneratorClient {
     this.send(m);
   }
 
+  edit(m: Extract<ToWorker, { type: 'edit' }>): void {
+    this.send(m);
+  }
+
   cancel(id: number): void {
     this.send({ type: 'cancel', id });
   }

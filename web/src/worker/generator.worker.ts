@@ -12,13 +12,16 @@
 /// <reference lib="webworker" />
 import { Tokenizer } from '@huggingface/tokenizers';
 import type * as OrtTypes from 'onnxruntime-web';
-import { generate, type Model } from '../core/generate';
+import { betweenMask, editWindows, extended, partMask, runEdit } from '../core/edit';
+import { generate, type GenerateRequest, type Model } from '../core/generate';
+import { CHANNELS_2D, fitBones, recoverJoints } from '../core/motion';
+import { LIMITS } from '../core/settings';
 import { canCheckDigests, checkDigest, type FileDigest } from '../core/integrity';
 import { clipFrames, parseMeta, type LoadedMeta } from '../core/meta';
 import { samplerTimesteps } from '../core/samplers';
 import { tokenize } from '../core/text';
 import { sessionModel } from './ort-model';
-import { DENOISE_MEASURE, SESSIONS_MARK, type BackendName, type FromWorker, type LoadFailure, type SessionsMark, type ToWorker } from './protocol';
+import { DENOISE_MEASURE, SESSIONS_MARK, type BackendName, type FromWorker, type EditSpec, type LoadFailure, type SessionsMark, type ToWorker } from './protocol';
 
 type Ort = typeof OrtTypes;
 
@@ -199,7 +202,12 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
   post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: performance.now() - t0, fallback, unchecked });
 }
 
-async function runGenerate(id: number, prompt: string, request: Extract<ToWorker, { type: 'generate' }>['request']): Promise<void> {
+type Hooks = Parameters<typeof generate>[3];
+interface JobResult { joints: Float32Array; frames: number; x2d: Float64Array; textMs: number; stepMs: number[]; extra?: Pick<Extract<FromWorker, { type: 'done' }>, 'windows' | 'offset'> }
+
+/** A generation or an edit: tokenize, run `work` (once more on WASM if WebGPU fails), post started/step/done/cancelled. */
+async function runJob(id: number, prompt: string, request: { sampler: GenerateRequest['sampler']; steps: number }, frames: number, windows: number,
+  work: (model: Model, ids: number[], hooks: Hooks) => Promise<JobResult>): Promise<void> {
   if (!loaded) throw new Error('no model is loaded');
   if (prompt.trim() === '') throw new Error('the prompt is empty');
   const job = { id, cancel: false };
@@ -207,21 +215,28 @@ async function runGenerate(id: number, prompt: string, request: Extract<ToWorker
   performance.clearMeasures(DENOISE_MEASURE);
   const t0 = performance.now();
   const tokens = tokenize(loaded.tokenizer, prompt, loaded.meta.meta.text.max_tokens);
-  post({ type: 'started', id, numTokens: tokens.numTokens, kept: tokens.ids.length, truncated: tokens.truncated,
-    frames: clipFrames(loaded.meta, request.duration).frames, timesteps: samplerTimesteps(request.sampler, loaded.meta.schedule.T, request.steps) });
+  const timesteps = samplerTimesteps(request.sampler, loaded.meta.schedule.T, request.steps);
+  const started = (k: number, f: number) => post({ type: 'started', id, numTokens: tokens.numTokens, kept: tokens.ids.length, truncated: tokens.truncated,
+    frames: f, timesteps, window: windows > 1 ? { k, of: windows } : undefined });
+  started(0, frames);
   let lastStep = performance.now();
-  const attempt = async () => generate(loaded!.meta, timedDenoiser(sessionModel(loaded!.ort, loaded!.meta, loaded!.textEncoder, loaded!.denoiser)), { ...request, ids: tokens.ids }, {
-    checkpoint: async () => {
-      await new Promise((r) => setTimeout(r, 0)); // let a cancel message in
-      if (job.cancel) throw new Cancelled();
-    },
-    onStep: (s) => {
-      const now = performance.now();
-      post({ type: 'step', id, i: s.i, total: s.total, t: s.t, joints: s.joints, alpha: s.alpha, ms: now - lastStep },
-        [s.joints.buffer, s.alpha.data.buffer]);
-      lastStep = now;
-    },
-  });
+  const attempt = async () => {
+    let k = 0;
+    return work(timedDenoiser(sessionModel(loaded!.ort, loaded!.meta, loaded!.textEncoder, loaded!.denoiser)), tokens.ids, {
+      checkpoint: async () => {
+        await new Promise((r) => setTimeout(r, 0)); // let a cancel message in
+        if (job.cancel) throw new Cancelled();
+      },
+      onStep: (s) => {
+        // an edit's next window: the S-Fus view and the preview start again on its frames
+        if (s.i === 0 && k++ > 0) started(k - 1, s.joints.length / (3 * loaded!.meta.joints));
+        const now = performance.now();
+        post({ type: 'step', id, i: s.i, total: s.total, t: s.t, joints: s.joints, alpha: s.alpha, ms: now - lastStep },
+          [s.joints.buffer, s.alpha.data.buffer]);
+        lastStep = now;
+      },
+    });
+  };
   try {
     let result;
     try {
@@ -233,14 +248,57 @@ async function runGenerate(id: number, prompt: string, request: Extract<ToWorker
       loaded = { ...loaded, ...(await createSessions(loaded.meta, 'wasm')) };
       result = await attempt();
     }
-    post({ type: 'done', id, joints: result.joints, frames: result.frames, backend: loaded.backend, textMs: result.timings.textMs,
-      stepMs: result.timings.stepMs, totalMs: performance.now() - t0 }, [result.joints.buffer]);
+    post({ type: 'done', id, joints: result.joints, frames: result.frames, x2d: result.x2d, backend: loaded.backend, textMs: result.textMs,
+      stepMs: result.stepMs, totalMs: performance.now() - t0, ...result.extra }, [result.joints.buffer, result.x2d.buffer]);
   } catch (e) {
     if (e instanceof Cancelled) post({ type: 'cancelled', id });
     else throw e;
   } finally {
     if (running === job) running = null;
   }
+}
+
+async function runGenerate(id: number, prompt: string, request: Extract<ToWorker, { type: 'generate' }>['request']): Promise<void> {
+  if (!loaded) throw new Error('no model is loaded');
+  await runJob(id, prompt, request, clipFrames(loaded.meta, request.duration).frames, 1, async (model, ids, hooks) => {
+    const r = await generate(loaded!.meta, model, { ...request, ids }, hooks);
+    return { joints: r.joints, frames: r.frames, x2d: r.x2d, textMs: r.timings.textMs, stepMs: r.timings.stepMs };
+  });
+}
+
+/** The known-values layout and mask of an edit of `base` (core/edit.ts). */
+function editInput(meta: LoadedMeta, edit: EditSpec, base: { x2d: Float64Array; frames: number }): { x2d: Float64Array; mask: Uint8Array } {
+  const J = meta.joints;
+  if (base.x2d.length !== base.frames * J * CHANNELS_2D) throw new Error(`the motion to edit has ${base.x2d.length} values, not ${base.frames} x ${J} x ${CHANNELS_2D}`);
+  switch (edit.kind) {
+    case 'between': return { x2d: base.x2d, mask: betweenMask(base.frames, edit.start, edit.stop, J) };
+    case 'part': return { x2d: base.x2d, mask: partMask(base.frames, edit.part, meta.meta.skeleton.joint_names) };
+    case 'extend': return extended(base.x2d, base.frames, edit.frames, J);
+  }
+}
+
+async function runEditJob(m: Extract<ToWorker, { type: 'edit' }>): Promise<void> {
+  if (!loaded) throw new Error('no model is loaded');
+  const meta = loaded.meta;
+  const { x2d, mask } = editInput(meta, m.edit, m.base);
+  const per = meta.joints * CHANNELS_2D;
+  const frames = x2d.length / per;
+  const unknown = Array.from({ length: frames }, (_, f) => mask.subarray(f * per, (f + 1) * per).some((v) => !v));
+  const windows = editWindows(unknown, meta.meta.model.max_frames, Math.round(LIMITS.edit_overlap_seconds.default * meta.meta.fps));
+  const first = windows.length ? Math.max(windows[0][1] - windows[0][0], Math.ceil(LIMITS.seconds.min * meta.meta.fps)) : frames;
+  await runJob(m.id, m.prompt, m.request, Math.min(first, frames), windows.length, async (model, ids, hooks) => {
+    const stepMs: number[] = [];
+    let textMs = 0;
+    const r = await runEdit(meta, model, { ...m.request, ids }, x2d, mask, hooks);
+    stepMs.push(...r.last.timings.stepMs);
+    textMs = r.last.timings.textMs;
+    const { mean, std } = meta.meta.normalisation;
+    const raw = recoverJoints(r.x2d, frames, meta.joints, mean, std);
+    if (!raw.every(Number.isFinite)) throw new Error('the model produced non-finite joint positions');
+    const offsets = meta.meta.skeleton.offsets;
+    const joints = offsets ? fitBones(raw, frames, meta.skeleton.parents, offsets) : raw;
+    return { joints, frames, x2d: r.x2d, textMs, stepMs, extra: { windows: r.windows, offset: { before: r.offsetBefore, after: r.offsetAfter } } };
+  });
 }
 
 self.onmessage = (ev: MessageEvent<ToWorker>) => {
@@ -255,6 +313,10 @@ self.onmessage = (ev: MessageEvent<ToWorker>) => {
     case 'generate':
       if (running) running.cancel = true;
       queue = queue.then(() => runGenerate(m.id, m.prompt, m.request).catch((e: unknown) => post({ type: 'error', id: m.id, message: message(e) })));
+      break;
+    case 'edit':
+      if (running) running.cancel = true;
+      queue = queue.then(() => runEditJob(m).catch((e: unknown) => post({ type: 'error', id: m.id, message: message(e) })));
       break;
     case 'cancel':
       if (running?.id === m.id) running.cancel = true;

@@ -8,8 +8,16 @@ export type BackendName = 'webgpu' | 'wasm';
 export type ToWorker =
   | { type: 'load'; baseUrl: string; backend: 'auto' | BackendName }
   | { type: 'generate'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids'> }
+  /** an edit of `base` (the shown motion or chain, normalised 2D layout (frames, J, 12)) by core/edit.ts runEdit */
+  | { type: 'edit'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids' | 'duration' | 'known' | 'knownMask'>; edit: EditSpec; base: { x2d: Float64Array; frames: number } }
   | { type: 'cancel'; id: number }
   | TestHook;
+
+/** What an edit regenerates: frames [start, stop), a body part (body_parts.json) in every frame, or `frames` more frames. */
+export type EditSpec =
+  | { kind: 'between'; start: number; stop: number }
+  | { kind: 'part'; part: string }
+  | { kind: 'extend'; frames: number };
 
 /** Test builds only (`npm run build:test`, Vite mode "test"): throw outside any handler so the page
  * sees a worker crash. A production build drops its handler (`import.meta.env.MODE` is constant). */
@@ -23,10 +31,13 @@ export type FromWorker =
   /** unchecked: why the files could not be checked against meta.json's sha256 (undefined: they were) */
   | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; fallback?: string; unchecked?: string }
   | { type: 'load-error'; kind: LoadFailure; message: string }
-  /** a generation began: its prompt's token count (before/after truncation), frames and timesteps */
-  | { type: 'started'; id: number; numTokens: number; kept: number; truncated: boolean; frames: number; timesteps: number[] }
+  /** a generation began: its prompt's token count (before/after truncation), frames and timesteps;
+   * an edit posts one per window (window k of windows, frames of that window) */
+  | { type: 'started'; id: number; numTokens: number; kept: number; truncated: boolean; frames: number; timesteps: number[]; window?: { k: number; of: number } }
   | { type: 'step'; id: number; i: number; total: number; t: number; joints: Float32Array; alpha: StepAlpha; ms: number }
-  | { type: 'done'; id: number; joints: Float32Array; frames: number; backend: BackendName; textMs: number; stepMs: number[]; totalMs: number }
+  /** x2d: the motion's normalised 2D layout (frames, J, 12), what an edit of it starts from; windows: an edit's */
+  | { type: 'done'; id: number; joints: Float32Array; frames: number; x2d: Float64Array; backend: BackendName; textMs: number; stepMs: number[]; totalMs: number;
+      windows?: [number, number][]; offset?: { before: { metres: number; degrees: number }; after: { metres: number; degrees: number } } }
   | { type: 'cancelled'; id: number }
   | { type: 'backend-fallback'; from: BackendName; to: BackendName; reason: string }
   | { type: 'error'; id: number; message: string };
