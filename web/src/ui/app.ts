@@ -1,9 +1,11 @@
 /** The page: settings <-> URL hash, the viewer and player bar, the generator worker, the S-Fus view. */
+import { MAX_CHAIN_SECONDS, MAX_SEGMENTS, PART_NAMES, chainSeconds, parseChain, segmentProblem, serializeChain, type Segment } from '../core/chain';
 import { clipFromJson, parseSkeleton, type Clip, type Skeleton } from '../core/clip';
 import { MODEL_FILES, type ModelMeta } from '../core/meta';
-import { DEFAULT_LIMITS, DEFAULT_SETTINGS, clampSettings, parseSettings, serializeSettings, type Limits, type Settings } from '../core/settings';
+import { DEFAULT_LIMITS, DEFAULT_SETTINGS, MAX_LINK_CHARS, clampSettings, parseSettings, serializeSettings, type Limits, type Settings } from '../core/settings';
 import { MotionViewer } from '../viewer/motion-viewer';
-import type { BackendName, FromWorker } from '../worker/protocol';
+import type { BackendName, EditSpec, FromWorker } from '../worker/protocol';
+import { LIMITS } from '../core/settings';
 import { Controls } from './controls';
 import { Exports } from './exports';
 import { GeneratorClient } from './generator-client';
@@ -28,8 +30,16 @@ export class App {
   readonly sfus: SfusView;
   readonly client: GeneratorClient;
   model: ModelState = { state: 'loading' };
-  /** the running generation, if any */
-  job: { id: number; prompt: string; settings: Settings; started: number } | null = null;
+  /** the running generation or edit, if any: the settings at the click, the segment it adds to the chain */
+  job: { id: number; prompt: string; settings: Settings; started: number; segment: Segment; window?: { k: number; of: number } } | null = null;
+  /** the generated motion shown and how it was made: its normalised 2D layout (what an edit starts from) and segments */
+  chain: { x2d: Float64Array; frames: number; segments: Segment[] } | null = null;
+  /** a chain read from the link, not made yet (the "Remake" button runs it) */
+  linkChain: Segment[] = [];
+  /** segments still to run while a chain is remade */
+  private pending: Segment[] = [];
+  /** the last finished run: what the user waited (click to clip), the model's time, an edit's windows */
+  lastRun: { kind: Segment['kind']; waitedMs: number; modelMs: number; frames: number; windows: number } | null = null;
   private nextId = 1;
   private loadMs = 0;
   private limits: Limits = DEFAULT_LIMITS;
@@ -40,9 +50,16 @@ export class App {
   private readonly title = document.getElementById('clip-title') as HTMLDivElement;
   private readonly jointLegend = document.getElementById('joint-legend') as HTMLDivElement;
   private readonly modelInfo = document.getElementById('model-info') as HTMLElement;
+  private readonly chainInfo = document.getElementById('chain-info') as HTMLDivElement;
+  private readonly chainReplay = document.getElementById('chain-replay') as HTMLButtonElement;
+  private readonly partSelect = document.getElementById('edit-part') as HTMLSelectElement;
+  private readonly extendSeconds = document.getElementById('extend-seconds') as HTMLInputElement;
 
   constructor() {
-    const { settings, notices } = parseSettings(location.hash, this.limits);
+    const { settings, notices: settingNotices } = parseSettings(location.hash, this.limits);
+    const parsedChain = parseChain(location.hash);
+    const notices = [...settingNotices, ...parsedChain.notices];
+    this.linkChain = parsedChain.segments;
     this.showHashNotices(notices);
     this.controls = new Controls(settings, (s) => this.writeHash(s));
     this.controls.setLimits(this.limits);
@@ -51,6 +68,16 @@ export class App {
     this.controls.form.addEventListener('submit', (e) => { e.preventDefault(); this.generate(); });
     this.controls.cancel.addEventListener('click', () => this.cancel());
     document.getElementById('backend')!.addEventListener('change', () => this.loadModel());
+    this.partSelect.replaceChildren(...PART_NAMES.map((p) => { const o = document.createElement('option'); o.value = p; o.textContent = p.replace('_', ' '); return o; }));
+    this.partSelect.value = 'upper';
+    this.extendSeconds.min = String(LIMITS.extend_seconds.min);
+    this.extendSeconds.max = String(LIMITS.extend_seconds.max);
+    this.extendSeconds.value = String(LIMITS.extend_seconds.default);
+    document.getElementById('edit-between')!.addEventListener('click', () => this.editBetween());
+    document.getElementById('edit-part-run')!.addEventListener('click', () => this.editPart());
+    document.getElementById('edit-extend')!.addEventListener('click', () => this.editExtend());
+    this.chainReplay.addEventListener('click', () => this.remakeChain());
+    this.renderChain();
     window.addEventListener('hashchange', () => this.readHash());
     this.sfus = new SfusView(
       (rgb, label) => {
@@ -114,6 +141,7 @@ export class App {
   }
 
   loadModel(): void {
+    this.pending = [];
     if (this.job) this.finishJob();
     this.model = { state: 'loading' };
     this.setStatus('Loading the model…');
@@ -124,25 +152,119 @@ export class App {
 
   generate(): void {
     const s = this.controls.get();
-    if (s.prompt.trim() === '') {
+    if (!this.canRun(s.prompt)) return;
+    this.pending = [];
+    this.linkChain = [];   // a new motion: the link's chain (if any) is not what is shown
+    this.run({ kind: 'gen', prompt: s.prompt.trim(), seed: s.seed, seconds: s.duration, run: { sampler: s.sampler, steps: s.steps, guidance: s.guidance } }, s);
+  }
+
+  /** In-between: keep the rest, regenerate the range selected on the player bar with the prompt. */
+  editBetween(): void {
+    const { start, stop } = this.player.range();
+    const fps = this.viewer.clip?.fps ?? 20;
+    this.edit((prompt, seed) => ({ kind: 'between', prompt, seed, from: start / fps, to: stop / fps }));
+  }
+
+  /** Keep the other joints, regenerate the selected body part with the prompt. */
+  editPart(): void {
+    this.edit((prompt, seed) => ({ kind: 'part', prompt, seed, part: this.partSelect.value }));
+  }
+
+  /** Continue the shown motion with the prompt for the seconds in the field. */
+  editExtend(): void {
+    const text = this.extendSeconds.value.trim();
+    this.edit((prompt, seed) => ({ kind: 'extend', prompt, seed, seconds: text === '' ? NaN : Number(text) }));
+  }
+
+  /** Run the chain the link holds: its generation, then its edits one after another. */
+  remakeChain(): void {
+    if (this.job || !this.linkChain.length) return;
+    const [gen, ...rest] = this.linkChain;
+    if (gen.kind !== 'gen' || !this.canRun(gen.prompt)) return;
+    const s: Settings = { ...this.controls.get(), prompt: gen.prompt, duration: gen.seconds, ...gen.run, seed: gen.seed };
+    this.controls.set(s);
+    this.pending = rest;
+    this.run(gen, s);
+  }
+
+  private edit(make: (prompt: string, seed: number) => Segment): void {
+    if (this.job) return;
+    const s = this.controls.get();
+    if (!this.canRun(s.prompt)) return;
+    if (!this.chain) {
+      this.notices.show('error', 'Cannot edit: there is no generated motion yet (the example clip cannot be edited); generate one first.', 'edit');
+      return;
+    }
+    const seg = make(s.prompt.trim(), s.seed);
+    const why = segmentProblem(seg, this.chain.segments);
+    if (why) {
+      this.notices.show('error', `Cannot edit: ${why}.`, 'edit');
+      return;
+    }
+    this.pending = [];
+    this.linkChain = [];
+    this.run(seg, s);
+  }
+
+  /** The prompt and the model are there; else a message, and false. */
+  private canRun(prompt: string): boolean {
+    if (prompt.trim() === '') {
       this.notices.show('error', 'The prompt is empty: describe a motion, e.g. “a person walks forward”.', 'prompt');
       this.controls.prompt.focus();
-      return;
+      return false;
     }
     this.notices.clear('prompt');
     if (this.model.state !== 'ready') {
       const why = this.model.state === 'loading' ? 'The model is still loading; try again in a moment.' : this.model.message;
       this.notices.show('error', `Cannot generate: ${why}`, 'model');
-      return;
+      return false;
     }
+    return true;
+  }
+
+  /** Start one segment: a generation, or an edit of the chain shown (with the chain's sampler, steps, guidance). */
+  private run(seg: Segment, s: Settings): void {
     this.notices.clear('run');
+    this.notices.clear('edit');
     const id = this.nextId++;
     this.sfus.clearJointColours();
-    this.job = { id, prompt: s.prompt.trim(), settings: s, started: performance.now() };
+    this.job = { id, prompt: seg.prompt, settings: s, started: performance.now(), segment: seg };
     this.controls.setBusy(true);
     this.setProgress(0);
-    this.setStatus(`Encoding the prompt…`);
-    this.client.generate({ type: 'generate', id, prompt: s.prompt.trim(), request: { duration: s.duration, sampler: s.sampler, steps: s.steps, guidance: s.guidance, seed: s.seed } });
+    if (seg.kind === 'gen') {
+      this.setStatus('Encoding the prompt…');
+      this.client.generate({ type: 'generate', id, prompt: seg.prompt, request: { duration: seg.seconds, ...seg.run, seed: seg.seed } });
+      return;
+    }
+    const chain = this.chain!;
+    const fps = (this.model as Extract<ModelState, { state: 'ready' }>).meta.fps;
+    const gen = chain.segments[0] as Extract<Segment, { kind: 'gen' }>;
+    const edit: EditSpec = seg.kind === 'extend' ? { kind: 'extend', frames: Math.round(seg.seconds * fps) }
+      : seg.kind === 'between' ? { kind: 'between', start: Math.round(seg.from * fps), stop: Math.round(seg.to * fps) }
+        : { kind: 'part', part: seg.part };
+    this.setStatus(`Editing (${seg.kind === 'between' ? 'in-between' : seg.kind === 'part' ? `regenerate ${seg.part.replace('_', ' ')}` : `extend by ${seg.seconds} s`})…`);
+    this.client.edit({ type: 'edit', id, prompt: seg.prompt, request: { ...gen.run, seed: seg.seed }, edit, base: { x2d: chain.x2d, frames: chain.frames } });
+  }
+
+  /** The chain line under the edit buttons and the remake button. */
+  private renderChain(): void {
+    const c = this.chain;
+    const fps = this.model.state === 'ready' ? this.model.meta.fps : 20;
+    let text = c === null ? 'Generate a motion to edit it.'
+      : c.segments.length === 1 ? `Shown: one generated motion, ${(c.frames / fps).toFixed(1)} s.`
+        : `Chain: ${c.segments.length} segments, ${(c.frames / fps).toFixed(1)} s (at most ${MAX_SEGMENTS} segments, ${MAX_CHAIN_SECONDS} s).`;
+    if (this.linkChain.length) text += ` The link holds a chain of ${this.linkChain.length} segments (${chainSeconds(this.linkChain).toFixed(1)} s).`;
+    this.chainInfo.textContent = text;
+    this.chainReplay.hidden = this.linkChain.length === 0;
+  }
+
+  private segmentLabel(seg: Segment): string {
+    switch (seg.kind) {
+      case 'gen': return `“${seg.prompt}”`;
+      case 'extend': return `extend ${seg.seconds} s “${seg.prompt}”`;
+      case 'between': return `in-between ${seg.from.toFixed(2)}–${seg.to.toFixed(2)} s “${seg.prompt}”`;
+      case 'part': return `${seg.part.replace('_', ' ')} “${seg.prompt}”`;
+    }
   }
 
   cancel(): void {
@@ -195,31 +317,52 @@ export class App {
       case 'started':
         if (!this.job || m.id !== this.job.id || this.model.state !== 'ready') break;
         this.sfus.reset(m.timesteps, this.model.meta.model.s, m.frames);
+        this.job.window = m.window;
+        if (m.window && m.window.k > 0) break;   // an edit's next window: said once
         if (m.truncated) this.notices.show('warn', `The prompt has ${m.numTokens} tokens; the model reads only the first ${m.kept} (the rest was cut off).`, 'run');
         break;
       case 'step': {
         if (!this.job || m.id !== this.job.id) break;
         this.setProgress((m.i + 1) / m.total);
-        this.setStatus(`Step ${m.i + 1}/${m.total} · t = ${m.t} · ${m.ms.toFixed(0)} ms`);
         const frames = m.joints.length / (3 * (this.model as Extract<ModelState, { state: 'ready' }>).skeleton.parents.length);
-        this.showClip(this.clipOf(m.joints, frames, `Denoising “${this.job.prompt}” — step ${m.i + 1}/${m.total} (x0 estimate)`), true);
+        const w = this.job.window ? ` · window ${this.job.window.k + 1}/${this.job.window.of}` : '';
+        this.setStatus(`Step ${m.i + 1}/${m.total}${w} · t = ${m.t} · ${m.ms.toFixed(0)} ms`);
+        const what = this.job.segment.kind === 'gen' ? 'Denoising' : `Editing (${this.job.segment.kind})`;
+        this.showClip(this.clipOf(m.joints, frames, `${what} “${this.job.prompt}” — step ${m.i + 1}/${m.total}${w} (x0 estimate)`), true);
         this.sfus.addStep(m.i, m.alpha);
         break;
       }
       case 'done': {
         if (!this.job || m.id !== this.job.id) break;
+        const seg = this.job.segment;
         const s = this.job.settings; // the settings at the click (the form is locked while it runs)
-        this.showClip(this.clipOf(m.joints, m.frames, `“${this.job.prompt}” · ${s.sampler.toUpperCase()} ${m.stepMs.length} steps · g ${s.guidance} · seed ${s.seed}`), true);
+        if (seg.kind === 'gen') {
+          this.chain = { x2d: m.x2d, frames: m.frames, segments: [seg] };
+          this.showClip(this.clipOf(m.joints, m.frames, `“${this.job.prompt}” · ${s.sampler.toUpperCase()} ${m.stepMs.length} steps · g ${s.guidance} · seed ${s.seed}`), true);
+        } else if (this.chain) {
+          this.chain = { x2d: m.x2d, frames: m.frames, segments: [...this.chain.segments, seg] };
+          const fps = (this.model as Extract<ModelState, { state: 'ready' }>).meta.fps;
+          this.showClip(this.clipOf(m.joints, m.frames, `Chain of ${this.chain.segments.length} · ${(m.frames / fps).toFixed(1)} s · last: ${this.segmentLabel(seg)} · seed ${seg.seed}`), true);
+        }
         const mean = m.stepMs.reduce((a, b) => a + b, 0) / Math.max(1, m.stepMs.length);
         this.setProgress(1);
         // what the user waited (click to the clip on screen) first; the model's own time apart
-        const waited = (performance.now() - this.job.started) / 1000;
-        this.setStatus(`Done: ${waited.toFixed(2)} s from click to clip · model ${(m.totalMs / 1000).toFixed(2)} s on ${m.backend === 'webgpu' ? 'WebGPU' : 'WASM'} (text ${m.textMs.toFixed(0)} ms, ${mean.toFixed(0)} ms/step)`);
+        const waitedMs = performance.now() - this.job.started;
+        const windows = m.windows?.length ?? 1;
+        const how = seg.kind === 'gen' ? '' : `, edit in ${windows} window${windows === 1 ? '' : 's'}`;
+        this.setStatus(`Done: ${(waitedMs / 1000).toFixed(2)} s from click to clip · model ${(m.totalMs / 1000).toFixed(2)} s on ${m.backend === 'webgpu' ? 'WebGPU' : 'WASM'} (text ${m.textMs.toFixed(0)} ms, ${mean.toFixed(0)} ms/step${how})`);
+        this.lastRun = { kind: seg.kind, waitedMs, modelMs: m.totalMs, frames: m.frames, windows };
         this.finishJob();
+        const next = this.pending.shift();
+        if (next) this.run(next, this.controls.get());
+        else this.linkChain = [];
+        this.renderChain();
+        this.writeHash(this.controls.get());
         break;
       }
       case 'cancelled':
         if (this.job && m.id === this.job.id) {
+          this.pending = [];
           this.setStatus('Cancelled.');
           this.finishJob();
         }
@@ -231,7 +374,8 @@ export class App {
         break;
       case 'error':
         if (this.job && m.id === this.job.id) {
-          this.notices.show('error', `Generation failed: ${m.message}`, 'run');
+          this.pending = [];
+          this.notices.show('error', `${this.job.segment.kind === 'gen' ? 'Generation' : 'Edit'} failed: ${m.message}`, 'run');
           this.setStatus('Generation failed.');
           this.finishJob();
         }
@@ -280,13 +424,28 @@ export class App {
     this.jointLegend.append(text, clear);
   }
 
+  /** The segments the link lists: the chain being made, the one shown, or the link's own not made yet. */
+  private linkSegments(): Segment[] {
+    if (this.chain && this.job && this.pending.length) return [...this.chain.segments, this.job.segment, ...this.pending];
+    if (this.linkChain.length) return this.linkChain;
+    return this.chain && this.chain.segments.length > 1 ? this.chain.segments : [];
+  }
+
   private writeHash(s: Settings): void {
-    const hash = '#' + serializeSettings(s);
+    const segments = this.linkSegments();
+    const hash = '#' + serializeSettings(s) + (segments.length ? '&' + serializeChain(segments) : '');
+    if (hash.length - 1 > MAX_LINK_CHARS)
+      this.notices.show('warn', `The link of this chain is ${hash.length - 1} characters long (at most ${MAX_LINK_CHARS} are read back): shorten the prompts to share it.`, 'link');
+    else this.notices.clear('link');
     if (location.hash !== hash) history.replaceState(null, '', hash);
   }
 
   private readHash(): void {
-    const { settings, notices } = parseSettings(location.hash, this.limits, this.defaults);
+    const { settings, notices: settingNotices } = parseSettings(location.hash, this.limits, this.defaults);
+    const parsedChain = parseChain(location.hash, this.limits.maxSteps);
+    const notices = [...settingNotices, ...parsedChain.notices];
+    this.linkChain = parsedChain.segments;
+    this.renderChain();
     this.showHashNotices(notices);
     this.controls.set(settings);
     if (notices.length) this.writeHash(settings);
