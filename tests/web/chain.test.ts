@@ -1,0 +1,41 @@
+import { describe, expect, it } from 'vitest';
+import { chainSeconds, parseChain, segmentProblem, serializeChain, type Segment } from '../../web/src/core/chain';
+import { parseSettings } from '../../web/src/core/settings';
+
+const gen: Segment = { kind: 'gen', prompt: 'a person walks forward', seed: 5, seconds: 3, run: { sampler: 'dpm', steps: 4, guidance: 4 } };
+const chain: Segment[] = [
+  gen,
+  { kind: 'extend', prompt: 'turns left~and waves', seed: 6, seconds: 4 },
+  { kind: 'between', prompt: 'jumps', seed: 7, from: 1.5, to: 2.25 },
+  { kind: 'part', prompt: 'waves the right hand', seed: 8, part: 'upper' },
+];
+
+describe('the chain in the link', () => {
+  it('reads back what it writes, and the settings ignore its entries', () => {
+    const hash = `#prompt=x&${serializeChain(chain)}`;
+    expect(parseChain(hash)).toEqual({ segments: chain, notices: [] });
+    expect(parseSettings(hash).notices).toEqual([]);
+    expect(chainSeconds(chain)).toBe(7);
+  });
+
+  it('refuses bad entries with a notice and drops what follows', () => {
+    const bad = (seg: string) => parseChain(`#${serializeChain([gen])}&seg=${encodeURIComponent(seg)}&${serializeChain(chain.slice(1))}`);
+    expect(bad('between~1~2-9~x').notices).toEqual([expect.stringMatching(/segment 2 .* past the clip \(3.00 s\); it and the 3 after it were dropped/)]);
+    expect(bad('between~1~2-2~x').notices).toEqual([expect.stringMatching(/is empty: nothing left to generate/)]);
+    expect(bad('part~1~tail~x').notices).toEqual([expect.stringMatching(/unknown body part "tail"/)]);
+    expect(bad('extend~1~0~x').notices).toEqual([expect.stringMatching(/extend by 1-7.8 s/)]);
+    expect(bad('spin~1~0~x').notices).toEqual([expect.stringMatching(/kind "spin"/)]);
+    expect(bad('extend~1~0~x').segments).toEqual([gen]);
+    const many = parseChain(`#${serializeChain([gen, ...Array.from({ length: 199 }, (): Segment => ({ kind: 'part', prompt: 'x', seed: 1, part: 'arms' }))])}`);
+    expect(many.notices[0]).toMatch(/has 200 segments \(at most 24\); using the first 24/);
+    expect(many.segments).toHaveLength(24);
+    const long = parseChain(`#${serializeChain([{ ...gen, seconds: 9.8 }, ...Array.from({ length: 20 }, (): Segment => ({ kind: 'extend', prompt: 'x', seed: 1, seconds: 7.8 }))])}`);
+    expect(long.notices).toEqual([expect.stringMatching(/segment 16 .* would be 126.8 s long \(at most 120 s\)/)]);
+  });
+
+  it('says why an edit cannot follow', () => {
+    expect(segmentProblem(chain[1], [])).toMatch(/needs a generated motion/);
+    expect(segmentProblem({ kind: 'between', prompt: 'x', seed: 1, from: 0, to: 3 }, [gen])).toMatch(/whole clip/);
+    expect(segmentProblem({ kind: 'extend', prompt: ' ', seed: 1, seconds: 2 }, [gen])).toMatch(/prompt is empty/);
+  });
+});
