@@ -244,6 +244,123 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
   });
 });
 
+/** Click an edit button; resolves with the motion shown afterwards and the run's timing. */
+async function editOn(page: Page, button: string, timeout = 240_000) {
+  await page.click(button);
+  await page.waitForFunction(() => (window as any).tricmotion.job === null && /^Done|failed/.test(document.getElementById('status')!.textContent!), null, { timeout });
+  return page.evaluate(() => {
+    const app = (window as any).tricmotion;
+    return {
+      frames: app.viewer.clip.frames as number,
+      joints: Array.from(app.viewer.clip.joints as Float32Array),
+      lastRun: app.lastRun,
+      status: document.getElementById('status')!.textContent,
+      errors: Array.from(document.querySelectorAll('#notices li.error')).map((li) => li.textContent),
+      sfusFilled: app.sfus.history?.filled ?? 0,
+    };
+  });
+}
+
+/** Largest change of the given joints over frames [0, frames) between two (frames, 22, 3) motions. */
+function keptDiff(a: number[], b: number[], frames: number, joints: readonly number[] = Array.from({ length: 22 }, (_, j) => j)): number {
+  let m = 0;
+  for (let f = 0; f < frames; f++) for (const j of joints) for (let k = 0; k < 3; k++) m = Math.max(m, Math.abs(a[(f * 22 + j) * 3 + k] - b[(f * 22 + j) * 3 + k]));
+  return m;
+}
+
+const LOWER_BODY = [0, 1, 2, 4, 5, 7, 8, 10, 11]; // body_parts.json "lower" in the t2m joint order
+
+describe('edits with the stand-in model', () => {
+  it('extends a clip twice, regenerates its upper body, exports the whole chain; kept frames and joints unchanged; the link remakes it', async () => {
+    const { page, errors } = await openPage('#prompt=a%20person%20walks%20forward&duration=3&sampler=dpm&steps=4&seed=5&backend=wasm', standin);
+    const base = await generateOn(page);
+    expect(base.frames).toBe(60);
+    await page.fill('#prompt', 'a person turns left');
+    await page.fill('#extend-seconds', '4');
+    const e1 = await editOn(page, '#edit-extend');
+    expect(e1.errors).toEqual([]);
+    expect(e1.frames).toBe(140);
+    expect(keptDiff(e1.joints, base.joints, 60)).toBeLessThan(1e-4);
+    await page.fill('#prompt', 'a person sits down');
+    await page.fill('#extend-seconds', '7.8');
+    const e2 = await editOn(page, '#edit-extend');
+    expect(e2.frames).toBe(296);   // past 9.8 s
+    expect(keptDiff(e2.joints, e1.joints, 140)).toBeLessThan(1e-4);
+    await page.fill('#prompt', 'a person waves with both hands');
+    await page.selectOption('#edit-part', 'upper');
+    const e3 = await editOn(page, '#edit-part-run');
+    expect(e3.frames).toBe(296);
+    expect(e3.lastRun.windows).toBe(2);
+    expect(e3.sfusFilled).toBe(4);   // the S-Fus view follows the edit's windows
+    expect(keptDiff(e3.joints, e2.joints, 296, LOWER_BODY)).toBeLessThan(1e-4);
+    expect(keptDiff(e3.joints, e2.joints, 296)).toBeGreaterThan(1e-3);   // the upper body did change
+    console.log(`[edit timing, stand-in model, WASM] extend 3->7 s: ${e1.lastRun.waitedMs.toFixed(0)} ms · extend 7->14.8 s: ${e2.lastRun.waitedMs.toFixed(0)} ms · ` +
+      `upper body of 14.8 s (2 windows): ${e3.lastRun.waitedMs.toFixed(0)} ms (click to clip; model ${e3.lastRun.modelMs.toFixed(0)} ms)`);
+    expect(await page.locator('#chain-info').textContent()).toMatch(/Chain: 4 segments, 14.8 s/);
+    const bvh = await downloadOf(page, '#export-bvh');
+    expect(bvh.body.toString('utf8')).toMatch(/\nMOTION\nFrames: 296\n/);
+    const json = JSON.parse((await downloadOf(page, '#export-json')).body.toString('utf8'));
+    expect(json.joints).toHaveLength(296);
+    const glb = await downloadOf(page, '#export-glb');
+    expect(JSON.parse(glb.body.subarray(20, 20 + glb.body.readUInt32LE(12)).toString('utf8')).asset.extras.frames).toBe(296);
+    // the link lists the chain; opening it and remaking the chain gives the same motion
+    const hash = await page.evaluate(() => location.hash);
+    expect(new URLSearchParams(hash.slice(1)).getAll('seg').map((v) => v.split('~')[0])).toEqual(['gen', 'extend', 'extend', 'part']);
+    const { page: again } = await openPage(hash, standin);
+    await again.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+    expect(await again.locator('#chain-info').textContent()).toMatch(/link holds a chain of 4 segments \(14.8 s\)/);
+    await again.click('#chain-replay');
+    await again.waitForFunction(() => (window as any).tricmotion.job === null && (window as any).tricmotion.chain?.segments.length === 4, null, { timeout: 480_000 });
+    const remade = await again.evaluate(() => Array.from((window as any).tricmotion.viewer.clip.joints as Float32Array));
+    expect(maxAbsDiff(remade, e3.joints)).toBe(0);
+    const segs = (h: string) => new URLSearchParams(h.slice(1)).getAll('seg');
+    expect(segs(await again.evaluate(() => location.hash))).toEqual(segs(hash));
+    await again.close();
+    expect(errors).toEqual([]);
+    await page.close();
+  });
+
+  it('says clearly why an edit cannot run: no motion, empty range, range past the clip, nothing to add, too many segments, too long', async () => {
+    const { page } = await openPage('#prompt=a%20person%20jumps&duration=2&steps=2&backend=wasm', standin);
+    await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+    const refusal = async (button: string) => {
+      await page.click(button);
+      await expect.poll(() => page.locator('#notices li.error').allTextContents()).toHaveLength(1);
+      expect(await page.evaluate(() => (window as any).tricmotion.job)).toBe(null);
+      return (await page.locator('#notices li.error').allTextContents())[0];
+    };
+    expect(await refusal('#edit-extend')).toMatch(/Cannot edit: there is no generated motion yet/);
+    await generateOn(page);
+    await page.evaluate(() => (window as any).tricmotion.player.setRange(10, 10));
+    expect(await refusal('#edit-between')).toMatch(/range 0.50-0.50 s is empty: nothing left to generate/);
+    await page.evaluate(() => (window as any).tricmotion.player.setRange(0, 40));
+    expect(await refusal('#edit-between')).toMatch(/covers the whole clip, so nothing is kept/);
+    await page.fill('#extend-seconds', '0');
+    expect(await refusal('#edit-extend')).toMatch(/extend by 1-7.8 s \(got 0\); nothing left to generate/);
+    await page.fill('#extend-seconds', '4');
+    await page.evaluate(() => {   // a chain at its limits (only its segment list matters to the checks)
+      const app = (window as any).tricmotion;
+      app.chain.segments.push(...Array.from({ length: 23 }, () => ({ kind: 'part', prompt: 'x', seed: 1, part: 'arms' })));
+    });
+    expect(await refusal('#edit-extend')).toMatch(/the chain would have 25 segments \(at most 24\)/);
+    await page.evaluate(() => {
+      const app = (window as any).tricmotion;
+      app.chain.segments.splice(1, 23, ...Array.from({ length: 15 }, () => ({ kind: 'extend', prompt: 'x', seed: 1, seconds: 7.8 })));
+    });
+    expect(await refusal('#edit-extend')).toMatch(/the chain would be 123 s long \(at most 120 s\)/);
+    await page.close();
+    // from a link: a range past the clip, and 200 segments
+    const { page: p2 } = await openPage(`#${['gen~1~2,dpm,2,4~walks', 'between~1~1-5~jumps'].map((v) => `seg=${encodeURIComponent(v)}`).join('&')}`);
+    expect(await p2.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/segment 2 .* range ends at 5.00 s, past the clip \(2.00 s\)/)]);
+    await p2.close();
+    const many = ['gen~1~2,dpm,2,4~walks', ...Array.from({ length: 199 }, () => 'part~1~arms~waves')].map((v) => `seg=${encodeURIComponent(v)}`).join('&');
+    const { page: p3 } = await openPage(`#${many}`);
+    expect(await p3.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/chain has 200 segments \(at most 24\); using the first 24/)]);
+    expect(await p3.locator('#chain-info').textContent()).toMatch(/link holds a chain of 24 segments/);
+    await p3.close();
+  });
+});
+
 /**
  * fuzz: the page's share of the fuzz suite (tests/python/test_fuzz.py has the CLI's). Each case names
  * its verdict: a notice that says what was refused or broken, the value the page uses instead, and
