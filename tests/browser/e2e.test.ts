@@ -510,4 +510,27 @@ describe('the shipped model (public/models)', () => {
     expect(errors).toEqual([]);
     await page.close();
   });
+
+  it(HAVE_MODEL ? 'extends a 6 s clip past 9.8 s and regenerates its upper body on WASM (time per edit)' : 'edits: not shipped yet', async () => {
+    if (!HAVE_MODEL) return;
+    const { page, errors } = await openPage('#prompt=a%20person%20walks%20forward&duration=6&sampler=dpm&steps=10&seed=1&backend=wasm');
+    const base = await generateOn(page, 280_000);
+    await page.fill('#prompt', 'a person turns left');
+    await page.fill('#extend-seconds', '4');
+    const e1 = await editOn(page, '#edit-extend', 280_000);
+    expect(e1.errors).toEqual([]);
+    expect(e1.frames).toBe(200);
+    expect(keptDiff(e1.joints, base.joints, 120)).toBeLessThan(1e-4);
+    await page.fill('#prompt', 'a person waves with the right hand');
+    await page.selectOption('#edit-part', 'upper');
+    const e2 = await editOn(page, '#edit-part-run', 280_000);
+    expect(e2.errors).toEqual([]);
+    expect(keptDiff(e2.joints, e1.joints, 200, LOWER_BODY)).toBeLessThan(1e-4);
+    const gen = await page.evaluate(() => (window as any).tricmotion.lastRun);
+    console.log(`[edit timing, shipped model, WASM, DPM 10 steps] generate 6 s: ${base.status} · extend 6->10 s (${e1.lastRun.windows} window): ` +
+      `${e1.lastRun.waitedMs.toFixed(0)} ms click to clip (model ${e1.lastRun.modelMs.toFixed(0)} ms) · upper body of 10 s (${e2.lastRun.windows} windows): ` +
+      `${e2.lastRun.waitedMs.toFixed(0)} ms (model ${e2.lastRun.modelMs.toFixed(0)} ms); last ${gen.kind}`);
+    expect(errors).toEqual([]);
+    await page.close();
+  });
 });
