@@ -354,10 +354,10 @@ export class App {
         this.lastRun = { kind: seg.kind, waitedMs, modelMs: m.totalMs, frames: m.frames, windows };
         this.finishJob();
         const next = this.pending.shift();
-        if (next) this.run(next, this.controls.get());
+        if (next) this.run(next, s);
         else this.linkChain = [];
         this.renderChain();
-        this.writeHash(this.controls.get());
+        this.writeHash(s);   // the settings at the click, as the clip's title (a form changed mid-run does not count)
         break;
       }
       case 'cancelled':
