@@ -2,7 +2,7 @@
 (the largest change of a joint's frame-to-frame displacement, mm/frame^2) by frame index mod s, on
 motions from the shipped model, next to the same on GT clips of the test split.
 
-    python scripts/patch_seams.py [--model public/models] [--seeds 2] [--seconds 6]
+    python scripts/patch_seams.py [--model public/models | --checkpoint CKPT] [--seeds 2] [--seconds 6]
 
 A model whose output head writes each token's s frames independently shows large values at the
 seams (frames 0 and s-1 mod s) and small ones inside a patch; GT has no such pattern.
@@ -12,7 +12,7 @@ import argparse
 import numpy as np
 
 from tricmotion.pipeline import generate
-from tricmotion.runtime.onnx_model import OnnxModel
+from tricmotion.runtime import load_model
 
 PROMPTS = ["a person walks forward", "a person turns around", "a person lies down on the floor",
            "a person jumps", "a person waves with the right hand", "a person runs"]
@@ -31,11 +31,12 @@ def acceleration_by_phase(joints: np.ndarray, s: int) -> dict[int, list[float]]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", default="public/models")
+    p.add_argument("--checkpoint", help="a training checkpoint instead of the exported model (PyTorch, its EMA)")
     p.add_argument("--seeds", type=int, default=2)
     p.add_argument("--seconds", type=float, default=6.0)
     p.add_argument("--gt-clips", type=int, default=100, help="test clips for the GT row (0: skip)")
     args = p.parse_args()
-    model = OnnxModel(args.model, threads=1)
+    model = load_model(None if args.checkpoint else args.model, args.checkpoint, threads=1)
     s = model.spec.frame_multiple // 2
     gen: dict[int, list[float]] = {k: [] for k in range(s)}
     for prompt in PROMPTS:
