@@ -2,6 +2,7 @@
 on (`tricmotion data build` of ../shared/data), built once into cache/dataset when it is missing or
 of another data version (about a minute on 2 cores). Its tests are marked fulldata."""
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -31,3 +32,14 @@ def full_dataset() -> Path:
     report = build(BuildConfig(), data_dir, root, workers=2, sheet=False)
     assert report["data_version"] == want, f"built {report['data_version']}, the committed state needs {want}"
     return root
+
+
+@pytest.fixture(scope="module")
+def model_dir(tmp_path_factory) -> Path:
+    """The stand-in model (tests/fixtures/web/standin-model) as an exported folder: its ONNX files and
+    meta.json plus MiniLM's tokenizer (test_sample.py, test_edit.py)."""
+    d = tmp_path_factory.mktemp("model")
+    for f in ("meta.json", "denoiser.onnx", "text_encoder.onnx"):
+        shutil.copy(paths.FIXTURES / "web" / "standin-model" / f, d / f)
+    shutil.copy(paths.FIXTURES / "web" / "minilm-tokenizer" / "tokenizer.json", d / "tokenizer.json")
+    return d

@@ -1,7 +1,6 @@
 """tricmotion.edit and `tricmotion edit`: masks, windows, re-anchoring of the root, edits on the stand-in
 model (kept parts kept, chains past 60 s), and bad input through the CLI's one error path."""
 import json
-import shutil
 
 import numpy as np
 import pytest
@@ -18,15 +17,6 @@ from tricmotion.skeleton import JOINT_NAMES
 STANDIN = FIXTURES / "web" / "standin-model"
 TOKENIZER = FIXTURES / "web" / "minilm-tokenizer" / "tokenizer.json"
 REAL_CLIP = FIXTURES / "web" / "motion-000000.json"
-
-
-@pytest.fixture(scope="module")
-def model_dir(tmp_path_factory):
-    d = tmp_path_factory.mktemp("model")
-    for f in ("meta.json", "denoiser.onnx", "text_encoder.onnx"):
-        shutil.copy(STANDIN / f, d / f)
-    shutil.copy(TOKENIZER, d / "tokenizer.json")
-    return d
 
 
 @pytest.fixture(scope="module")

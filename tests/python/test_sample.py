@@ -25,16 +25,6 @@ GOLDEN_PROMPT = "a person walks forward"  # its ids are the golden's (tests/gold
 
 
 @pytest.fixture(scope="module")
-def model_dir(tmp_path_factory):
-    """The stand-in model as an exported folder: its ONNX files and meta.json plus MiniLM's tokenizer."""
-    d = tmp_path_factory.mktemp("model")
-    for f in ("meta.json", "denoiser.onnx", "text_encoder.onnx"):
-        shutil.copy(STANDIN / f, d / f)
-    shutil.copy(TOKENIZER, d / "tokenizer.json")
-    return d
-
-
-@pytest.fixture(scope="module")
 def model(model_dir):
     return onnx_model.OnnxModel(model_dir)
 
