@@ -14,8 +14,6 @@ from tricmotion.rng import GaussianRNG
 from tricmotion.runtime import onnx_model
 from tricmotion.skeleton import JOINT_NAMES
 
-STANDIN = FIXTURES / "web" / "standin-model"
-TOKENIZER = FIXTURES / "web" / "minilm-tokenizer" / "tokenizer.json"
 REAL_CLIP = FIXTURES / "web" / "motion-000000.json"
 
 
