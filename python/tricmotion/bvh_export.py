@@ -71,18 +71,25 @@ def hierarchy(parents: Sequence[int], names: Sequence[str], offsets: np.ndarray)
     return lines
 
 
+def checked_fit(joints: np.ndarray, parents: Sequence[int], names: Sequence[str], fps: float,
+                offsets: np.ndarray | None, what: str) -> tuple[list[int], np.ndarray, np.ndarray, Fit]:
+    """The exports' shared start (BVH and glTF): the inputs checked (a ValueError naming `what`),
+    the rest offsets (J, 3) the file is fitted on, and the rotation fit."""
+    parents = [int(p) for p in parents]
+    joints = _check(joints, parents, names)
+    if not fps > 0:
+        raise ValueError(f"{what}: fps must be positive, got {fps}")
+    if offsets is not None and np.shape(offsets) != (len(parents), 3):
+        raise ValueError(f"{what}: offsets must be ({len(parents)}, 3), got {np.shape(offsets)}")
+    offsets = rest_offsets(joints, parents, offsets)
+    return parents, joints, offsets, fit_rotations(joints, parents, offsets)
+
+
 def bvh_with_fit(joints: np.ndarray, parents: Sequence[int], names: Sequence[str], fps: float,
                  offsets: np.ndarray | None = None) -> tuple[str, Fit]:
     """A clip (F, J, 3), metres, Y up, as BVH text on the skeleton `offsets` (J, 3) (default: frame
     0's bones), and the rotation fit (its error: how far the file's FK lands from the clip)."""
-    parents = [int(p) for p in parents]
-    joints = _check(joints, parents, names)
-    if not fps > 0:
-        raise ValueError(f"BVH export: fps must be positive, got {fps}")
-    if offsets is not None and np.shape(offsets) != (len(parents), 3):
-        raise ValueError(f"BVH export: offsets must be ({len(parents)}, 3), got {np.shape(offsets)}")
-    offsets = rest_offsets(joints, parents, offsets)
-    fit = fit_rotations(joints, parents, offsets)
+    parents, joints, offsets, fit = checked_fit(joints, parents, names, fps, offsets, "BVH export")
     order = depth_first(children_of(parents))
     degrees = euler_zxy_continuous(fit.local)[:, order]                        # (F, J, 3) file order
     rows = np.concatenate([joints[:, 0], degrees.reshape(len(joints), -1)], axis=1)   # (F, 3 + 3J)

@@ -25,7 +25,7 @@ from typing import Sequence
 
 import numpy as np
 
-from tricmotion.rotation_fit import Fit, children_of, continuous_quaternions, fit_rotations, rest_offsets
+from tricmotion.rotation_fit import Fit, children_of, continuous_quaternions
 
 GLB_MAGIC, GLB_VERSION = 0x46546C67, 2          # "glTF"
 CHUNK_JSON, CHUNK_BIN = 0x4E4F534A, 0x004E4942  # "JSON", "BIN\0"
@@ -74,16 +74,9 @@ def glb_with_fit(joints: np.ndarray, parents: Sequence[int], names: Sequence[str
                  offsets: np.ndarray | None = None) -> tuple[bytes, Fit]:
     """A clip (F, J, 3), metres, Y up, as a .glb on the skeleton `offsets` (J, 3) (default: frame
     0's bones), and the rotation fit."""
-    from tricmotion.bvh_export import _check
+    from tricmotion.bvh_export import checked_fit
 
-    parents = [int(p) for p in parents]
-    joints = _check(joints, parents, names)
-    if not fps > 0:
-        raise ValueError(f"glTF export: fps must be positive, got {fps}")
-    if offsets is not None and np.shape(offsets) != (len(parents), 3):
-        raise ValueError(f"glTF export: offsets must be ({len(parents)}, 3), got {np.shape(offsets)}")
-    skeleton = rest_offsets(joints, parents, offsets)                          # (J, 3), the root's zero
-    fit = fit_rotations(joints, parents, skeleton)
+    parents, joints, skeleton, fit = checked_fit(joints, parents, names, fps, offsets, "glTF export")  # skeleton (J, 3)
     rest = skeleton.copy()
     rest[0] = joints[0, 0]                                                     # the root's rest: frame 0's position
     quats = _xyzw(continuous_quaternions(fit.local))                           # (F, J, 4)
