@@ -61,7 +61,7 @@ def test_paper_configs():
 @pytest.mark.parametrize("bad", [
     {"D": 66}, {"D": 60, "heads": 8}, {"fusion": "sum"}, {"domains": []}, {"domains": ["time"]},
     {"domains": ["temp"], "ccmd_domains": ["temp", "spa"]}, {"dropout": 1.0}, {"J": 0},
-    {"hfa_fft": 1}, {"unknown_key": 3}, {"domains": "temp"},
+    {"hfa_fft": 1}, {"unknown_key": 3}, {"domains": "temp"}, {"head_context": -1}, {"head_context": True},
 ])
 def test_bad_config_raises(bad):
     with pytest.raises(ValueError):
@@ -160,10 +160,13 @@ def _padded(inputs, T):
     return out
 
 
-@pytest.mark.parametrize("domains", [("temp",), ("temp", "spa")])
-def test_tme_stm_ignore_padding(domains):
-    """Without HFA the real frames do not depend on the padding: neither its content nor its length."""
-    model = build(domains=domains, ccmd_domains=()).eval()
+@pytest.mark.parametrize("domains,head_context", [(("temp",), 0), (("temp", "spa"), 0), (("temp", "spa"), 2)])
+def test_tme_stm_ignore_padding(domains, head_context):
+    """Without HFA the real frames do not depend on the padding: neither its content nor its length
+    (an output head that sees neighbouring rows does not see padded ones)."""
+    model = build(domains=domains, ccmd_domains=(), head_context=head_context).eval()
+    if head_context:
+        _wake_head(model)
     inputs = make_inputs(model.cfg, B=1, T=16)
     with torch.no_grad():
         ref = model(**inputs)
@@ -208,6 +211,35 @@ def test_null_text_ignores_length():
     torch.testing.assert_close(outs[0], outs[1], atol=1e-5, rtol=0)
 
 
+def _wake_head(model, seed=3):
+    """Random weights in the head's neighbour Linear (it starts at zero, where it would test nothing)."""
+    g = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for p in model.head.neighbours.parameters():
+            p.copy_(0.1 * torch.randn(p.shape, generator=g))
+
+
+def test_head_context_starts_as_the_plain_head_and_then_sees_its_neighbours():
+    """head_context = 1: at init the output equals the plain head's (same other weights); once its
+    neighbour weights move, a token's frames change with the next token's input, and only the
+    neighbouring tokens' (with TME off nothing else mixes rows)."""
+    plain = build(domains=("spa",), ccmd_domains=()).eval()
+    model = build(domains=("spa",), ccmd_domains=(), head_context=1).eval()
+    missing, unexpected = model.load_state_dict(plain.state_dict(), strict=False)
+    assert sorted(missing) == ["head.neighbours.bias", "head.neighbours.weight"] and unexpected == []
+    s = model.cfg.s
+    inputs = make_inputs(model.cfg, B=1, T=4 * s)           # 4 tokens per joint
+    with torch.no_grad():
+        torch.testing.assert_close(model(**inputs)["x0"], plain(**inputs)["x0"], atol=0, rtol=0)
+        _wake_head(model)
+        ref = model(**inputs)["x0"]
+        moved = dict(inputs, x_t=inputs["x_t"].clone())
+        moved["x_t"][:, 2 * s:3 * s] += 1.0                 # the 3rd token of every joint
+        out = model(**moved)["x0"]
+    changed = (out - ref).abs().amax(dim=(0, 2, 3)) > 1e-6  # (T,)
+    assert changed[s:].all() and not changed[:s].any()      # tokens 2, 3, 4 change; token 1 does not
+
+
 # --- training -----------------------------------------------------------------------------
 
 def test_gradients_reach_every_parameter():
@@ -243,10 +275,13 @@ def test_bf16_autocast_runs():
 NAMES = ["x_t", "t", "words", "word_mask", "sentence", "frame_mask"]
 
 
-def test_onnx_export_matches_pytorch(tmp_path):
+@pytest.mark.parametrize("head_context", [0, 1])
+def test_onnx_export_matches_pytorch(tmp_path, head_context):
     onnx = pytest.importorskip("onnx")
     ort = pytest.importorskip("onnxruntime")
-    model = build(seed=1)
+    model = build(seed=1, head_context=head_context)
+    if head_context:
+        _wake_head(model)
     graph = model.inference_module()
     path = tmp_path / "tiny.onnx"
     dyn = {"x_t": {0: "B", 1: "T"}, "t": {0: "B"}, "words": {0: "B", 1: "L"}, "word_mask": {0: "B", 1: "L"},

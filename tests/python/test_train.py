@@ -336,6 +336,31 @@ def test_config_change_refuses_to_resume(env, tmp_path):
     assert summary["steps_run"] == 1
 
 
+def test_init_may_add_a_head_context_and_nothing_else(env, tmp_path):
+    """train.init from a plain-head checkpoint into head_context 1: the other weights load and the new
+    head starts at zero; any other change of the model config is refused."""
+    from tricmotion.model import TriCMotion
+    from tricmotion.train.loop import EMA, init_weights, train
+    cfg = tiny_config(env["data"], steps=2, batch_size=4, checkpoint_every=2)
+    train(cfg, tmp_path / "run", progress=False)
+    source = ckpt.latest_checkpoint(tmp_path / "run")
+    saved = ckpt.load_checkpoint(source)["model"]
+    version = ckpt.load_checkpoint(source)["data_version"]
+    grown = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, head_context=1))
+    model = TriCMotion(grown.model)
+    ema = EMA(model, 0.9)
+    assert init_weights(model, ema, source, grown, version) == 2
+    for name, value in model.state_dict().items():
+        if name.startswith("head.neighbours."):
+            assert not value.any(), name
+        else:
+            assert torch.equal(value, saved[name]), name
+    assert all(torch.equal(p, model.state_dict()[n]) for n, p in zip(ema.names, ema.params))
+    wider = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, head_context=1, ff=cfg.model.ff * 2))
+    with pytest.raises(ValueError, match="model config differs"):
+        init_weights(TriCMotion(wider.model), None, source, wider, version)
+
+
 def test_resume_with_more_steps_moves_the_end_of_the_lr_schedule(env, tmp_path):
     """--steps on resume: the cosine ends at the new total (LambdaLR's saved state must not keep the old one)."""
     from tricmotion.train.loop import WarmupSchedule, train

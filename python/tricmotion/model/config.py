@@ -44,6 +44,9 @@ class ModelConfig:
     hfa_high_band: bool = True      # False: "w/o High-band", high sub-bands are dropped (zeroed)
     # Table 4: CCMD on these domains (must be enabled domains); () = "w/o CCMD".
     ccmd_domains: tuple[str, ...] = DOMAINS
+    # Output head: how many motion rows on each side a token's frames see (patch.OutputHead); 0 is
+    # the paper's head. Ours: 1 in configs/demo.json from leg 3 on (checkpoints/demo/legs.md).
+    head_context: int = 0
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -65,6 +68,8 @@ class ModelConfig:
             raise ValueError(f"fusion must be one of {FUSIONS}, got {self.fusion!r}")
         if not set(self.ccmd_domains) <= set(self.domains):
             raise ValueError(f"ccmd_domains {self.ccmd_domains} must be a subset of domains {self.domains}")
+        if not isinstance(self.head_context, int) or isinstance(self.head_context, bool) or self.head_context < 0:
+            raise ValueError(f"ModelConfig.head_context must be an integer >= 0, got {self.head_context!r}")
         for name in ("hfa_fft", "hfa_joint_branch", "hfa_high_band"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"ModelConfig.{name} must be true or false")

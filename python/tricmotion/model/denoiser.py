@@ -43,7 +43,7 @@ class TriCMotion(nn.Module):
         self.cls_proj = nn.Linear(cfg.text_dim, D)    # "proj(CLS)": sentence row and S-Fus scores
         self.pos = PositionCode2D(D, NUM_JOINTS)
         self.blocks = nn.ModuleList(TriCBlock(cfg) for _ in range(cfg.n_blocks))
-        self.head = OutputHead(cfg.s, FEATURES, D)
+        self.head = OutputHead(cfg.s, FEATURES, D, cfg.head_context)
 
     def forward(self, x_t: Tensor, t: Tensor, words: Tensor, word_mask: Tensor, sentence: Tensor,
                 frame_mask: Tensor) -> dict[str, Tensor | list]:
@@ -69,7 +69,7 @@ class TriCMotion(nn.Module):
             h, alpha, est = block(h, cond)
             alphas.append(alpha)
             fcf.append(None if est is None else est * frame_w)
-        out = {"x0": self.head(h[:, :, 2:]) * frame_w,                          # (B, T, 22, 12)
+        out = {"x0": self.head(h[:, :, 2:], cond.motion_mask) * frame_w,                          # (B, T, 22, 12)
                "alpha": torch.stack(alphas, dim=1).transpose(2, 3)}            # (B, J, R, 22, 3)
         if self.training:
             out["fcf"] = fcf

@@ -14,6 +14,7 @@ import math
 import os
 import random
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -246,14 +247,25 @@ def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cf
     model must match: the optimiser, schedule and RNG start afresh."""
     state = ckpt.load_checkpoint(repo_path(path))
     saved = RunConfig.from_json(state["config"])
-    if saved.model != cfg.model:
+    grown = _grown_head(saved.model, cfg.model)
+    if saved.model != cfg.model and not grown:
         raise ValueError(f"train.init {path}: its model config differs from this run's")
     if state.get("data_version") not in (None, version):
         raise ValueError(f"train.init {path} was trained on data {state['data_version']}, this data is {version}")
-    model.load_state_dict(state["model"])
+    missing, unexpected = model.load_state_dict(state["model"], strict=not grown)
+    if unexpected or any(not k.startswith("head.neighbours.") for k in missing):
+        raise ValueError(f"train.init {path}: weights do not fit this model (missing {missing[:3]}, "
+                         f"unexpected {unexpected[:3]})")
     if ema is not None:
-        ema.load_state_dict(state["model"])
+        ema.load_state_dict(model.state_dict())
     return int(state.get("step", 0))
+
+
+def _grown_head(saved, model) -> bool:
+    """True when `model` is `saved` with only an output head that sees neighbouring rows added
+    (head_context 0 -> k): the new head weights start at zero, so the loaded model is unchanged."""
+    return (saved.head_context == 0 < model.head_context
+            and replace(saved, head_context=model.head_context) == model)
 
 
 def train(cfg: RunConfig, run_dir: str | Path, resume: bool | str | Path = False, progress: bool = True,
