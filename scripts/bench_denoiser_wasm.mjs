@@ -1,6 +1,8 @@
 // Denoiser call time of ONNX files on onnxruntime-web's WASM build (run in Node: the page's kernels
 // without the page) next to onnxruntime-node, at the page's shapes (B = 2, T = 196, L = 8):
-//     node scripts/bench_denoiser_wasm.mjs public/models/denoiser.onnx [other.onnx ...] [--threads 2] [--calls 20]
+//     node scripts/bench_denoiser_wasm.mjs public/models/denoiser.onnx [other.onnx ...] [--threads 2] [--calls 20] [--static]
+// --static adds a row per file with the session's free dimensions fixed to these shapes
+// (freeDimensionOverrides: B, T, L), so onnxruntime can fold the graph's Shape/Gather/Concat chains.
 // A benchmark, not a test: run it on an idle machine; it prints the median and min per call and the
 // largest difference of x0 from the first file's (parity of a quantised or rewritten graph).
 import * as ortNode from 'onnxruntime-node';
@@ -9,7 +11,7 @@ import { readFileSync } from 'node:fs';
 import { loadavg } from 'node:os';
 import { fileURLToPath } from 'node:url';
 
-const { values, positionals } = parseArgs({ allowPositionals: true, options: { threads: { type: 'string', default: '2' }, calls: { type: 'string', default: '20' } } });
+const { values, positionals } = parseArgs({ allowPositionals: true, options: { threads: { type: 'string', default: '2' }, calls: { type: 'string', default: '20' }, static: { type: 'boolean', default: false } } });
 const threads = Number(values.threads), calls = Number(values.calls);
 // the WASM-only build, loaded from its files (the bundle would fetch its .wasm over http)
 const dist = new URL('../node_modules/onnxruntime-web/dist/', import.meta.url);
@@ -46,12 +48,16 @@ async function time(ort, session) {
 }
 console.log(`load ${loadavg().map((v) => v.toFixed(2)).join(' ')}; ${threads} threads, ${calls} calls, B=${B} T=${T} L=${L}`);
 let reference;
+const shapes = { B, T, L };
 for (const file of positionals) {
   const bytes = readFileSync(file);
-  const web = await time(ortWeb, await ortWeb.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all' }));
-  const node = await time(ortNode, await ortNode.InferenceSession.create(bytes, { intraOpNumThreads: threads, graphOptimizationLevel: 'all' }));
-  reference ??= web.x0;
-  let diff = 0;
-  for (let i = 0; i < reference.length; i++) diff = Math.max(diff, Math.abs(reference[i] - web.x0[i]));
-  console.log(`${file} (${(bytes.length / 1e6).toFixed(2)} MB): wasm median ${web.median.toFixed(1)} ms (min ${web.min.toFixed(1)}), node median ${node.median.toFixed(1)} ms (min ${node.min.toFixed(1)}), wasm/node ${(web.median / node.median).toFixed(2)}x; x0 max abs diff vs the first ${diff.toExponential(2)}`);
+  for (const fixed of values.static ? [false, true] : [false]) {
+    const extra = fixed ? { freeDimensionOverrides: shapes } : {};
+    const web = await time(ortWeb, await ortWeb.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all', ...extra }));
+    const node = await time(ortNode, await ortNode.InferenceSession.create(bytes, { intraOpNumThreads: threads, graphOptimizationLevel: 'all', ...extra }));
+    reference ??= web.x0;
+    let diff = 0;
+    for (let i = 0; i < reference.length; i++) diff = Math.max(diff, Math.abs(reference[i] - web.x0[i]));
+    console.log(`${file}${fixed ? ' static B,T,L' : ''} (${(bytes.length / 1e6).toFixed(2)} MB): wasm median ${web.median.toFixed(1)} ms (min ${web.min.toFixed(1)}), node median ${node.median.toFixed(1)} ms (min ${node.min.toFixed(1)}), wasm/node ${(web.median / node.median).toFixed(2)}x; x0 max abs diff vs the first ${diff.toExponential(2)}`);
+  }
 }

@@ -5,7 +5,9 @@ motions from the shipped model, next to the same on GT clips of the test split.
     python scripts/patch_seams.py [--model public/models | --checkpoint CKPT] [--seeds 2] [--seconds 6]
 
 A model whose output head writes each token's s frames independently shows large values at the
-seams (frames 0 and s-1 mod s) and small ones inside a patch; GT has no such pattern.
+seams (frames 0 and s-1 mod s) and small ones inside a patch; GT has no such pattern. The second
+table is the foot skating of evaluator/kinematics.py (a toe below 5 cm sliding more than 2.5 cm)
+by the frame mod s each slide ends at (0: the step across a seam), and over all frames.
 """
 import argparse
 
@@ -28,6 +30,25 @@ def acceleration_by_phase(joints: np.ndarray, s: int) -> dict[int, list[float]]:
     return out
 
 
+def skating_by_phase(joints: np.ndarray, s: int) -> dict[int, list[float]]:
+    """joints (F, J, 3) -> {frame index mod s: [1.0 if a toe skates in the step ending there, else 0.0]}."""
+    from tricmotion.evaluator.kinematics import CONTACT_HEIGHT, SKATE_STEP, TOES
+
+    toes = joints[:, TOES]                                                      # (F, 2, 3)
+    slide = np.linalg.norm(np.diff(toes[:, :, [0, 2]], axis=0), axis=-1)        # (F-1, 2)
+    low = (toes[1:, :, 1] < CONTACT_HEIGHT) & (toes[:-1, :, 1] < CONTACT_HEIGHT)
+    skate = ((slide > SKATE_STEP) & low).any(axis=1)                            # (F-1,): step t -> t+1
+    out: dict[int, list[float]] = {k: [] for k in range(s)}
+    for t, v in enumerate(skate):
+        out[(t + 1) % s].append(float(v))
+    return out
+
+
+def _add(into: dict[int, list[float]], more: dict[int, list[float]]) -> None:
+    for k, v in more.items():
+        into[k] += v
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--model", default="public/models")
@@ -39,12 +60,13 @@ def main() -> None:
     model = load_model(None if args.checkpoint else args.model, args.checkpoint, threads=1)
     s = model.spec.frame_multiple // 2
     gen: dict[int, list[float]] = {k: [] for k in range(s)}
+    gen_skate: dict[int, list[float]] = {k: [] for k in range(s)}
     for prompt in PROMPTS:
         for seed in range(args.seeds):
             g = generate(model, model.tokenize(prompt).ids, args.seconds, "dpm", 10, 4.0, seed)
-            for k, v in acceleration_by_phase(g.joints.astype(np.float64), s).items():
-                gen[k] += v
-    rows = {"generated": gen}
+            _add(gen, acceleration_by_phase(g.joints.astype(np.float64), s))
+            _add(gen_skate, skating_by_phase(g.joints.astype(np.float64), s))
+    rows, skating = {"generated": gen}, {"generated": gen_skate}
     if args.gt_clips:
         from tricmotion import paths
         from tricmotion.data.dataset import load_split
@@ -52,14 +74,22 @@ def main() -> None:
 
         test = load_split(paths.dataset_root(None), "test")
         gt: dict[int, list[float]] = {k: [] for k in range(s)}
+        gt_skate: dict[int, list[float]] = {k: [] for k in range(s)}
         for clip in test.clips[:args.gt_clips]:
-            for k, v in acceleration_by_phase(features_to_joints(clip.features), s).items():
-                gt[k] += v
+            joints = features_to_joints(clip.features)
+            _add(gt, acceleration_by_phase(joints, s))
+            _add(gt_skate, skating_by_phase(joints, s))
         rows["GT (test clips, from frame 0)"] = gt
+        skating["GT (test clips, from frame 0)"] = gt_skate
     print(f"{model.spec.name}: joint acceleration by frame mod {s}, median (p95), mm/frame^2")
     for name, by in rows.items():
         print(f"  {name:<30} " + "  ".join(f"{k}: {np.median(v) * 1000:5.1f} ({np.quantile(v, 0.95) * 1000:5.1f})"
                                             for k, v in by.items()))
+    print(f"foot skating: share of steps with a skating toe, by the frame mod {s} the step ends at")
+    for name, by in skating.items():
+        every = [x for v in by.values() for x in v]
+        print(f"  {name:<30} " + "  ".join(f"{k}: {np.mean(v):.3f}" for k, v in by.items())
+              + f"   all: {np.mean(every):.3f}")
 
 
 if __name__ == "__main__":

@@ -34,7 +34,8 @@ def checkpoints(run: Path) -> dict[int, Path]:
 
 
 def val_simple(model, cfg, clips, bank_words, timesteps: list[int], seed: int) -> float:
-    """Mean masked x0 MSE over `timesteps`, fixed noise from a seeded generator."""
+    """Mean masked x0 MSE over `timesteps`, fixed noise from a seeded generator. A guidance-distilled
+    model is asked at the config's guidance (its x0 is the guided one: not comparable with a teacher's)."""
     import torch
 
     from tricmotion.data.dataset import collate
@@ -54,7 +55,8 @@ def val_simple(model, cfg, clips, bank_words, timesteps: list[int], seed: int) -
             noise = torch.randn(x0.shape, generator=gen)
             tt = torch.full((x0.shape[0],), t, dtype=torch.long)
             x_t = q_sample(x0, tt, noise, schedule) * mask[:, :, None, None]
-            out = model(x_t, tt, words, word_mask, sentence, mask)
+            extra = (torch.full((x0.shape[0],), cfg.diffusion.guidance),) if cfg.model.guidance_input else ()
+            out = model(x_t, tt, words, word_mask, sentence, mask, *extra)
             losses.append(float(masked_mse(out["x0"], x0, mask)))
     return float(np.mean(losses))
 

@@ -4,7 +4,9 @@ web/src/core/meta.ts; the two are tied by tests/golden/bundle-spec.json (`spec()
 `python -m tricmotion.goldens bundle`).
 
 A bundle folder holds MODEL_FILES:
-    denoiser.onnx       (x_t, t, words, word_mask, sentence, frame_mask) -> (x0, alpha); shapes in meta.ts
+    denoiser.onnx       (x_t, t, words, word_mask, sentence, frame_mask) -> (x0, alpha); shapes in meta.ts.
+                        A guidance-distilled model has one more input, guidance (B,) float32: meta.json's
+                        onnx.denoiser.inputs names it, and sampling then runs the prompt rows alone
     text_encoder.onnx   (input_ids, attention_mask) -> last_hidden_state (the word features)
     tokenizer.json, tokenizer_config.json
     meta.json           FORMAT, model, fps, skeleton, diffusion, normalisation, text, onnx, files (the
@@ -29,6 +31,7 @@ SAMPLING_FILES = MODEL_FILES[:3]          # what sampling opens first; tokenizer
 HASHED_FILES = MODEL_FILES[1:]            # meta.json's `files` section lists these
 DENOISER_INPUTS = ("x_t", "t", "words", "word_mask", "sentence", "frame_mask")
 DENOISER_OUTPUTS = ("x0", "alpha")
+GUIDANCE_INPUT = "guidance"               # only in a guidance-distilled model (ModelSpec.guidance_input)
 TEXT_INPUTS = ("input_ids", "attention_mask")
 TEXT_OUTPUT = "last_hidden_state"
 
@@ -36,8 +39,14 @@ TEXT_OUTPUT = "last_hidden_state"
 def spec() -> dict:
     """The names both sides must agree on (the golden tests/golden/bundle-spec.json)."""
     return {"format": FORMAT, "model_files": list(MODEL_FILES), "null_text": NULL_TEXT,
-            "denoiser": {"inputs": list(DENOISER_INPUTS), "outputs": list(DENOISER_OUTPUTS)},
+            "denoiser": {"inputs": list(DENOISER_INPUTS), "outputs": list(DENOISER_OUTPUTS),
+                         "guidance_input": GUIDANCE_INPUT},
             "text_encoder": {"inputs": list(TEXT_INPUTS), "output": TEXT_OUTPUT}}
+
+
+def denoiser_inputs(guidance_input: bool) -> tuple[str, ...]:
+    """The denoiser's input roles, in the graph's order."""
+    return DENOISER_INPUTS + ((GUIDANCE_INPUT,) if guidance_input else ())
 
 
 def null_text(batch: int, length: int, dim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -67,6 +76,7 @@ class ModelSpec:
     joint_names: tuple[str, ...]
     parents: tuple[int, ...]
     offsets: np.ndarray | None = None   # (22, 3) rest offsets, metres: the joints are put on these bones (fit_bones)
+    guidance_input: bool = False        # guidance-distilled: one row per step, the scale as an input
 
 
 # ---- building meta.json ----------------------------------------------------------------------------
@@ -75,7 +85,8 @@ def build_meta(*, name: str, width: int, n_blocks: int, s: int, max_frames: int,
                fps: float, joint_names: list[str], parents: list[int], chain: int, guidance: float,
                alpha_bar: np.ndarray, mean: np.ndarray, std: np.ndarray, max_tokens: int, text_dim: int,
                examples: list[str], provenance: dict, model_config: dict | None = None,
-               offsets: list[list[float]] | None = None, files: dict | None = None) -> dict:
+               offsets: list[list[float]] | None = None, files: dict | None = None,
+               guidance_input: bool = False) -> dict:
     """meta.json as a dict, keys in the order of the file. model_config (the full ModelConfig),
     offsets and files (`file_digests`) are left out when None (the Vitest fixture has none of them)."""
     model = {"name": name, "D": width, "blocks": n_blocks, "s": s, "max_frames": max_frames, "domains": list(domains)}
@@ -93,7 +104,8 @@ def build_meta(*, name: str, width: int, n_blocks: int, s: int, max_frames: int,
                       "alpha_bar": [float(v) for v in alpha_bar]},
         "normalisation": {"mean": [float(v) for v in mean], "std": [float(v) for v in std]},
         "text": {"max_tokens": max_tokens, "dim": text_dim, "null": NULL_TEXT},
-        "onnx": {"denoiser": {"inputs": {n: n for n in DENOISER_INPUTS}, "outputs": {n: n for n in DENOISER_OUTPUTS}},
+        "onnx": {"denoiser": {"inputs": {n: n for n in denoiser_inputs(guidance_input)},
+                              "outputs": {n: n for n in DENOISER_OUTPUTS}},
                  "text_encoder": {"inputs": {n: n for n in TEXT_INPUTS}, "outputs": {"words": TEXT_OUTPUT}}},
         "examples": list(examples),
         "provenance": provenance,
@@ -231,7 +243,10 @@ def read_meta(path: Path) -> tuple[dict, ModelSpec]:
         chain=chain, mean=_numbers(meta, "normalisation.mean", FEATURE_DIM),
         std=_numbers(meta, "normalisation.std", FEATURE_DIM, positive=True),
         max_tokens=_field(meta, "text.max_tokens", int, lambda v: v >= 2, "an integer >= 2"),
-        joint_names=tuple(names), parents=tuple(parents))
+        joint_names=tuple(names), parents=tuple(parents),
+        guidance_input=GUIDANCE_INPUT in meta["onnx"]["denoiser"]["inputs"])
+    if spec.guidance_input:
+        _field(meta, f"onnx.denoiser.inputs.{GUIDANCE_INPUT}", str)
     _field(meta, "text.dim", int, pos_int, "an integer >= 1")
     _check_parents(parents)
     if "files" in meta:

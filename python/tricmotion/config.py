@@ -74,6 +74,10 @@ class TrainConfig:
     seed: int = 0
     checkpoint_every: int = 1000    # steps between checkpoints (and one at the end)
     keep_checkpoints: int = 3       # newest checkpoints kept on disk
+    # Guidance distillation (train/distill.py): the model (model.guidance_input) learns this checkpoint's
+    # guided x0 for w ~ U[guidance_range] instead of the data's x0; None: ordinary training
+    teacher: str | None = None
+    guidance_range: tuple[float, float] = (0.0, 10.0)
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "checkpoint_every", "keep_checkpoints", "length_window"):
@@ -108,6 +112,20 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.precision must be one of {PRECISIONS}, got {self.precision!r}")
         if not isinstance(self.compile, bool):
             raise ValueError(f"TrainConfig.compile must be true or false, got {self.compile!r}")
+        if self.teacher is not None and (not isinstance(self.teacher, str) or not self.teacher.strip()):
+            raise ValueError(f"TrainConfig.teacher must be a checkpoint path or null, got {self.teacher!r}")
+        lo_hi = tuple(self.guidance_range)
+        if len(lo_hi) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in lo_hi) \
+                or not 0.0 <= lo_hi[0] <= lo_hi[1] <= LIMITS["guidance"]["max"]:
+            raise ValueError(f"TrainConfig.guidance_range must be [lo, hi] with 0 <= lo <= hi <= "
+                             f"{LIMITS['guidance']['max']}, got {self.guidance_range!r}")
+        object.__setattr__(self, "guidance_range", tuple(float(v) for v in lo_hi))
+        if self.teacher is not None:
+            used = [n for n in ("lambda_fcf", "lambda_p", "lambda_bone", "lambda_foot", "lambda_vel") if getattr(self, n)]
+            if used or self.perceptual_encoder:
+                raise ValueError(f"train.teacher: distillation has one loss (the teacher's guided x0); set "
+                                 f"{', '.join(used + (['perceptual_encoder'] if self.perceptual_encoder else []))} "
+                                 f"to 0 / null")
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
@@ -117,6 +135,7 @@ class TrainConfig:
         d = asdict(self)
         d["betas"] = list(self.betas)
         d["fcf_weights"] = None if self.fcf_weights is None else list(self.fcf_weights)
+        d["guidance_range"] = list(self.guidance_range)
         return d
 
 
@@ -162,7 +181,11 @@ class RunConfig:
             raise ValueError(f"RunConfig: unknown sections {unknown} (known: {sorted(SECTIONS)})")
         if "model" not in d:
             raise ValueError("RunConfig: the 'model' section is required")
-        return cls(**{name: kind.from_dict(d.get(name, {})) for name, kind in SECTIONS.items()})
+        cfg = cls(**{name: kind.from_dict(d.get(name, {})) for name, kind in SECTIONS.items()})
+        if cfg.model.guidance_input != (cfg.train.teacher is not None):
+            raise ValueError("model.guidance_input and train.teacher go together: a guidance-distilled model "
+                             "is trained from a teacher checkpoint (train/distill.py)")
+        return cfg
 
     @classmethod
     def load(cls, path: str | Path) -> "RunConfig":

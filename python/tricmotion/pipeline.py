@@ -104,6 +104,7 @@ def generate(model, ids: list[int], seconds: float, sampler: str, steps: int, gu
     out = sample_guided(model.denoise, words, np.ones(words.shape[:2], bool), sentence_of(words), [frames],
                         spec.frame_multiple, cosine_schedule(spec.chain), sampler, steps, guidance, seed,
                         n_joints=len(spec.parents), callback=on_step, progress=progress,
-                        known=None if known is None else known[None], known_mask=None if known_mask is None else known_mask[None])
+                        known=None if known is None else known[None], known_mask=None if known_mask is None else known_mask[None],
+                        guidance_input=spec.guidance_input)
     x2d = out[0, :frames]
     return Generation(joints_of(x2d, spec), frames, T, x2d, np.stack(alphas), timesteps)

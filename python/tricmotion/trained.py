@@ -19,7 +19,7 @@ import torch
 
 from tricmotion import checkpoint as ckpt
 from tricmotion import paths
-from tricmotion.bundle import DENOISER_INPUTS
+from tricmotion.bundle import denoiser_inputs
 from tricmotion.config import RunConfig
 from tricmotion.model import TriCMotion
 from tricmotion.motion import FEATURE_DIM
@@ -103,12 +103,14 @@ def load_stats(root: Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def torch_denoiser(model: torch.nn.Module):
-    """The bundle's denoiser call on PyTorch: inputs by role (numpy, DENOISER_INPUTS) -> (x0, alpha)
+    """The bundle's denoiser call on PyTorch: inputs by role (numpy, bundle.denoiser_inputs) -> (x0, alpha)
     float32 numpy, no gradients. The same signature as an onnxruntime session's run."""
+
+    roles = denoiser_inputs(model.cfg.guidance_input)
 
     def denoise(inputs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         with torch.no_grad():
-            out = model(*(torch.from_numpy(inputs[n]) for n in DENOISER_INPUTS))
+            out = model(*(torch.from_numpy(inputs[n]) for n in roles))
         return out["x0"].numpy(), out["alpha"].float().numpy()
 
     return denoise
@@ -124,6 +126,7 @@ def sample_captions(trained: Trained, text, captions: list[str], lengths: list[i
 
     words, word_mask, sentence = (a.numpy() for a in text.encode(captions))
     x = sample_guided(torch_denoiser(trained.model), words, word_mask, sentence, lengths, 2 * trained.cfg.model.s,
-                      cosine_schedule(trained.cfg.diffusion.steps), sampler, steps, guidance, seed)
+                      cosine_schedule(trained.cfg.diffusion.steps), sampler, steps, guidance, seed,
+                      guidance_input=trained.cfg.model.guidance_input)
     feats = features_from_2d(np.asarray(x, np.float32))                       # (B, T, 263), normalised
     return [feats[b, :n] for b, n in enumerate(lengths)]

@@ -5,7 +5,7 @@
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
-import { DENOISER_INPUTS, DENOISER_OUTPUTS, META_FORMAT, MODEL_FILES, NULL_TEXT, TEXT_INPUTS, parseMeta } from '../../web/src/core/meta';
+import { DENOISER_INPUTS, DENOISER_OUTPUTS, GUIDANCE_INPUT, META_FORMAT, MODEL_FILES, NULL_TEXT, TEXT_INPUTS, parseMeta } from '../../web/src/core/meta';
 
 const REPO = fileURLToPath(new URL('../..', import.meta.url));
 const spec = JSON.parse(readFileSync(`${REPO}tests/golden/bundle-spec.json`, 'utf8'));
@@ -17,6 +17,7 @@ describe('the model bundle contract', () => {
     expect(NULL_TEXT).toBe(spec.null_text);
     expect([...DENOISER_INPUTS]).toEqual(spec.denoiser.inputs);
     expect([...DENOISER_OUTPUTS]).toEqual(spec.denoiser.outputs);
+    expect(GUIDANCE_INPUT).toBe(spec.denoiser.guidance_input);
     expect([...TEXT_INPUTS]).toEqual(spec.text_encoder.inputs);
   });
 

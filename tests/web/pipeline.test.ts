@@ -57,6 +57,14 @@ describe('TypeScript pipeline on onnxruntime-node vs the Python pipeline', () =>
     expect(errors).toHaveLength(3);
   });
 
+  it('matches on the guidance-distilled stand-in (one row per step, the scale as an input) to 1e-5 relative', async () => {
+    const meta = parseMeta(json('tests/fixtures/web/standin-distilled/meta.json'));
+    expect(meta.guidanceInput).toBe(true);
+    expect(parseMeta(json('tests/fixtures/web/standin-model/meta.json')).guidanceInput).toBe(false);
+    const errors = await checkAgainst('tests/fixtures/web/standin-distilled', 'tests/golden/pipeline-standin-distilled.json', 1e-5);
+    expect(errors).toHaveLength(3);
+  });
+
   it('matches on the shipped model when public/models holds one', async () => {
     if (!existsSync(`${REPO}public/models/meta.json`)) {
       expect(process.env.TRICMOTION_REQUIRE_MODEL, 'TRICMOTION_REQUIRE_MODEL=1 but public/models/meta.json is missing').not.toBe('1');

@@ -11,7 +11,7 @@ import torch
 from torch import Tensor
 
 from tricmotion import skeleton
-from tricmotion.bundle import DENOISER_INPUTS, DENOISER_OUTPUTS
+from tricmotion.bundle import DENOISER_OUTPUTS, GUIDANCE_INPUT, denoiser_inputs as input_roles
 from tricmotion.config import RunConfig
 from tricmotion.export.onnx_files import OPSET, save_onnx, session
 from tricmotion.model import TriCMotion
@@ -37,8 +37,11 @@ def denoiser_inputs(cfg: RunConfig, B: int, T: int, L: int, seed: int) -> dict[s
     frame_mask[-1, max(1, T - 2 * cfg.model.s - 3):] = False
     x_t = torch.randn(B, T, skeleton.NUM_JOINTS, 12, generator=g) * frame_mask[..., None, None]
     t = torch.randint(0, cfg.diffusion.steps, (B,), generator=g)
-    return {"x_t": x_t, "t": t, "words": words, "word_mask": word_mask, "sentence": sentence,
-            "frame_mask": frame_mask}
+    inputs = {"x_t": x_t, "t": t, "words": words, "word_mask": word_mask, "sentence": sentence,
+              "frame_mask": frame_mask}
+    if cfg.model.guidance_input:     # a distilled student: the scale per row, on the page's range
+        inputs[GUIDANCE_INPUT] = 10.0 * torch.rand(B, generator=g)
+    return inputs
 
 
 def parity_inputs(cfg: RunConfig) -> list[dict[str, Tensor]]:
@@ -50,14 +53,17 @@ def parity_inputs(cfg: RunConfig) -> list[dict[str, Tensor]]:
 def export_denoiser(model: TriCMotion, cfg: RunConfig, path: Path) -> None:
     """torch.onnx.export (the TorchScript tracer) of model.inference_module()."""
     example = denoiser_inputs(cfg, B=2, T=4 * cfg.model.s, L=6, seed=0)
+    roles = input_roles(cfg.model.guidance_input)
     dyn = {"x_t": {0: "B", 1: "T"}, "t": {0: "B"}, "words": {0: "B", 1: "L"}, "word_mask": {0: "B", 1: "L"},
-           "sentence": {0: "B"}, "frame_mask": {0: "B", 1: "T"}, "x0": {0: "B", 1: "T"}, "alpha": {0: "B", 2: "R"}}
+           "sentence": {0: "B"}, "frame_mask": {0: "B", 1: "T"}, GUIDANCE_INPUT: {0: "B"},
+           "x0": {0: "B", 1: "T"}, "alpha": {0: "B", 2: "R"}}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", torch.jit.TracerWarning)
         warnings.simplefilter("ignore", DeprecationWarning)   # the TorchScript exporter (docs/design.md, "Runtime facts")
-        torch.onnx.export(model.inference_module(), tuple(example[n] for n in DENOISER_INPUTS), str(path),
-                          dynamo=False, opset_version=OPSET, input_names=list(DENOISER_INPUTS),
-                          output_names=list(DENOISER_OUTPUTS), dynamic_axes=dyn)
+        torch.onnx.export(model.inference_module(), tuple(example[n] for n in roles), str(path),
+                          dynamo=False, opset_version=OPSET, input_names=list(roles),
+                          output_names=list(DENOISER_OUTPUTS), dynamic_axes={k: v for k, v in dyn.items()
+                                                                             if k in roles or k in DENOISER_OUTPUTS})
     proto = onnx.load(str(path))
     fixed = {"x0": ["B", "T", skeleton.NUM_JOINTS, 12], "alpha": ["B", cfg.model.n_blocks, "R", skeleton.NUM_JOINTS, 3]}
     for value in proto.graph.output:          # the tracer names the fixed sizes of x0 symbolically
@@ -79,7 +85,7 @@ def denoiser_parity(model: TriCMotion, path: Path, cases: list[dict[str, Tensor]
     for inputs in cases:
         with torch.no_grad():
             ref = graph(**inputs)
-        got = sess.run(list(DENOISER_OUTPUTS), {n: inputs[n].numpy() for n in DENOISER_INPUTS})
+        got = sess.run(list(DENOISER_OUTPUTS), {n: inputs[n].numpy() for n in input_roles(model.cfg.guidance_input)})
         B, T = inputs["x_t"].shape[:2]
         row = {"B": B, "T": T, "L": inputs["words"].shape[1]}
         for name, ours, theirs in zip(DENOISER_OUTPUTS, got, ref):

@@ -123,9 +123,12 @@ def make_meta(trained: Trained, data: MotionData, examples: list[str], checks: d
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "git_commit": git_commit(), "checks": checks,
     }
+    if trained.cfg.train.teacher:     # a guidance-distilled student: the guided model it learned from
+        provenance["teacher"] = trained.cfg.train.teacher
     return bundle.build_meta(
         name=name, width=m.D, n_blocks=m.n_blocks, s=m.s, max_frames=m.max_frames, domains=list(DOMAINS),
         model_config=m.to_dict(), fps=skeleton.FPS, joint_names=list(skeleton.JOINT_NAMES),
         parents=list(skeleton.PARENTS), offsets=skeleton_offsets(), chain=d.steps, guidance=d.guidance,
         alpha_bar=cosine_schedule(d.steps)["alpha_bar"], mean=data.mean, std=data.std,
-        max_tokens=TEXT_MAX_TOKENS, text_dim=DIM, examples=examples, provenance=provenance, files=files)
+        max_tokens=TEXT_MAX_TOKENS, text_dim=DIM, examples=examples, provenance=provenance, files=files,
+        guidance_input=m.guidance_input)

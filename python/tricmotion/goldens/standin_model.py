@@ -9,7 +9,10 @@ denoiser.onnx   x0 = (0.5 tanh(x_t) (1 + sentence[:, 0]) + t / 1000 + 1e-4 sum(w
                 channels (time and sentence rows: zeros), block 1 with doubled logits
 text_encoder.onnx  last_hidden_state (1, L, 384) = table[input_ids mod 64] * attention_mask
 
-    python -m tricmotion.goldens standin_model [OUT_DIR]
+--distilled writes the stand-in of a guidance-distilled model (tests/fixtures/web/standin-distilled):
+its denoiser has a sixth input, guidance (B,), and adds 0.01 * guidance to x0 at real frames.
+
+    python -m tricmotion.goldens standin_model [OUT_DIR] [--distilled]
 """
 import json
 import sys
@@ -34,7 +37,7 @@ def const(name: str, value, dtype=np.float32):
     return numpy_helper.from_array(np.asarray(value, dtype=dtype), name)
 
 
-def denoiser() -> onnx.ModelProto:
+def denoiser(distilled: bool = False) -> onnx.ModelProto:
     f, i64 = TensorProto.FLOAT, TensorProto.INT64
     inputs = [helper.make_tensor_value_info("x_t", f, ["B", "T", 22, 12]),
               helper.make_tensor_value_info("t", i64, ["B"]),
@@ -42,6 +45,8 @@ def denoiser() -> onnx.ModelProto:
               helper.make_tensor_value_info("word_mask", TensorProto.BOOL, ["B", "L"]),
               helper.make_tensor_value_info("sentence", f, ["B", 384]),
               helper.make_tensor_value_info("frame_mask", TensorProto.BOOL, ["B", "T"])]
+    if distilled:
+        inputs.append(helper.make_tensor_value_info("guidance", f, ["B"]))
     outputs = [helper.make_tensor_value_info("x0", f, ["B", "T", 22, 12]),
                helper.make_tensor_value_info("alpha", f, ["B", 2, "R", 22, 3])]
     init = [const("half", 0.5), const("one", 1.0), const("milli", 1e-3), const("tiny", 1e-4), const("two", 2.0),
@@ -67,7 +72,7 @@ def denoiser() -> onnx.ModelProto:
         N("Reshape", ["wsum", "b1111"], ["wr"]),
         N("Mul", ["wr", "tiny"], ["wterm"]),
         N("Add", ["core", "tterm"], ["a1"]),
-        N("Add", ["a1", "wterm"], ["a2"]),
+        N("Add", ["a1", "wterm"], ["a2" if not distilled else "a2n"]),
         N("Cast", ["frame_mask"], ["fm"], to=TensorProto.FLOAT),
         N("Unsqueeze", ["fm", "ax23"], ["fm4"]),
         N("Mul", ["a2", "fm4"], ["x0"]),
@@ -82,6 +87,11 @@ def denoiser() -> onnx.ModelProto:
         N("Unsqueeze", ["sm2", "ax1"], ["u2"]),
         N("Concat", ["u1", "u2"], ["alpha"], axis=1),
     ]
+    if distilled:   # after the node that makes a2n
+        at = next(i for i, n in enumerate(nodes) if "a2n" in n.output) + 1
+        nodes[at:at] = [N("Reshape", ["guidance", "b1111"], ["gr"]), N("Mul", ["gr", "centi"], ["gterm"]),
+                        N("Add", ["a2n", "gterm"], ["a2"])]
+        init.append(const("centi", 1e-2))
     graph = helper.make_graph(nodes, "standin_denoiser", inputs, outputs, init)
     return helper.make_model(graph, opset_imports=[helper.make_opsetid("", OPSET)], producer_name="tricmotion-standin", ir_version=IR_VERSION)
 
@@ -106,16 +116,20 @@ def text_encoder() -> onnx.ModelProto:
 
 
 def main(argv: list[str]) -> None:
-    """[OUT_DIR] (default tests/fixtures/web/standin-model)"""
-    out = Path(argv[0]) if argv else FIXTURES / "web" / "standin-model"
+    """[OUT_DIR] [--distilled] (default tests/fixtures/web/standin-model, or standin-distilled)"""
+    distilled = "--distilled" in argv
+    argv = [a for a in argv if a != "--distilled"]
+    out = Path(argv[0]) if argv else FIXTURES / "web" / ("standin-distilled" if distilled else "standin-model")
     out.mkdir(parents=True, exist_ok=True)
-    for name, model in (("denoiser.onnx", denoiser()), ("text_encoder.onnx", text_encoder())):
+    for name, model in (("denoiser.onnx", denoiser(distilled)), ("text_encoder.onnx", text_encoder())):
         onnx.checker.check_model(model, full_check=True)
         onnx.save(model, out / name)
     # the tokenizer files are not copied: the browser test serves them from tests/fixtures/web/minilm-tokenizer
     web_fixture.write_meta(out / "meta.json")
     meta = json.loads((out / "meta.json").read_text())
-    meta["model"].update(name="standin (untrained test graph)", D=8, blocks=2)
+    meta["model"].update(name="standin (untrained test graph)" + (", distilled" if distilled else ""), D=8, blocks=2)
+    if distilled:
+        meta["onnx"]["denoiser"]["inputs"]["guidance"] = "guidance"
     meta["examples"] = ["a person walks forward", "a person jumps"]
     meta["provenance"] = {"checkpoint": "none: python -m tricmotion.goldens standin_model", "data_version": "none", "train_steps": 0,
                           "licences": ["HumanML3D Mean/Std: research use only", "MiniLM tokenizer: Apache-2.0"]}
@@ -127,10 +141,13 @@ def main(argv: list[str]) -> None:
     # smoke run with onnxruntime: shapes as the page will ask
     B, T, L = 2, 42, 6
     d = ort.InferenceSession(str(out / "denoiser.onnx"))
-    x0, alpha = d.run(None, {"x_t": np.random.default_rng(0).standard_normal((B, T, 22, 12), dtype=np.float32),
-                             "t": np.array([49, 49]), "words": np.ones((B, L, 384), np.float32),
-                             "word_mask": np.ones((B, L), bool), "sentence": np.zeros((B, 384), np.float32),
-                             "frame_mask": np.ones((B, T), bool)})
+    feeds = {"x_t": np.random.default_rng(0).standard_normal((B, T, 22, 12), dtype=np.float32),
+             "t": np.array([49, 49]), "words": np.ones((B, L, 384), np.float32),
+             "word_mask": np.ones((B, L), bool), "sentence": np.zeros((B, 384), np.float32),
+             "frame_mask": np.ones((B, T), bool)}
+    if distilled:
+        feeds["guidance"] = np.full(B, 4.0, np.float32)
+    x0, alpha = d.run(None, feeds)
     assert x0.shape == (B, T, 22, 12) and alpha.shape == (B, 2, T // S + 2, 22, 3), (x0.shape, alpha.shape)
     te = ort.InferenceSession(str(out / "text_encoder.onnx"))
     (w,) = te.run(None, {"input_ids": np.array([[101, 7, 102]]), "attention_mask": np.ones((1, 3), np.int64)})

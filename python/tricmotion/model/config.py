@@ -47,6 +47,9 @@ class ModelConfig:
     # Output head: how many motion rows on each side a token's frames see (patch.OutputHead); 0 is
     # the paper's head. Ours: 1 in configs/demo.json from leg 3 on (checkpoints/demo/legs.md).
     head_context: int = 0
+    # Guidance distillation (Meng et al. 2023): the model takes the guidance scale w (B,) as an input
+    # and gives the guided x0 in one batch row (train.teacher; docs/design.md, "Guidance distillation").
+    guidance_input: bool = False
 
     def __post_init__(self) -> None:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -70,7 +73,7 @@ class ModelConfig:
             raise ValueError(f"ccmd_domains {self.ccmd_domains} must be a subset of domains {self.domains}")
         if not isinstance(self.head_context, int) or isinstance(self.head_context, bool) or self.head_context < 0:
             raise ValueError(f"ModelConfig.head_context must be an integer >= 0, got {self.head_context!r}")
-        for name in ("hfa_fft", "hfa_joint_branch", "hfa_high_band"):
+        for name in ("hfa_fft", "hfa_joint_branch", "hfa_high_band", "guidance_input"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"ModelConfig.{name} must be true or false")
 

@@ -5,8 +5,9 @@
     J x TriCBlock -> motion rows -> OutputHead -> x0 (B, T, 22, 12)
 
 Inputs: t (B,) int64 step index; words (B, L, 384) + word_mask (B, L) bool (True = real token, at
-least one per row); sentence (B, 384); frame_mask (B, T) bool (True = real frame). T must be a
-multiple of s with T/s even (cfg.pad_frames(n) gives the right length) and at most
+least one per row); sentence (B, 384); frame_mask (B, T) bool (True = real frame); guidance (B,)
+float, only for a guidance-distilled model (cfg.guidance_input), whose x0 is then the guided one.
+T must be a multiple of s with T/s even (cfg.pad_frames(n) gives the right length) and at most
 cfg.max_tokens * s.
 
 Padding: x_t is zeroed at padded frames on entry and x0 is zeroed there on exit, so the content of
@@ -28,7 +29,7 @@ from .block import Conditioning, TriCBlock
 from .ccmd import CCMD
 from .config import ModelConfig
 from .patch import OutputHead, PatchEmbed
-from .posenc import PositionCode2D, TimestepEmbedding
+from .posenc import GuidanceEmbedding, PositionCode2D, TimestepEmbedding
 
 FEATURES = 12   # per joint per frame in the 2D layout
 
@@ -40,21 +41,26 @@ class TriCMotion(nn.Module):
         D = cfg.D
         self.patch = PatchEmbed(cfg.s, FEATURES, D)
         self.time_embed = TimestepEmbedding(D)
+        if cfg.guidance_input:
+            self.guidance_embed = GuidanceEmbedding(D)
         self.cls_proj = nn.Linear(cfg.text_dim, D)    # "proj(CLS)": sentence row and S-Fus scores
         self.pos = PositionCode2D(D, NUM_JOINTS)
         self.blocks = nn.ModuleList(TriCBlock(cfg) for _ in range(cfg.n_blocks))
         self.head = OutputHead(cfg.s, FEATURES, D, cfg.head_context)
 
     def forward(self, x_t: Tensor, t: Tensor, words: Tensor, word_mask: Tensor, sentence: Tensor,
-                frame_mask: Tensor) -> dict[str, Tensor | list]:
+                frame_mask: Tensor, guidance: Tensor | None = None) -> dict[str, Tensor | list]:
         if not torch.jit.is_tracing():
-            self._check(x_t, t, words, word_mask, sentence, frame_mask)
+            self._check(x_t, t, words, word_mask, sentence, frame_mask, guidance)
         s, M = self.cfg.s, NUM_JOINTS
         frame_w = frame_mask[:, :, None, None].to(x_t.dtype)                  # (B, T, 1, 1)
         tokens = self.patch(x_t * frame_w)                                     # (B, M, N, D)
         motion_valid = frame_mask.reshape(frame_mask.shape[0], -1, s).any(dim=-1)           # (B, N)
         cls = self.cls_proj(sentence)                                          # (B, D)
-        special = torch.stack([self.time_embed(t), cls], dim=1)               # (B, 2, D)
+        time = self.time_embed(t)                                              # (B, D)
+        if self.cfg.guidance_input:
+            time = time + self.guidance_embed(guidance)
+        special = torch.stack([time, cls], dim=1)                              # (B, 2, D)
         h = torch.cat([special[:, None].expand(-1, M, -1, -1), tokens], dim=2)
         h = h + self.pos(h.shape[2]).to(h.dtype)                               # (B, M, R, D)
 
@@ -75,7 +81,7 @@ class TriCMotion(nn.Module):
             out["fcf"] = fcf
         return out
 
-    def _check(self, x_t, t, words, word_mask, sentence, frame_mask) -> None:
+    def _check(self, x_t, t, words, word_mask, sentence, frame_mask, guidance) -> None:
         cfg = self.cfg
         if x_t.dim() != 4 or tuple(x_t.shape[2:]) != (NUM_JOINTS, FEATURES):
             raise ValueError(f"x_t must be (B, T, {NUM_JOINTS}, {FEATURES}), got {tuple(x_t.shape)}")
@@ -103,6 +109,12 @@ class TriCMotion(nn.Module):
         if frame_mask.dtype != torch.bool or tuple(frame_mask.shape) != (B, T):
             raise ValueError(f"frame_mask must be bool ({B}, {T}), got {frame_mask.dtype} "
                              f"{tuple(frame_mask.shape)}")
+        if cfg.guidance_input != (guidance is not None):
+            raise ValueError("a guidance-distilled model (guidance_input) needs the guidance scale (B,) "
+                             "and only such a model takes one")
+        if guidance is not None and (tuple(guidance.shape) != (B,) or not guidance.is_floating_point()):
+            raise ValueError(f"guidance must be a float tensor of shape ({B},), got {guidance.dtype} "
+                             f"{tuple(guidance.shape)}")
 
     def inference_module(self) -> "TriCMotionInference":
         """The export entry point: forward(...) -> (x0, alpha). Switches this model to eval."""
@@ -117,10 +129,10 @@ class TriCMotionInference(nn.Module):
         self.model = model
 
     def forward(self, x_t: Tensor, t: Tensor, words: Tensor, word_mask: Tensor, sentence: Tensor,
-                frame_mask: Tensor) -> tuple[Tensor, Tensor]:
+                frame_mask: Tensor, guidance: Tensor | None = None) -> tuple[Tensor, Tensor]:
         if self.training:
             raise RuntimeError("TriCMotionInference is for eval mode only; call .eval()")
-        out = self.model(x_t, t, words, word_mask, sentence, frame_mask)
+        out = self.model(x_t, t, words, word_mask, sentence, frame_mask, guidance)
         return out["x0"], out["alpha"]
 
 

@@ -4,6 +4,9 @@
   channels encode the row (0 = time token, 1 = sentence token, 2.. = motion rows), the last D/2 the
   joint index 0..21. Each half is [sin(p w_i), cos(p w_i)] with w_i = 10000^(-i/(D/4)).
 - TimestepEmbedding: MDM's: sinusoid of the step index -> Linear -> SiLU -> Linear.
+- GuidanceEmbedding: the same for the guidance scale w of a guidance-distilled model (sinusoid of
+  GUIDANCE_POSITIONS * w), its last Linear zero at init: added to the time token, it leaves a model
+  initialised from its teacher unchanged until training moves it.
 """
 from __future__ import annotations
 
@@ -45,3 +48,19 @@ class TimestepEmbedding(nn.Module):
     def forward(self, t: Tensor) -> Tensor:
         """t (B,) int64 step index -> (B, D)"""
         return self.mlp(sinusoid(t, self.dim))
+
+
+GUIDANCE_POSITIONS = 10.0   # w on the page's 0.1 grid -> integer positions 0..100
+
+
+class GuidanceEmbedding(nn.Module):
+    def __init__(self, dim: int):
+        super().__init__()
+        self.dim = dim
+        self.mlp = nn.Sequential(nn.Linear(dim, dim), nn.SiLU(), nn.Linear(dim, dim))
+        nn.init.zeros_(self.mlp[2].weight)
+        nn.init.zeros_(self.mlp[2].bias)
+
+    def forward(self, w: Tensor) -> Tensor:
+        """w (B,) float guidance scale -> (B, D)"""
+        return self.mlp(sinusoid(GUIDANCE_POSITIONS * w, self.dim))

@@ -32,7 +32,7 @@ class CheckpointModel:
                               frame_multiple=2 * m.s, chain=trained.cfg.diffusion.steps, mean=mean, std=std,
                               max_tokens=TEXT_MAX_TOKENS, joint_names=JOINT_NAMES,
                               parents=tuple(int(p) for p in PARENTS),
-                              offsets=RAW_OFFSETS * target_bone_lengths()[:, None])
+                              offsets=RAW_OFFSETS * target_bone_lengths()[:, None], guidance_input=m.guidance_input)
         self.trained = trained
         self.denoise = torch_denoiser(trained.model)
 

@@ -6,7 +6,7 @@ from typing import Sequence
 
 import numpy as np
 
-from tricmotion.bundle import DENOISER_INPUTS, DENOISER_OUTPUTS, SAMPLING_FILES, check_file, read_meta
+from tricmotion.bundle import DENOISER_OUTPUTS, SAMPLING_FILES, check_file, denoiser_inputs, read_meta
 from tricmotion.runtime.tokens import Tokens, load_tokenizer, truncate
 
 
@@ -85,7 +85,7 @@ class OnnxModel:
         return words
 
     def denoise(self, inputs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """One denoiser call, inputs by role (bundle.DENOISER_INPUTS) -> (x0, alpha)."""
-        feeds = {self.den_in[role]: inputs[role] for role in DENOISER_INPUTS}
+        """One denoiser call, inputs by role (bundle.denoiser_inputs) -> (x0, alpha)."""
+        feeds = {self.den_in[role]: inputs[role] for role in denoiser_inputs(self.spec.guidance_input)}
         x0, alpha = self.denoiser.run([self.den_out[role] for role in DENOISER_OUTPUTS], feeds)
         return x0, alpha

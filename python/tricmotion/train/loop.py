@@ -30,6 +30,7 @@ from tricmotion import checkpoint as ckpt
 from tricmotion.train import dist
 from tricmotion.train.log import RunLog
 from tricmotion.train.precision import WorkingCopy, autocast
+from tricmotion.train.distill import distillation_losses, load_teacher
 from tricmotion.train.losses import MotionEncoder, diffusion_losses, drop_text, fcf_layer_weights, freeze
 from tricmotion.train.sampler import batch_indices, crop_rng, label_shares, label_weights
 from tricmotion.train.text_cache import CaptionBank, cache_path, load_or_build
@@ -151,8 +152,10 @@ class TrainStep:
 
     def __init__(self, net, model: torch.nn.Module, opt: torch.optim.Optimizer, sched, schedule: dict,
                  null: tuple, cfg: RunConfig, encoder: MotionEncoder | None = None, ema: EMA | None = None,
-                 working: WorkingCopy | None = None, norm: tuple[torch.Tensor, torch.Tensor] | None = None):
+                 working: WorkingCopy | None = None, norm: tuple[torch.Tensor, torch.Tensor] | None = None,
+                 teacher: torch.nn.Module | None = None):
         tc = cfg.train
+        self.teacher, self.guidance_range = teacher, tc.guidance_range
         self.net, self.model, self.opt, self.sched, self.schedule, self.ema = net, model, opt, sched, schedule, ema
         self.working, self.precision = working, tc.precision
         if (tc.precision == "bf16-pure") != (working is not None):
@@ -165,10 +168,14 @@ class TrainStep:
 
     def __call__(self, batch: dict, step: int) -> dict[str, float]:
         batch = dict(batch)
-        batch["words"], batch["word_mask"], batch["sentence"] = drop_text(
-            batch["words"], batch["word_mask"], batch["sentence"], self.null, self.text_drop)
-        with autocast(self.precision, self.device_type):
-            terms = diffusion_losses(self.net, batch, self.schedule, **self.loss_args)
+        if self.teacher is not None:     # guidance distillation (distill.py): the teacher's guided x0
+            with autocast(self.precision, self.device_type):
+                terms = distillation_losses(self.net, self.teacher, batch, self.schedule, self.null, self.guidance_range)
+        else:
+            batch["words"], batch["word_mask"], batch["sentence"] = drop_text(
+                batch["words"], batch["word_mask"], batch["sentence"], self.null, self.text_drop)
+            with autocast(self.precision, self.device_type):
+                terms = diffusion_losses(self.net, batch, self.schedule, **self.loss_args)
         loss = terms["loss"]
         if not torch.isfinite(loss):
             raise FloatingPointError(f"step {step}: the loss is {loss.item()} "
@@ -247,13 +254,15 @@ def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cf
     model must match: the optimiser, schedule and RNG start afresh."""
     state = ckpt.load_checkpoint(repo_path(path))
     saved = RunConfig.from_json(state["config"])
-    grown = _grown_head(saved.model, cfg.model)
-    if saved.model != cfg.model and not grown:
+    grown = _grown(saved.model, cfg.model)
+    if grown is None:
         raise ValueError(f"train.init {path}: its model config differs from this run's")
     if state.get("data_version") not in (None, version):
         raise ValueError(f"train.init {path} was trained on data {state['data_version']}, this data is {version}")
-    missing, unexpected = model.load_state_dict(state["model"], strict=not grown)
-    if unexpected or any(not k.startswith("head.neighbours.") for k in missing):
+    # a distilled student starts as the teacher it learns from: its EMA weights, the ones it samples with
+    weights = state["ema"] if cfg.train.teacher and state.get("ema") is not None else state["model"]
+    missing, unexpected = model.load_state_dict(weights, strict=not grown)
+    if unexpected or any(not k.startswith(tuple(grown)) for k in missing):
         raise ValueError(f"train.init {path}: weights do not fit this model (missing {missing[:3]}, "
                          f"unexpected {unexpected[:3]})")
     if ema is not None:
@@ -261,11 +270,18 @@ def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cf
     return int(state.get("step", 0))
 
 
-def _grown_head(saved, model) -> bool:
-    """True when `model` is `saved` with only an output head that sees neighbouring rows added
-    (head_context 0 -> k): the new head weights start at zero, so the loaded model is unchanged."""
-    return (saved.head_context == 0 < model.head_context
-            and replace(saved, head_context=model.head_context) == model)
+# Model parts train.init may add to a checkpoint's model: the config field that adds each, and the
+# prefix of its weights. Each starts as a no-op (zero last layer), so the loaded model is unchanged.
+GROWABLE = {"head_context": "head.neighbours.",     # the output head's view of neighbouring rows
+            "guidance_input": "guidance_embed."}    # a guidance-distilled student's w input
+
+
+def _grown(saved, model) -> list[str] | None:
+    """The weight prefixes `model` adds to `saved` ([] when equal), None when they differ otherwise."""
+    added = [f for f in GROWABLE if not getattr(saved, f) and getattr(model, f)]
+    if replace(saved, **{f: getattr(model, f) for f in added}) != model:
+        return None
+    return [GROWABLE[f] for f in added]
 
 
 def train(cfg: RunConfig, run_dir: str | Path, resume: bool | str | Path = False, progress: bool = True,
@@ -301,6 +317,7 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool | str | Path, progress: b
     bank = caption_bank(data, version, d)
     null = tuple(t.to(d.device) for t in null_text())
     encoder = perceptual_encoder(tc, d.device)
+    teacher = load_teacher(repo_path(tc.teacher), version, d.device) if tc.teacher else None
     actions = [c.action for c in data.clips]
     weights = label_weights(actions, tc.group_tau) if tc.group_tau < 1 else None
 
@@ -383,13 +400,14 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool | str | Path, progress: b
     if tc.compile:
         net = torch.compile(net)
     norm = tuple(torch.from_numpy(a).to(d.device) for a in (data.mean, data.std))
-    step_fn = TrainStep(net, model, opt, sched, make_schedule(cfg.diffusion), null, cfg, encoder, ema, working, norm)
+    step_fn = TrainStep(net, model, opt, sched, make_schedule(cfg.diffusion), null, cfg, encoder, ema, working, norm,
+                        teacher)
     multiple = 2 * cfg.model.s
     lengths = np.array([min(c.length, cfg.model.max_frames) for c in data.clips])
     log = RunLog(run_dir, start, end, enabled=d.main, bar=progress)
 
-    model.train()
-    fwd.train()
+    model.train(teacher is None)    # a distilled student trains in eval mode (distill.py)
+    fwd.train(teacher is None)
     t_start, values = time.perf_counter(), {}
     try:
         for step in range(start + 1, end + 1):

@@ -2,9 +2,10 @@
  * Text -> motion, independent of the runtime: the worker plugs in onnxruntime-web sessions, the tests
  * a stand-in model (and onnxruntime-node for parity).
  *
- * Classifier-free guidance runs as one batch of 2: row 0 the prompt, row 1 the null text. The
- * initial noise x_T (1, T, J, 12) and every later noise come from GaussianRNG(seed), so a seed and a
- * setting reproduce a result.
+ * Classifier-free guidance runs as one batch of 2: row 0 the prompt, row 1 the null text; a
+ * guidance-distilled model (meta.guidanceInput) runs the prompt row alone with the scale as an input.
+ * The initial noise x_T (1, T, J, 12) and every later noise come from GaussianRNG(seed), so a seed
+ * and a setting reproduce a result.
  */
 import { clipFrames, type LoadedMeta } from './meta';
 import { CHANNELS_2D, fitBones, recoverJoints } from './motion';
@@ -13,7 +14,7 @@ import { guidedX0, sample, samplerTimesteps, type SamplerKind } from './samplers
 import { motionAlpha, type StepAlpha } from './sfus';
 import { nullText, sentenceEmbedding } from './text';
 
-/** One denoiser call: B = 2 rows (prompt, null text). */
+/** One denoiser call: B = 2 rows (prompt, null text), or B = 1 with `guidance` for a distilled model. */
 export interface DenoiserBatch {
   B: number;
   /** padded frames */
@@ -26,6 +27,7 @@ export interface DenoiserBatch {
   word_mask: Uint8Array;    // (B, L) 1 = real token
   sentence: Float32Array;   // (B, C)
   frame_mask: Uint8Array;   // (B, T) 1 = real frame
+  guidance?: number[];      // (B,) the scale, only for a guidance-distilled model
 }
 
 export interface DenoiserOutput {
@@ -94,21 +96,9 @@ export async function generate(
   if (words.length !== L * C) throw new Error(`the text encoder returned ${words.length} values for ${L} tokens x ${C}`);
   const textMs = now() - t0;
   const sentence = sentenceEmbedding(words, L, C);
-  const nul = nullText(L, C);
-
-  const batchWords = new Float32Array(2 * L * C);
-  batchWords.set(words, 0);
-  batchWords.set(nul.words, L * C);
-  const wordMask = new Uint8Array(2 * L);
-  wordMask.fill(1, 0, L);
-  wordMask.set(nul.mask, L);
-  const batchSentence = new Float32Array(2 * C);
-  batchSentence.set(sentence, 0);
-  batchSentence.set(nul.sentence, C);
   const frameMask1 = new Uint8Array(T).fill(1, 0, frames);
-  const frameMask = new Uint8Array(2 * T);
-  frameMask.set(frameMask1, 0);
-  frameMask.set(frameMask1, T);
+  const prompt = { T, L, words, sentence, frameMask: frameMask1, guidance: req.guidance };
+  const stepModel = meta.guidanceInput ? distilled(model, prompt) : guided(model, prompt);
 
   const rng = new GaussianRNG(req.seed);
   const xT = rng.normal(T * perFrame);
@@ -134,15 +124,7 @@ export async function generate(
     known: padded(req.known, 'known'),
     knownMask: padded(req.knownMask, 'knownMask'),
     checkpoint: hooks.checkpoint,
-    model: async (xt, t) => {
-      const n = xt.length;
-      const x2 = new Float32Array(2 * n);
-      x2.set(xt, 0);
-      x2.set(xt, n);
-      const out = await model.denoise({ B: 2, T, L, x_t: x2, t: [t, t], words: batchWords, word_mask: wordMask, sentence: batchSentence, frame_mask: frameMask });
-      if (out.x0.length !== 2 * n) throw new Error(`the denoiser returned ${out.x0.length} values of x0, expected ${2 * n}`);
-      return { x0: guidedX0(out.x0.subarray(0, n), out.x0.subarray(n), req.guidance), alpha: motionAlpha(out.alpha, out.alphaDims, 0) };
-    },
+    model: stepModel,
     onStep: async (info) => {
       const tNow = now();
       stepMs.push(tNow - last);
@@ -159,4 +141,49 @@ export async function generate(
   if (!raw.every(Number.isFinite)) throw new Error('the model produced non-finite joint positions');
   const joints = onSkeleton(raw);
   return { joints, frames, x2d, timings: { textMs, stepMs } };
+}
+
+/** The prompt's inputs to one sampling run (T padded frames, L tokens, C = words.length / L). */
+interface Prompt { T: number; L: number; words: Float32Array; sentence: Float32Array; frameMask: Uint8Array; guidance: number }
+type StepModel = (xt: Float64Array, t: number) => Promise<{ x0: Float64Array; alpha: StepAlpha }>;
+
+/** Classifier-free guidance: one call on [prompt, null text], x0 = u + g (c - u). */
+function guided(model: Model, p: Prompt): StepModel {
+  const { T, L } = p;
+  const C = p.words.length / L;
+  const nul = nullText(L, C);
+  const words = new Float32Array(2 * L * C);
+  words.set(p.words, 0);
+  words.set(nul.words, L * C);
+  const wordMask = new Uint8Array(2 * L);
+  wordMask.fill(1, 0, L);
+  wordMask.set(nul.mask, L);
+  const sentence = new Float32Array(2 * C);
+  sentence.set(p.sentence, 0);
+  sentence.set(nul.sentence, C);
+  const frameMask = new Uint8Array(2 * T);
+  frameMask.set(p.frameMask, 0);
+  frameMask.set(p.frameMask, T);
+  return async (xt, t) => {
+    const n = xt.length;
+    const x2 = new Float32Array(2 * n);
+    x2.set(xt, 0);
+    x2.set(xt, n);
+    const out = await model.denoise({ B: 2, T, L, x_t: x2, t: [t, t], words, word_mask: wordMask, sentence, frame_mask: frameMask });
+    if (out.x0.length !== 2 * n) throw new Error(`the denoiser returned ${out.x0.length} values of x0, expected ${2 * n}`);
+    return { x0: guidedX0(out.x0.subarray(0, n), out.x0.subarray(n), p.guidance), alpha: motionAlpha(out.alpha, out.alphaDims, 0) };
+  };
+}
+
+/** A guidance-distilled model: one call on the prompt row with the scale as an input; its x0 is the guided one. */
+function distilled(model: Model, p: Prompt): StepModel {
+  const { T, L } = p;
+  const wordMask = new Uint8Array(L).fill(1);
+  return async (xt, t) => {
+    const n = xt.length;
+    const out = await model.denoise({ B: 1, T, L, x_t: Float32Array.from(xt), t: [t], words: p.words, word_mask: wordMask, sentence: p.sentence,
+      frame_mask: p.frameMask, guidance: [p.guidance] });
+    if (out.x0.length !== n) throw new Error(`the denoiser returned ${out.x0.length} values of x0, expected ${n}`);
+    return { x0: Float64Array.from(out.x0), alpha: motionAlpha(out.alpha, out.alphaDims, 0) };
+  };
 }

@@ -17,6 +17,9 @@
  *                                              N = T / s; last axis = model.domains (temp, spa, freq)
  *   The page runs B = 2: row 0 conditional, row 1 the null text (see `text`), and guides
  *   x0 = u + g (c - u). T is a multiple of 2 s (pad with frame_mask false).
+ *   A guidance-distilled model (onnx.denoiser.inputs names `guidance`) has one more input,
+ *            guidance   float32 (B,)           the guidance scale g
+ *   and gives the guided x0 itself: the page runs B = 1, the prompt row alone.
  *
  * text_encoder.onnx (MiniLM, "w8": int8 weights + DequantizeLinear, fp32 compute):
  *   inputs   input_ids      int64 (1, L)   from tokenizer.json, truncated to text.max_tokens
@@ -39,6 +42,8 @@ export const NULL_TEXT = 'zeros-first-token';
 /** roles of the denoiser's inputs and outputs, and of the text encoder's inputs (graph names in meta.onnx) */
 export const DENOISER_INPUTS = ['x_t', 't', 'words', 'word_mask', 'sentence', 'frame_mask'] as const;
 export const DENOISER_OUTPUTS = ['x0', 'alpha'] as const;
+/** the extra input role of a guidance-distilled denoiser */
+export const GUIDANCE_INPUT = 'guidance';
 export const TEXT_INPUTS = ['input_ids', 'attention_mask'] as const;
 
 export interface ModelMeta {
@@ -84,7 +89,7 @@ export interface ModelMeta {
   };
   onnx: {
     denoiser: {
-      inputs: { x_t: string; t: string; words: string; word_mask: string; sentence: string; frame_mask: string };
+      inputs: { x_t: string; t: string; words: string; word_mask: string; sentence: string; frame_mask: string; guidance?: string };
       outputs: { x0: string; alpha: string };
     };
     text_encoder: {
@@ -108,6 +113,8 @@ export interface LoadedMeta {
   joints: number;
   /** T (frames) must be a multiple of this: 2 s */
   frameMultiple: number;
+  /** a guidance-distilled denoiser: the scale is an input, one batch row per step */
+  guidanceInput: boolean;
 }
 
 class MetaError extends Error {
@@ -195,7 +202,7 @@ export function parseMeta(raw: unknown): LoadedMeta {
   if (text.null !== NULL_TEXT) throw new MetaError('text.null', `must be "${NULL_TEXT}", got ${JSON.stringify(text.null)}`);
   const onnx = obj(m.onnx, 'onnx');
   const den = obj(onnx.denoiser, 'onnx.denoiser');
-  names(den.inputs, 'onnx.denoiser.inputs', DENOISER_INPUTS);
+  names(den.inputs, 'onnx.denoiser.inputs', DENOISER_INPUTS, [GUIDANCE_INPUT] as const);
   names(den.outputs, 'onnx.denoiser.outputs', DENOISER_OUTPUTS);
   const te = obj(onnx.text_encoder, 'onnx.text_encoder');
   names(te.inputs, 'onnx.text_encoder.inputs', TEXT_INPUTS, ['token_type_ids'] as const);
@@ -215,7 +222,8 @@ export function parseMeta(raw: unknown): LoadedMeta {
   str(prov.data_version, 'provenance.data_version');
   int(prov.train_steps, 'provenance.train_steps', 0);
   if (!Array.isArray(prov.licences) || !prov.licences.every((l) => typeof l === 'string')) throw new MetaError('provenance.licences', 'must be a list of strings');
-  return { meta: m as unknown as ModelMeta, skeleton, schedule, joints: J, frameMultiple: 2 * s };
+  const guidanceInput = (den.inputs as Record<string, unknown>)[GUIDANCE_INPUT] !== undefined;
+  return { meta: m as unknown as ModelMeta, skeleton, schedule, joints: J, frameMultiple: 2 * s, guidanceInput };
 }
 
 /** Frames of a clip of `seconds` and the padded length the denoiser runs on. */

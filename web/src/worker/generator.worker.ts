@@ -15,7 +15,7 @@ import type * as OrtTypes from 'onnxruntime-web';
 import { betweenMask, editWindows, extended, partMask, runEdit } from '../core/edit';
 import { generate, type GenerateRequest, type Model } from '../core/generate';
 import { CHANNELS_2D, fitBones, recoverJoints } from '../core/motion';
-import { LIMITS } from '../core/settings';
+import { DEFAULT_SETTINGS, LIMITS } from '../core/settings';
 import { canCheckDigests, checkDigest, type FileDigest } from '../core/integrity';
 import { clipFrames, parseMeta, type LoadedMeta } from '../core/meta';
 import { samplerTimesteps } from '../core/samplers';
@@ -198,8 +198,28 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
     post({ type: 'loading', text: 'Starting WASM…' });
     sessions = await createSessions(meta, 'wasm');
   }
+  post({ type: 'loading', text: 'Warming up…' });
+  await warmUp(meta, tokenizer, sessions);
   loaded = { meta, tokenizer, ...sessions };
   post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: performance.now() - t0, fallback, unchecked });
+}
+
+/**
+ * One text-encoder call and one denoiser call on the default prompt's and clip's shapes before the
+ * page says "ready": onnxruntime's first run of a session allocates its buffers and (WASM) compiles
+ * kernel paths, which otherwise lands on the user's first click (scripts/bench_browser.ts: "first").
+ */
+async function warmUp(meta: LoadedMeta, tokenizer: Tokenizer, s: Pick<Loaded, 'ort' | 'denoiser' | 'textEncoder'>): Promise<void> {
+  const model = sessionModel(s.ort, meta, s.textEncoder, s.denoiser);
+  const ids = tokenize(tokenizer, DEFAULT_SETTINGS.prompt, meta.meta.text.max_tokens).ids;
+  await model.encodeText(ids);
+  const { padded: T } = clipFrames(meta, DEFAULT_SETTINGS.duration);
+  const B = meta.guidanceInput ? 1 : 2, L = ids.length, C = meta.meta.text.dim;   // as core/generate runs it
+  await model.denoise({
+    B, T, L, x_t: new Float32Array(B * T * meta.joints * 12), t: new Array<number>(B).fill(0), words: new Float32Array(B * L * C),
+    word_mask: new Uint8Array(B * L).fill(1), sentence: new Float32Array(B * C), frame_mask: new Uint8Array(B * T).fill(1),
+    guidance: meta.guidanceInput ? [DEFAULT_SETTINGS.guidance] : undefined,
+  });
 }
 
 type Hooks = Parameters<typeof generate>[3];

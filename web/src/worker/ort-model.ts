@@ -30,14 +30,20 @@ export function sessionModel(ort: OrtLike, meta: LoadedMeta, textEncoder: OrtTyp
     },
     denoise: async (b: DenoiserBatch): Promise<DenoiserOutput> => {
       const n = names.denoiser.inputs;
-      const out = await denoiser.run({
+      const feeds: Record<string, OrtTypes.Tensor> = {
         [n.x_t]: new ort.Tensor('float32', b.x_t, [b.B, b.T, J, 12]),
         [n.t]: new ort.Tensor('int64', BigInt64Array.from(b.t, BigInt), [b.B]),
         [n.words]: new ort.Tensor('float32', b.words, [b.B, b.L, C]),
         [n.word_mask]: new ort.Tensor('bool', b.word_mask, [b.B, b.L]),
         [n.sentence]: new ort.Tensor('float32', b.sentence, [b.B, C]),
         [n.frame_mask]: new ort.Tensor('bool', b.frame_mask, [b.B, b.T]),
-      });
+      };
+      // a guidance-distilled denoiser takes the scale (core/meta.ts); the page's batch carries it then
+      if (n.guidance !== undefined) {
+        if (b.guidance === undefined) throw new Error('this denoiser takes the guidance scale as an input; the batch has none');
+        feeds[n.guidance] = new ort.Tensor('float32', Float32Array.from(b.guidance), [b.B]);
+      }
+      const out = await denoiser.run(feeds);
       const alpha = out[names.denoiser.outputs.alpha];
       return { x0: await floats(out[names.denoiser.outputs.x0]), alpha: await floats(alpha), alphaDims: [...alpha.dims] };
     },

@@ -1,0 +1,166 @@
+"""Guidance distillation (train/distill.py): a `tiny` teacher trained 2 steps on the two fixture clips,
+a student that takes the guidance scale as an input; what it starts as, what it learns, and how it
+is exported and sampled (one batch row per step)."""
+import json
+import os
+
+import numpy as np
+import pytest
+import torch
+
+from tricmotion import checkpoint as ckpt
+from tricmotion.config import RunConfig
+from tricmotion.diffusion.schedule import make_schedule
+from tricmotion.goldens import export_fixture as G
+from tricmotion.paths import REPO_ROOT
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The teacher (2 steps, EMA) and a student distilled from it (40 steps), by the real loop."""
+    from tricmotion.train.loop import train
+
+    base = tmp_path_factory.mktemp("distill")
+    data = G.write_dataset(base / "data")
+    old = os.environ.get("TRICMOTION_CACHE")
+    os.environ["TRICMOTION_CACHE"] = str(base / "cache")
+    try:
+        cfg = RunConfig.load(REPO_ROOT / "configs" / "tiny.json").with_changes("data", root=str(data))
+        cfg = cfg.with_changes("train", steps=2, batch_size=2, checkpoint_every=2, threads=1, ema_decay=0.9)
+        train(cfg, base / "teacher", progress=False)
+        teacher = ckpt.latest_checkpoint(base / "teacher")
+        student = student_config(cfg, teacher, steps=40)
+        train(student, base / "student", progress=False)
+    finally:
+        if old is None:
+            os.environ.pop("TRICMOTION_CACHE", None)
+        else:
+            os.environ["TRICMOTION_CACHE"] = old
+    return {"base": base, "data": data, "cfg": cfg, "teacher": teacher, "student_cfg": student,
+            "student": ckpt.latest_checkpoint(base / "student")}
+
+
+def student_config(cfg: RunConfig, teacher, steps: int, guidance_range=(0.0, 10.0)) -> RunConfig:
+    import dataclasses
+
+    cfg = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, guidance_input=True))
+    return cfg.with_changes("train", steps=steps, batch_size=2, checkpoint_every=steps, threads=1, ema_decay=0.0,
+                            lr=3e-4, warmup_steps=0, teacher=str(teacher), init=str(teacher), lambda_fcf=0.0,
+                            lambda_p=0.0, lambda_bone=0.0, lambda_foot=0.0, lambda_vel=0.0, perceptual_encoder=None,
+                            guidance_range=guidance_range)
+
+
+def fresh_student(runs):
+    """The student at step 0: train.init from the teacher (guidance embedding at zero)."""
+    from tricmotion.model import TriCMotion
+    from tricmotion.train.loop import init_weights
+
+    cfg = runs["student_cfg"]
+    model = TriCMotion(cfg.model)
+    init_weights(model, None, runs["teacher"], cfg, ckpt.load_checkpoint(runs["teacher"])["data_version"])
+    return model.eval()
+
+
+def a_batch(runs, seed=0):
+    """Two fixture clips as the loop's make_batch gives them (x0, frame_mask, words, word_mask, sentence)."""
+    from tricmotion.data.dataset import MotionDataset, data_version, load_data
+    from tricmotion.train.loop import caption_bank, make_batch
+    from tricmotion.train import dist
+
+    cfg = runs["cfg"]
+    data = load_data(cfg)
+    dataset = MotionDataset(data, max_frames=cfg.model.max_frames, seed=seed)
+    os.environ["TRICMOTION_CACHE"] = str(runs["base"] / "cache")
+    try:
+        bank = caption_bank(data, data_version(data), dist.setup())
+    finally:
+        os.environ.pop("TRICMOTION_CACHE", None)
+    return make_batch(dataset, bank, np.arange(len(dataset)), 2 * cfg.model.s, torch.device("cpu"))
+
+
+def distill_loss(runs, student, guidance_range, seed=0) -> float:
+    from tricmotion.text import TextEncoder
+    from tricmotion.train.distill import distillation_losses, load_teacher
+
+    teacher = load_teacher(runs["teacher"], ckpt.load_checkpoint(runs["teacher"])["data_version"], torch.device("cpu"))
+    torch.manual_seed(seed)
+    with torch.no_grad():
+        terms = distillation_losses(student, teacher, a_batch(runs), make_schedule(runs["cfg"].diffusion),
+                                    TextEncoder.null(1, 1), guidance_range)
+    return float(terms["loss"])
+
+
+@pytest.mark.slow
+def test_a_fresh_student_is_its_teachers_conditional_model(runs):
+    """At init the student gives the teacher's EMA x0 for the prompt whatever w: at w = 1 (guided =
+    conditional) the distillation loss is zero, at w = 4 it is not."""
+    student = fresh_student(runs)
+    assert distill_loss(runs, student, (1.0, 1.0)) < 1e-10
+    assert distill_loss(runs, student, (4.0, 4.0)) > 1e-3
+
+
+@pytest.mark.slow
+def test_the_student_learns_the_guided_x0(runs):
+    """40 steps of distillation on w ~ U[0, 10] lower the loss on fixed draws (w = 3 and 7, summed) to
+    under half of the fresh student's (measured: 0.71 -> 0.21); the teacher's checkpoint is untouched."""
+    from tricmotion.trained import load_trained
+
+    student = load_trained(runs["student"], ema=False).model.eval()
+    before = sum(distill_loss(runs, fresh_student(runs), (w, w), seed=1) for w in (3.0, 7.0))
+    after = sum(distill_loss(runs, student, (w, w), seed=1) for w in (3.0, 7.0))
+    assert after < 0.5 * before, (before, after)
+    state = ckpt.load_checkpoint(runs["teacher"])
+    assert state["step"] == 2
+
+
+def test_config_ties_guidance_input_to_a_teacher(tmp_path):
+    cfg = json.loads((REPO_ROOT / "configs" / "tiny.json").read_text())
+    cfg["model"]["guidance_input"] = True
+    with pytest.raises(ValueError, match="go together"):
+        RunConfig.from_dict(cfg)
+    cfg["train"].update(teacher="x.pt", lambda_p=0.0, lambda_fcf=0.0)
+    with pytest.raises(ValueError, match="one loss"):
+        RunConfig.from_dict({**cfg, "train": {**cfg["train"], "lambda_bone": 1.0}})
+    for bad in ([0, 11], [5, 2], [1], "4"):
+        with pytest.raises(ValueError, match="guidance_range"):
+            RunConfig.from_dict({**cfg, "train": {**cfg["train"], "guidance_range": bad}})
+    assert RunConfig.from_dict(cfg).train.guidance_range == (0.0, 10.0)
+
+
+@pytest.mark.slow
+def test_an_exported_student_samples_one_row_per_step(runs):
+    """`tricmotion export` of the student: meta.json names the guidance input, the CLI's pipeline runs
+    the prompt row alone with the scale as an input, and its motion is PyTorch's (the checkpoint)."""
+    from tricmotion import export
+    from tricmotion.pipeline import generate
+    from tricmotion.runtime import load_model
+
+    out = runs["base"] / "student-bundle"
+    export.export(runs["student"], out)
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["onnx"]["denoiser"]["inputs"]["guidance"] == "guidance"
+    assert meta["provenance"]["teacher"] == str(runs["teacher"])
+    onnx_model = load_model(out, None, threads=1)
+    assert onnx_model.spec.guidance_input
+    calls = []
+    denoise = onnx_model.denoise
+    onnx_model.denoise = lambda inputs: calls.append((inputs["x_t"].shape[0], float(inputs["guidance"][0]))) or denoise(inputs)
+    ids = onnx_model.tokenize("a person walks forward").ids
+    got = generate(onnx_model, ids, 2.0, "dpm", 5, 3.5, seed=7)
+    assert calls == [(1, 3.5)] * 5
+    os.environ["TRICMOTION_CACHE"] = str(runs["base"] / "cache")
+    try:
+        torch_model = load_model(None, runs["student"], data_root=runs["data"], threads=1)
+    finally:
+        os.environ.pop("TRICMOTION_CACHE", None)
+    torch_model.encode = onnx_model.encode       # the same words (the bundle's text encoder is int8)
+    ref = generate(torch_model, ids, 2.0, "dpm", 5, 3.5, seed=7)
+    np.testing.assert_allclose(got.x2d, ref.x2d, atol=1e-4)
