@@ -187,7 +187,8 @@ async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'n
   return { model: model.name, params: `D=${model.D}, ${model.blocks} blocks`, workerLoadMs: loaded.loadMs, pageLoadMs, wasmThreads: sessions.wasmThreads, crossOriginIsolated: coi, clicks };
 }
 
-/** onnxruntime-node on the same denoiser.onnx, B = 2, T and L as the page ran them; ms per call. */
+/** onnxruntime-node on the same denoiser.onnx, B as the page runs it (2, or 1 for a guidance-distilled
+ * model), T and L as the page ran them; ms per call. */
 async function benchNode(dir: string, tokens: number, threads: number): Promise<number[]> {
   const meta = parseMeta(JSON.parse(readFileSync(join(dir, 'meta.json'), 'utf8')));
   const den = await ortNode.InferenceSession.create(join(dir, 'denoiser.onnx'), { graphOptimizationLevel: 'all', intraOpNumThreads: threads, interOpNumThreads: 1 });
@@ -195,14 +196,16 @@ async function benchNode(dir: string, tokens: number, threads: number): Promise<
   const { frames, padded: T } = clipFrames(meta, SECONDS);
   const C = meta.meta.text.dim;
   const rng = new GaussianRNG(SEED);
+  const B = meta.guidanceInput ? 1 : 2;
   const batch: DenoiserBatch = {
-    B: 2, T, L: tokens,
-    x_t: Float32Array.from(rng.normal(2 * T * meta.joints * 12)),
-    t: [meta.schedule.T >> 1, meta.schedule.T >> 1],
-    words: Float32Array.from(rng.normal(2 * tokens * C)),
-    word_mask: new Uint8Array(2 * tokens).fill(1),
-    sentence: Float32Array.from(rng.normal(2 * C)),
-    frame_mask: Uint8Array.from({ length: 2 * T }, (_, i) => Number(i % T < frames)),
+    B, T, L: tokens,
+    x_t: Float32Array.from(rng.normal(B * T * meta.joints * 12)),
+    t: new Array<number>(B).fill(meta.schedule.T >> 1),
+    words: Float32Array.from(rng.normal(B * tokens * C)),
+    word_mask: new Uint8Array(B * tokens).fill(1),
+    sentence: Float32Array.from(rng.normal(B * C)),
+    frame_mask: Uint8Array.from({ length: B * T }, (_, i) => Number(i % T < frames)),
+    guidance: meta.guidanceInput ? [meta.meta.diffusion.guidance] : undefined,
   };
   const ms: number[] = [];
   for (let i = 0; i < NODE_WARMUP + NODE_CALLS; i++) {
@@ -217,7 +220,7 @@ async function benchNode(dir: string, tokens: number, threads: number): Promise<
 const f0 = (x: number) => x.toFixed(0);
 
 function report(results: Result[]): void {
-  const head = ['config', 'load ms (worker / page)', 'text encode ms', 'denoiser ms/step (B=2, T=196)', 'click->motion dpm-10 (9.8 s)', 'click->motion ddpm-50 (9.8 s)', 'onnxruntime-node ms/step (same model, same T)'];
+  const head = ['config', 'load ms (worker / page)', 'text encode ms', 'denoiser ms/step (T=196; B=2, distilled B=1)', 'click->motion dpm-10 (9.8 s)', 'click->motion ddpm-50 (9.8 s)', 'onnxruntime-node ms/step (same model, same T)'];
   const rows = results.map((r) => {
     const [cold, dpm, ddpm] = r.clicks;
     return [`${r.name} (${r.params})`, `${f0(r.workerLoadMs)} / ${f0(r.pageLoadMs)}`, f0(median(r.clicks.map((c) => c.textMs))),
