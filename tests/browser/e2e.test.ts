@@ -9,6 +9,7 @@
  * 3. The shipped model (public/models, copied into dist/models by the build): generation on WASM.
  *    It runs when public/models/meta.json exists, and FAILS when TRICMOTION_REQUIRE_MODEL=1 and the
  *    files are missing (CI sets that once a model is shipped).
+ * Every page opens as a first visit, with no model files cached from an earlier test.
  * Screenshots go to test-artifacts/.
  */
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
@@ -65,10 +66,19 @@ async function canvasStats(page: Page): Promise<{ mean: number; variance: number
   });
 }
 
+/** Forget the model files this browser keeps for `on` (Cache Storage, core/model-cache.ts): each page
+ * opens as a first visit, so an intercepted model file is the one read. */
+async function clearModelCache(page: Page, on: StaticServer): Promise<void> {
+  const cdp = await page.context().newCDPSession(page);
+  await cdp.send('Storage.clearDataForOrigin', { origin: new URL(on.url).origin, storageTypes: 'cache_storage' });
+  await cdp.detach();
+}
+
 async function openPage(hash = '', on: StaticServer = server, b: Browser = browser, setup?: (p: Page) => Promise<unknown>): Promise<{ page: Page; errors: string[] }> {
   const page = await b.context.newPage();
   const errors: string[] = [];
   page.on('pageerror', (e) => errors.push(String(e)));
+  await clearModelCache(page, on);
   if (setup) await setup(page);
   await page.goto(`${on.url}${hash}`);
   await page.waitForFunction(() => (window as any).tricmotion?.viewer?.clip != null, null, { timeout: 30_000 });

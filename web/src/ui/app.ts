@@ -7,6 +7,7 @@ import { MotionViewer } from '../viewer/motion-viewer';
 import type { BackendName, EditSpec, FromWorker } from '../worker/protocol';
 import { LIMITS } from '../core/settings';
 import { Controls } from './controls';
+import { DownloadView } from './download-view';
 import { Exports } from './exports';
 import { GeneratorClient } from './generator-client';
 import { Notices } from './notices';
@@ -26,6 +27,8 @@ export class App {
   readonly viewer = new MotionViewer(document.getElementById('viewer') as HTMLCanvasElement);
   readonly player = new PlayerBar(this.viewer);
   readonly exports = new Exports(this.viewer, this.notices);
+  readonly download = new DownloadView(document.getElementById('download')!, document.getElementById('download-bar') as HTMLProgressElement,
+    document.getElementById('download-text')!);
   readonly controls: Controls;
   readonly sfus: SfusView;
   readonly client: GeneratorClient;
@@ -42,6 +45,8 @@ export class App {
   lastRun: { kind: Segment['kind']; waitedMs: number; modelMs: number; frames: number; windows: number } | null = null;
   private nextId = 1;
   private loadMs = 0;
+  /** the model files came from this browser's cache (worker/model-files.ts) */
+  private loadCached = false;
   private limits: Limits = DEFAULT_LIMITS;
   private defaults: Settings = DEFAULT_SETTINGS;
   private readonly status = document.getElementById('status') as HTMLDivElement;
@@ -146,6 +151,7 @@ export class App {
     this.model = { state: 'loading' };
     this.setStatus('Loading the model…');
     this.badge.textContent = '';
+    this.download.hide();
     this.notices.clear('model');
     this.client.load(MODEL_URL, this.controls.get().backend);
   }
@@ -291,6 +297,9 @@ export class App {
       case 'loading':
         this.setStatus(m.text);
         break;
+      case 'progress':
+        if (this.model.state === 'loading') this.download.update(m);
+        break;
       case 'loaded': {
         const skeleton = parseSkeleton(m.meta.skeleton);
         this.model = { state: 'ready', meta: m.meta, skeleton, backend: m.backend };
@@ -300,6 +309,8 @@ export class App {
         else this.notices.clear('integrity');
         this.applyModel(m.meta);
         this.loadMs = m.loadMs;
+        this.loadCached = m.cached;
+        this.download.hide();
         this.renderBadge();
         this.setStatus('Ready.');
         break;
@@ -310,6 +321,7 @@ export class App {
           : m.kind === 'corrupt' ? `The model files are broken: ${m.message}.` : `The model could not be started: ${m.message}.`;
         this.model = { state: m.kind === 'missing' ? 'missing' : 'failed', message };
         this.notices.show('error', message, 'model');
+        this.download.hide();
         this.setStatus(m.kind === 'missing' ? 'No model loaded.' : 'Model failed to load.');
         this.badge.textContent = '';
         break;
@@ -387,6 +399,7 @@ export class App {
     const wasRunning = this.job !== null;
     this.finishJob();
     this.model = { state: 'loading' };
+    this.download.hide();
     this.notices.show('error', `The generator crashed (${reason}) and was restarted${wasRunning ? '; the running generation was lost' : ''}. The page stays usable.`, 'crash');
     this.setStatus('Restarting the generator…');
   }
@@ -409,7 +422,7 @@ export class App {
     if (this.model.state !== 'ready') return;
     const b = (text: string) => { const e = document.createElement('b'); e.textContent = text; return e; };
     this.badge.replaceChildren('Backend: ', b(this.model.backend === 'webgpu' ? 'WebGPU' : 'WASM'), ' · model ', b(this.model.meta.model.name),
-      ` loaded in ${(this.loadMs / 1000).toFixed(1)} s`);
+      ` loaded in ${(this.loadMs / 1000).toFixed(1)} s${this.loadCached ? ' from this browser\'s cache' : ''}`);
   }
 
   private renderJointLegend(label: string): void {

@@ -1,6 +1,8 @@
 /**
  * The generator worker: loads meta.json, the tokenizer and both ONNX models with onnxruntime-web,
- * then runs text encoding and the sampling loop off the main thread, posting every step.
+ * then runs text encoding and the sampling loop off the main thread, posting every step. The files
+ * are checked against meta.json's sha256; the models stream with byte progress and are kept in this
+ * browser's Cache Storage for the next visit (model-files.ts).
  *
  * Backends: "webgpu" uses the WebGPU bundle when navigator.gpu gives an adapter; any failure to
  * create a session or to run a step falls back to the WASM bundle (and says so). "auto" tries
@@ -16,22 +18,17 @@ import { betweenMask, editWindows, extended, partMask, runEdit } from '../core/e
 import { generate, type GenerateRequest, type Model } from '../core/generate';
 import { CHANNELS_2D, fitBones, recoverJoints } from '../core/motion';
 import { DEFAULT_SETTINGS, LIMITS } from '../core/settings';
-import { canCheckDigests, checkDigest, type FileDigest } from '../core/integrity';
+import { canCheckDigests, type FileDigest } from '../core/integrity';
 import { clipFrames, parseMeta, type LoadedMeta } from '../core/meta';
 import { samplerTimesteps } from '../core/samplers';
 import { tokenize } from '../core/text';
+import { LoadError, fetchChecked, modelFile, modelSource, openModelCache } from './model-files';
 import { sessionModel } from './ort-model';
 import { DENOISE_MEASURE, SESSIONS_MARK, type BackendName, type FromWorker, type EditSpec, type LoadFailure, type SessionsMark, type ToWorker } from './protocol';
 
 type Ort = typeof OrtTypes;
 
 declare const self: DedicatedWorkerGlobalScope;
-
-class LoadError extends Error {
-  constructor(readonly kind: LoadFailure, message: string) {
-    super(message);
-  }
-}
 
 class Cancelled extends Error {}
 
@@ -67,32 +64,6 @@ let queue: Promise<void> = Promise.resolve();
 
 const post = (m: FromWorker, transfer: Transferable[] = []) => self.postMessage(m, transfer);
 const message = (e: unknown) => (e instanceof Error ? e.message : String(e));
-
-/** A model file, or a LoadError that says which one is missing or unreadable. */
-async function fetchFile(baseUrl: string, name: string): Promise<Response> {
-  let res: Response;
-  try {
-    res = await fetch(new URL(name, baseUrl));
-  } catch (e) {
-    throw new LoadError('missing', `${name} could not be fetched (${message(e)})`);
-  }
-  // a dev server may answer a missing file with its index page
-  const html = (res.headers.get('content-type') ?? '').includes('text/html');
-  if (res.status === 404 || (res.ok && html)) throw new LoadError('missing', `${name} is missing`);
-  if (!res.ok) throw new LoadError('missing', `${name}: HTTP ${res.status}`);
-  return res;
-}
-
-/** A bundle file's bytes, checked against meta.json's `files` digests when they are given. */
-async function fetchChecked(baseUrl: string, name: string, files?: Record<string, FileDigest>): Promise<ArrayBuffer> {
-  const bytes = await (await fetchFile(baseUrl, name)).arrayBuffer();
-  try {
-    await checkDigest(files, name, bytes);
-  } catch (e) {
-    throw new LoadError('corrupt', message(e));
-  }
-  return bytes;
-}
 
 async function fetchJson(baseUrl: string, name: string, files?: Record<string, FileDigest>): Promise<unknown> {
   const text = new TextDecoder().decode(await fetchChecked(baseUrl, name, files));
@@ -173,10 +144,7 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
   } catch (e) {
     throw new LoadError('corrupt', `tokenizer.json could not be read: ${message(e)}`);
   }
-  post({ type: 'loading', text: 'Downloading the models…' });
-  const [denoiser, textEncoder] = await Promise.all(
-    ['denoiser.onnx', 'text_encoder.onnx'].map((f) => fetchChecked(baseUrl, f, files)),
-  );
+  const { denoiser, textEncoder, cached } = await loadModels(baseUrl, files);
   modelBytes = { denoiser, textEncoder };
 
   let fallback: string | undefined;
@@ -201,7 +169,27 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
   post({ type: 'loading', text: 'Warming up…' });
   await warmUp(meta, tokenizer, sessions);
   loaded = { meta, tokenizer, ...sessions };
-  post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: performance.now() - t0, fallback, unchecked });
+  post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: performance.now() - t0, fallback, unchecked, cached });
+}
+
+const DOWNLOADING = 'Downloading the models…';
+const FROM_CACHE = "Loading the models from this browser's cache…";
+
+/** Both ONNX files, from this browser's cache where it holds a checked copy, else downloaded (and
+ * then kept there); a progress message per file as the bytes come. */
+async function loadModels(baseUrl: string, files?: Record<string, FileDigest>): Promise<{ denoiser: ArrayBuffer; textEncoder: ArrayBuffer; cached: boolean }> {
+  // no digests, no cache: an unchecked copy could outlive a changed file under the same URL
+  const store = files ? await openModelCache() : undefined;
+  const sources = await Promise.all(['denoiser.onnx', 'text_encoder.onnx'].map((f) => modelSource(store, baseUrl, f, files)));
+  const hits = sources.filter((s) => s.copy).map((s) => s.name);
+  let status = hits.length === sources.length ? FROM_CACHE : hits.length ? `Downloading the models (${hits.join(', ')} from this browser's cache)…` : DOWNLOADING;
+  post({ type: 'loading', text: status });
+  const [denoiser, textEncoder] = await Promise.all(sources.map((s) => modelFile(store, s, files, (p) => {
+    // a damaged cached copy is fetched again: the status says so, the notices do not
+    if (!p.cached && status === FROM_CACHE) post({ type: 'loading', text: (status = DOWNLOADING) });
+    post({ type: 'progress', ...p });
+  })));
+  return { denoiser: denoiser.bytes, textEncoder: textEncoder.bytes, cached: denoiser.cached && textEncoder.cached };
 }
 
 /**

@@ -1,4 +1,5 @@
 /** Messages between the page and the generator worker. */
+import type { FileProgress } from '../core/download';
 import type { GenerateRequest } from '../core/generate';
 import type { ModelMeta } from '../core/meta';
 import type { StepAlpha } from '../core/sfus';
@@ -28,8 +29,11 @@ export type LoadFailure = 'missing' | 'corrupt' | 'runtime';
 
 export type FromWorker =
   | { type: 'loading'; text: string }
-  /** unchecked: why the files could not be checked against meta.json's sha256 (undefined: they were) */
-  | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; fallback?: string; unchecked?: string }
+  /** bytes of one ONNX model file read so far (network or this browser's cache, worker/model-files.ts) */
+  | ({ type: 'progress' } & FileProgress)
+  /** unchecked: why the files could not be checked against meta.json's sha256 (undefined: they were);
+   * cached: both model files came from this browser's cache */
+  | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; fallback?: string; unchecked?: string; cached: boolean }
   | { type: 'load-error'; kind: LoadFailure; message: string }
   /** a generation began: its prompt's token count (before/after truncation), frames and timesteps;
    * an edit posts one per window (window k of windows, frames of that window) */
