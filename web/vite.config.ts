@@ -1,5 +1,6 @@
 import { defineConfig } from 'vite';
 import { fileURLToPath } from 'node:url';
+import { serviceWorker } from './sw-build.ts';
 
 const repo = fileURLToPath(new URL('..', import.meta.url));
 
@@ -14,6 +15,7 @@ export default defineConfig(({ mode }) => ({
   root: fileURLToPath(new URL('.', import.meta.url)),
   base: './',
   publicDir: `${repo}public`,
+  plugins: [serviceWorker(fileURLToPath(new URL('sw.js', import.meta.url)))], // sw.js: the offline copy of the app shell
   build: { outDir: mode === 'test' ? `${repo}dist-test` : `${repo}dist`, emptyOutDir: true, target: 'es2022', chunkSizeWarningLimit: 1500 },
   worker: { format: 'es' },
   appType: 'mpa', // a missing file is a 404, not the index page

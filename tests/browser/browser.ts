@@ -19,14 +19,20 @@ export interface Browser {
   close(): Promise<void>;
 }
 
-/** A fresh profile in a temp dir each time (launchPersistentContext refuses --user-data-dir in args). */
-export async function launch(extraFlags: string[] = []): Promise<Browser> {
+/**
+ * A fresh profile in a temp dir each time (launchPersistentContext refuses --user-data-dir in args).
+ * The page's service worker (web/sw.js) is blocked unless `serviceWorkers: 'allow'`: a test that
+ * intercepts files (page.route does not see what a service worker fetches) or a timing must not
+ * have it; the offline test asks for it.
+ */
+export async function launch(extraFlags: string[] = [], { serviceWorkers = 'block' }: { serviceWorkers?: 'allow' | 'block' } = {}): Promise<Browser> {
   const dir = mkdtempSync(join(tmpdir(), 'tricmotion-chromium-'));
   const context = await chromium.launchPersistentContext(dir, {
     executablePath: CHROMIUM,
     headless: true,
     args: [...FLAGS, ...extraFlags],
     viewport: { width: 1400, height: 900 },
+    serviceWorkers,
   });
   return {
     context,

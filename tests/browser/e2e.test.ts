@@ -9,7 +9,8 @@
  * 3. The shipped model (public/models, copied into dist/models by the build): generation on WASM.
  *    It runs when public/models/meta.json exists, and FAILS when TRICMOTION_REQUIRE_MODEL=1 and the
  *    files are missing (CI sets that once a model is shipped).
- * Every page opens as a first visit, with no model files cached from an earlier test.
+ * Every page opens as a first visit: no service worker (browser.ts blocks it) and no cached model
+ * files; tests/browser/offline.test.ts covers the download progress and the caches.
  * Screenshots go to test-artifacts/.
  */
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
@@ -67,7 +68,8 @@ async function canvasStats(page: Page): Promise<{ mean: number; variance: number
 }
 
 /** Forget the model files this browser keeps for `on` (Cache Storage, core/model-cache.ts): each page
- * opens as a first visit, so an intercepted model file is the one read. */
+ * opens as a first visit, so an intercepted model file is the one read (tests/browser/offline.test.ts
+ * covers the cache). */
 async function clearModelCache(page: Page, on: StaticServer): Promise<void> {
   const cdp = await page.context().newCDPSession(page);
   await cdp.send('Storage.clearDataForOrigin', { origin: new URL(on.url).origin, storageTypes: 'cache_storage' });

@@ -12,6 +12,8 @@ const TYPES: Record<string, string> = {
 
 export interface StaticServer {
   url: string;
+  /** the path of every request so far, in order (a test counts its model downloads) */
+  requests: string[];
   close(): Promise<void>;
 }
 
@@ -28,8 +30,10 @@ async function isFile(path: string): Promise<boolean> {
  * root (the browser test puts a stand-in model there).
  */
 export async function serve(root: string, overlays: Record<string, string[]> = {}): Promise<StaticServer> {
+  const requests: string[] = [];
   const server: Server = createServer(async (req, res) => {
     const path = normalize(decodeURIComponent((req.url ?? '/').split('?')[0])).replace(/^(\.\.[/\\])+/, '');
+    requests.push(path);
     const headers = { 'Cross-Origin-Opener-Policy': 'same-origin', 'Cross-Origin-Embedder-Policy': 'require-corp', 'Cache-Control': 'no-store' };
     const candidates: string[] = [];
     for (const [prefix, dirs] of Object.entries(overlays))
@@ -51,6 +55,7 @@ export async function serve(root: string, overlays: Record<string, string[]> = {
   const { port } = server.address() as AddressInfo;
   return {
     url: `http://127.0.0.1:${port}/`,
+    requests,
     close: () => new Promise<void>((resolve) => { server.closeAllConnections(); server.close(() => resolve()); }),
   };
 }

@@ -33,6 +33,9 @@ export class App {
   readonly sfus: SfusView;
   readonly client: GeneratorClient;
   model: ModelState = { state: 'loading' };
+  /** resolves when the first model load has ended, ready or not (main.ts waits for it to register the service worker) */
+  readonly modelSettled: Promise<void>;
+  private settle!: () => void;
   /** the running generation or edit, if any: the settings at the click, the segment it adds to the chain */
   job: { id: number; prompt: string; settings: Settings; started: number; segment: Segment; window?: { k: number; of: number } } | null = null;
   /** the generated motion shown and how it was made: its normalised 2D layout (what an edit starts from) and segments */
@@ -61,6 +64,7 @@ export class App {
   private readonly extendSeconds = document.getElementById('extend-seconds') as HTMLInputElement;
 
   constructor() {
+    this.modelSettled = new Promise((resolve) => { this.settle = resolve; });
     const { settings, notices: settingNotices } = parseSettings(location.hash, this.limits);
     const parsedChain = parseChain(location.hash);
     const notices = [...settingNotices, ...parsedChain.notices];
@@ -313,6 +317,7 @@ export class App {
         this.download.hide();
         this.renderBadge();
         this.setStatus('Ready.');
+        this.settle();
         break;
       }
       case 'load-error': {
@@ -324,6 +329,7 @@ export class App {
         this.download.hide();
         this.setStatus(m.kind === 'missing' ? 'No model loaded.' : 'Model failed to load.');
         this.badge.textContent = '';
+        this.settle();
         break;
       }
       case 'started':
