@@ -2,18 +2,21 @@
 (the largest change of a joint's frame-to-frame displacement, mm/frame^2) by frame index mod s, on
 motions from the shipped model, next to the same on GT clips of the test split.
 
-    python scripts/patch_seams.py [--model public/models | --checkpoint CKPT] [--seeds 2] [--seconds 6]
+    python scripts/patch_seams.py [--model public/models | --checkpoint CKPT] [--seeds 2] [--seconds 6] [--smooth W]
 
 A model whose output head writes each token's s frames independently shows large values at the
 seams (frames 0 and s-1 mod s) and small ones inside a patch; GT has no such pattern. The second
 table is the foot skating of evaluator/kinematics.py (a toe below 5 cm sliding more than 2.5 cm)
 by the frame mod s each slide ends at (0: the step across a seam), and over all frames.
+--smooth W (odd) low-passes each sampled motion along time with a binomial kernel of width W (its
+normalised features, edges repeated) before the joints are recovered: does smoothing fix the seams,
+and the skating?
 """
 import argparse
 
 import numpy as np
 
-from tricmotion.pipeline import generate
+from tricmotion.pipeline import generate, joints_of
 from tricmotion.runtime import load_model
 
 PROMPTS = ["a person walks forward", "a person turns around", "a person lies down on the floor",
@@ -44,6 +47,16 @@ def skating_by_phase(joints: np.ndarray, s: int) -> dict[int, list[float]]:
     return out
 
 
+def binomial_smooth(x: np.ndarray, width: int) -> np.ndarray:
+    """x (F, ...) -> the same, each frame the binomial-weighted mean of `width` frames around it."""
+    w = np.array([1.0])
+    for _ in range(width - 1):
+        w = np.convolve(w, [0.5, 0.5])
+    pad = width // 2
+    xp = np.concatenate([np.repeat(x[:1], pad, 0), x, np.repeat(x[-1:], pad, 0)])
+    return sum(w[i] * xp[i:i + len(x)] for i in range(width))
+
+
 def _add(into: dict[int, list[float]], more: dict[int, list[float]]) -> None:
     for k, v in more.items():
         into[k] += v
@@ -56,7 +69,10 @@ def main() -> None:
     p.add_argument("--seeds", type=int, default=2)
     p.add_argument("--seconds", type=float, default=6.0)
     p.add_argument("--gt-clips", type=int, default=100, help="test clips for the GT row (0: skip)")
+    p.add_argument("--smooth", type=int, default=1, help="binomial low-pass width (odd; 1: none)")
     args = p.parse_args()
+    if args.smooth < 1 or args.smooth % 2 == 0:
+        p.error(f"--smooth must be an odd width >= 1, got {args.smooth}")
     model = load_model(None if args.checkpoint else args.model, args.checkpoint, threads=1)
     s = model.spec.frame_multiple // 2
     gen: dict[int, list[float]] = {k: [] for k in range(s)}
@@ -64,8 +80,9 @@ def main() -> None:
     for prompt in PROMPTS:
         for seed in range(args.seeds):
             g = generate(model, model.tokenize(prompt).ids, args.seconds, "dpm", 10, 4.0, seed)
-            _add(gen, acceleration_by_phase(g.joints.astype(np.float64), s))
-            _add(gen_skate, skating_by_phase(g.joints.astype(np.float64), s))
+            joints = g.joints if args.smooth == 1 else joints_of(binomial_smooth(g.x2d, args.smooth), model.spec)
+            _add(gen, acceleration_by_phase(joints.astype(np.float64), s))
+            _add(gen_skate, skating_by_phase(joints.astype(np.float64), s))
     rows, skating = {"generated": gen}, {"generated": gen_skate}
     if args.gt_clips:
         from tricmotion import paths
