@@ -1,7 +1,9 @@
 """Shared fixtures. `full_dataset`: the built dataset the committed model and evaluators were trained
 on (`tricmotion data build` of ../shared/data), built once into cache/dataset when it is missing or
 of another data version (about a minute on 2 cores). Its tests are marked fulldata."""
+import contextlib
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -10,6 +12,30 @@ import pytest
 from tricmotion import paths
 
 CACHE = paths.cache_dir()   # read at import, before a test module points TRICMOTION_CACHE elsewhere
+
+
+@contextlib.contextmanager
+def private_cache(folder: Path):
+    """TRICMOTION_CACHE pointed at `folder` for the block (a test's text features stay out of cache/)."""
+    old = os.environ.get("TRICMOTION_CACHE")
+    os.environ["TRICMOTION_CACHE"] = str(folder)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("TRICMOTION_CACHE", None)
+        else:
+            os.environ["TRICMOTION_CACHE"] = old
+
+
+@pytest.fixture
+def one_thread():
+    """torch on one thread for the test (tiny models gain nothing from a 2nd on a busy 2-core machine)."""
+    import torch
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
 
 
 def committed_data_version() -> str:

@@ -2,7 +2,6 @@
 a student that takes the guidance scale as an input; what it starts as, what it learns, and how it
 is exported and sampled (one batch row per step)."""
 import json
-import os
 
 import numpy as np
 import pytest
@@ -14,13 +13,10 @@ from tricmotion.diffusion.schedule import make_schedule
 from tricmotion.goldens import export_fixture as G
 from tricmotion.paths import REPO_ROOT
 
+from conftest import private_cache
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 @pytest.fixture(scope="module")
@@ -30,20 +26,13 @@ def runs(tmp_path_factory):
 
     base = tmp_path_factory.mktemp("distill")
     data = G.write_dataset(base / "data")
-    old = os.environ.get("TRICMOTION_CACHE")
-    os.environ["TRICMOTION_CACHE"] = str(base / "cache")
-    try:
+    with private_cache(base / "cache"):
         cfg = RunConfig.load(REPO_ROOT / "configs" / "tiny.json").with_changes("data", root=str(data))
         cfg = cfg.with_changes("train", steps=2, batch_size=2, checkpoint_every=2, threads=1, ema_decay=0.9)
         train(cfg, base / "teacher", progress=False)
         teacher = ckpt.latest_checkpoint(base / "teacher")
         student = student_config(cfg, teacher, steps=40)
         train(student, base / "student", progress=False)
-    finally:
-        if old is None:
-            os.environ.pop("TRICMOTION_CACHE", None)
-        else:
-            os.environ["TRICMOTION_CACHE"] = old
     return {"base": base, "data": data, "cfg": cfg, "teacher": teacher, "student_cfg": student,
             "student": ckpt.latest_checkpoint(base / "student")}
 
@@ -78,11 +67,8 @@ def a_batch(runs, seed=0):
     cfg = runs["cfg"]
     data = load_data(cfg)
     dataset = MotionDataset(data, max_frames=cfg.model.max_frames, seed=seed)
-    os.environ["TRICMOTION_CACHE"] = str(runs["base"] / "cache")
-    try:
+    with private_cache(runs["base"] / "cache"):
         bank = caption_bank(data, data_version(data), dist.setup())
-    finally:
-        os.environ.pop("TRICMOTION_CACHE", None)
     return make_batch(dataset, bank, np.arange(len(dataset)), 2 * cfg.model.s, torch.device("cpu"))
 
 
@@ -156,11 +142,8 @@ def test_an_exported_student_samples_one_row_per_step(runs):
     ids = onnx_model.tokenize("a person walks forward").ids
     got = generate(onnx_model, ids, 2.0, "dpm", 5, 3.5, seed=7)
     assert calls == [(1, 3.5)] * 5
-    os.environ["TRICMOTION_CACHE"] = str(runs["base"] / "cache")
-    try:
+    with private_cache(runs["base"] / "cache"):
         torch_model = load_model(None, runs["student"], data_root=runs["data"], threads=1)
-    finally:
-        os.environ.pop("TRICMOTION_CACHE", None)
     torch_model.encode = onnx_model.encode       # the same words (the bundle's text encoder is int8)
     ref = generate(torch_model, ids, 2.0, "dpm", 5, 3.5, seed=7)
     np.testing.assert_allclose(got.x2d, ref.x2d, atol=1e-4)
