@@ -6,7 +6,8 @@
 `calibrate` derives one kinematic check per action label from the built dataset's GT clips and
 writes it with the data version. `run` generates, for every label, each of its user-style prompts
 (evaluator/action_prompts.json) with --seeds seeds at the label's median GT length, puts the joints
-on the skeleton (fit_bones, as the page and the BVH show them) and applies the label's check. A
+on the skeleton (fit_bones) with planted feet (plant_feet), as the page and the BVH show them, and
+applies the label's check (--no-plant-feet: before plant_feet). A
 prompt passes when at least 2 of 3 seeds pass (a majority of --seeds); a label passes when a
 majority of its prompts pass. Writes OUT.json (every sample's descriptors) and OUT.md (the table).
 """
@@ -56,6 +57,23 @@ def calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def caption_prompts(root: Path, labels, per_label: int = 3) -> dict[str, list[str]]:
+    """label -> its per_label most frequent training captions (test clips first, then every split):
+    the diagnostic that tells a model that misses a label from one that misses the user's words."""
+    from collections import Counter
+
+    found: dict[str, dict[str, Counter]] = {}
+    for clip, split in gt_clips(root):
+        if clip.action in labels:
+            found.setdefault(clip.action, {}).setdefault(split, Counter()).update(clip.captions)
+    out = {}
+    for label in labels:
+        by_split = found.get(label, {})
+        counts = by_split.get("test") or sum(by_split.values(), Counter())
+        out[label] = [c for c, _ in sorted(counts.items(), key=lambda t: (-t[1], t[0]))[:per_label]]
+    return out
+
+
 def generate(trained, text, prompts: list[str], frames: list[int], seed: int, batch: int, guidance: float,
              sampler: str, steps: int, bar=None) -> list[np.ndarray]:
     """Normalised (frames_i, 263) features per prompt, in batches of similar length."""
@@ -79,7 +97,7 @@ def run_checks(args: argparse.Namespace) -> int:
 
     from tricmotion.data.dataset import load_split
     from tricmotion.evaluator import checks
-    from tricmotion.motion import features_to_joints, fit_bones
+    from tricmotion.motion import features_to_joints, fit_bones, foot_contacts, plant_feet
     from tricmotion.text import TextEncoder
     from tricmotion.trained import load_trained
 
@@ -112,6 +130,8 @@ def run_checks(args: argparse.Namespace) -> int:
     if not (root / "Mean.npy").is_file():
         raise FileNotFoundError(f"the model's dataset ({root}) is needed for its Mean/Std: tricmotion data build")
     norm = load_split(root, "train")
+    if args.prompts == "captions":
+        prompts = caption_prompts(root, set(table))
     guidance = cfg.diffusion.guidance if args.guidance is None else args.guidance
     jobs = [(label, p) for label in table for p in prompts[label]]
     frames = [min(int(round(table[label].seconds * 20)), cfg.model.max_frames) for label, _ in jobs]
@@ -125,12 +145,15 @@ def run_checks(args: argparse.Namespace) -> int:
             feats = generate(trained, text, [p for _, p in jobs], frames, seed, args.batch, guidance,
                              args.sampler, args.steps, bar)
             for (label, prompt), f in zip(jobs, feats):
-                joints = fit_bones(features_to_joints(norm.denormalize(f)))
+                features = norm.denormalize(f)
+                joints = fit_bones(features_to_joints(features))
+                if not args.no_plant_feet:
+                    joints = plant_feet(joints, foot_contacts(features, joints))
                 d = checks.describe(joints)
                 samples.append({"label": label, "prompt": prompt, "seed": seed, "passed": table[label].passes(d),
                                 "failures": table[label].failures(d), "descriptors": d})
     report = summarise(samples, table, args.seeds)
-    report["meta"] = {"checkpoint": str(args.checkpoint), "step": trained.step, "sampler": args.sampler,
+    report["meta"] = {"checkpoint": str(args.checkpoint), "prompts": args.prompts, "planted_feet": not args.no_plant_feet, "step": trained.step, "sampler": args.sampler,
                       "steps": args.steps, "guidance": guidance, "seeds": args.seeds,
                       "weights": trained.weights,
                       "checks_data_version": version, "model_data_version": trained.data_version,
@@ -211,9 +234,14 @@ def register(sub) -> None:
     r.add_argument("--sampler", default="dpm", choices=("ddpm", "ddim", "dpm"))
     r.add_argument("--steps", type=int, default=10)
     r.add_argument("--guidance", type=float, help="default: the model's config")
+    r.add_argument("--prompts", default="user", choices=("user", "captions"),
+                   help="user: the hand-written prompts (the check); captions: each label's 3 most frequent "
+                        "training captions, a diagnostic (does the model miss the action or the user's words?)")
     r.add_argument("--labels", nargs="*", help="only these labels")
     r.add_argument("--data", help="the model's dataset (default: its config's folder, else cache/dataset)")
     r.add_argument("--batch", type=int, default=32)
+    r.add_argument("--no-plant-feet", action="store_true",
+                   help="judge the joints before plant_feet (default: planted, as the page shows them)")
     r.add_argument("--no-ema", action="store_true", help="the raw weights, not the EMA")
     r.add_argument("--threads", type=int, default=0)
     r.set_defaults(func=run_checks)

@@ -96,8 +96,11 @@ def run(args: argparse.Namespace) -> int:
     result = edit.run_edit(model, tokens.ids, x, mask, args.sampler, steps, guidance, args.seed,
                            anchor=not args.no_anchor, progress=True)
     took = time.perf_counter() - t0
-    theta, shift = edit.world_transform(joints_of(x2d, spec), clip["joints"])
-    joints = (edit.turn_y(joints_of(result["x2d"], spec).astype(np.float64), theta) + shift).astype(np.float32)
+    # the clip's own frames come back exactly without planting (its path is what it is); the result's
+    # feet are planted as a generation's are (docs/design.md, "Planted feet"), unless --no-plant-feet
+    theta, shift = edit.world_transform(joints_of(x2d, spec, plant=False), clip["joints"])
+    edited = joints_of(result["x2d"], spec, plant=not args.no_plant_feet).astype(np.float64)
+    joints = (edit.turn_y(edited, theta) + shift).astype(np.float32)
     kept = edit_figures(joints, clip["joints"], mask)
     segments.append({**segment, "prompt": prompt, "seed": args.seed, "sampler": args.sampler, "steps": steps,
                      "guidance": guidance})

@@ -153,6 +153,51 @@ def fit_bones(joints: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarr
     return (joints[:, :1] + ANCESTORS @ bones).astype(np.float32)
 
 
+FOOT_JOINTS = FOOT_LEFT + FOOT_RIGHT   # the joints of the 4 contact features, in their order
+PLANT_LIFT = 0.05                      # m above a foot joint's own floor (its 5th-percentile height)
+PLANT_FLOOR_QUANTILE = 0.05
+
+
+def foot_contacts(features: np.ndarray, joints: np.ndarray, lift: float = PLANT_LIFT) -> np.ndarray:
+    """Which foot joint stands on the floor in which frame: the model's contact feature says so
+    (> 0.5) and the joint is within `lift` of its lowest heights in the clip (its 5th percentile:
+    a contact predicted for a lifted foot is not one). features (T, 263) denormalised, joints
+    (T, 22, 3) from them -> (T, 4) bool for FOOT_JOINTS. web/src/core/motion.ts footContacts."""
+    features, joints = np.asarray(features, np.float64), np.asarray(joints, np.float64)
+    _check_features(features)
+    if joints.shape != (len(features), NUM_JOINTS, 3):
+        raise ValueError(f"joints must be ({len(features)}, {NUM_JOINTS}, 3), got {joints.shape}")
+    heights = joints[:, list(FOOT_JOINTS), 1]                                        # (T, 4)
+    floor = np.quantile(heights, PLANT_FLOOR_QUANTILE, axis=0)                       # numpy's linear rule
+    return (features[:, CONTACT] > 0.5) & (heights < floor + lift)
+
+
+def plant_feet(joints: np.ndarray, contacts: np.ndarray) -> np.ndarray:
+    """A body standing on both feet does not glide: from frame t to t+1, where both feet have a joint
+    in contact in both frames, the whole body moves (in X and Z) by minus the mean slide of those
+    joints. Steps on one foot keep the model's path (planting those too halves this model's walks:
+    docs/design.md, "Planted feet"). Poses and bone lengths are unchanged; the correction adds up
+    over the clip (frame 0 stays). joints (T, 22, 3), contacts (T, 4) bool for FOOT_JOINTS ->
+    (T, 22, 3) float32. web/src/core/motion.ts plantFeet is the same function."""
+    joints = np.asarray(joints, np.float64)
+    contacts = np.asarray(contacts, bool)
+    if joints.ndim != 3 or joints.shape[1:] != (NUM_JOINTS, 3):
+        raise ValueError(f"joints must be (T, {NUM_JOINTS}, 3), got {joints.shape}")
+    if contacts.shape != (len(joints), len(FOOT_JOINTS)):
+        raise ValueError(f"contacts must be ({len(joints)}, {len(FOOT_JOINTS)}), got {contacts.shape}")
+    feet = joints[:, list(FOOT_JOINTS)][:, :, [0, 2]]                                 # (T, 4, 2)
+    slide = np.diff(feet, axis=0)                                                      # (T-1, 4, 2)
+    standing = contacts[1:] & contacts[:-1]                                            # (T-1, 4)
+    both = standing[:, :len(FOOT_LEFT)].any(1) & standing[:, len(FOOT_LEFT):].any(1)  # (T-1,) both feet down
+    standing &= both[:, None]
+    step = -(slide * standing[..., None]).sum(1) / np.maximum(standing.sum(1), 1)[:, None]
+    shift = np.concatenate([np.zeros((1, 2)), np.cumsum(step, axis=0)])                # (T, 2)
+    out = joints.copy()
+    out[:, :, 0] += shift[:, None, 0]
+    out[:, :, 2] += shift[:, None, 1]
+    return out.astype(np.float32)
+
+
 def features_to_joints_fk(features: np.ndarray) -> np.ndarray:
     """Joints by forward kinematics of the 6D rotation features on the skeleton's bones, the root
     from the root features (the other reading of a 263-vector; HumanML3D's recover_from_rot):

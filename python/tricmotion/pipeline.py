@@ -5,7 +5,8 @@
   -> diffusion.guided.sample_guided: x_T from GaussianRNG(seed), T = frames rounded up to a multiple
      of 2 s, each step one denoiser call on the batch [prompt, null text], x0 = u + g (c - u)
   -> the real frames -> features_from_2d -> * std + mean -> features_to_joints -> fit_bones (when
-     the model has skeleton offsets): (F, 22, 3), metres, Y up, 20 fps.
+     the model has skeleton offsets) -> plant_feet (unless plant=False; docs/design.md, "Planted
+     feet"): (F, 22, 3), metres, Y up, 20 fps.
 tests/golden/pipeline-*.json (python -m tricmotion.goldens pipeline) hold `generate`'s numbers;
 the TypeScript pipeline is tested against them: same seed and settings, the same motion as the page.
 
@@ -71,22 +72,27 @@ def sentence_of(words: np.ndarray) -> np.ndarray:
     return (pooled / max(np.linalg.norm(pooled), 1e-12)).astype(np.float32)[None]
 
 
-def joints_of(x2d: np.ndarray, spec: ModelSpec) -> np.ndarray:
-    """The normalised 2D layout (F, 22, 12) -> joints (F, 22, 3) float32 on the model's bones (as shown)."""
-    from tricmotion.motion import features_from_2d, features_to_joints, fit_bones
+def joints_of(x2d: np.ndarray, spec: ModelSpec, plant: bool = True) -> np.ndarray:
+    """The normalised 2D layout (F, 22, 12) -> joints (F, 22, 3) float32 on the model's bones, with
+    planted feet unless plant=False (as shown)."""
+    from tricmotion.motion import features_from_2d, features_to_joints, fit_bones, foot_contacts, plant_feet
 
-    joints = features_to_joints(features_from_2d(x2d) * spec.std + spec.mean)
+    features = features_from_2d(x2d) * spec.std + spec.mean
+    joints = features_to_joints(features)
     if not np.isfinite(joints).all():
         raise RuntimeError("the model produced non-finite joint positions")
-    return joints if spec.offsets is None else fit_bones(joints, spec.offsets)
+    joints = joints if spec.offsets is None else fit_bones(joints, spec.offsets)
+    return plant_feet(joints, foot_contacts(features, joints)) if plant else joints
 
 
 def generate(model, ids: list[int], seconds: float, sampler: str, steps: int, guidance: float, seed: int,
              callback: Callable[[dict], None] | None = None, progress: bool = False,
-             known: np.ndarray | None = None, known_mask: np.ndarray | None = None) -> Generation:
+             known: np.ndarray | None = None, known_mask: np.ndarray | None = None,
+             plant: bool = True) -> Generation:
     """One prompt's token ids -> motion (see the module docstring). `model` is a runtime.Model;
     callback gets the sampler's dict (i, t, x, denoised (1, T, 22, 12), alpha) at every step.
-    known, known_mask (F, 22, 12): an edit (tricmotion.edit), the masked part of `known` kept."""
+    known, known_mask (F, 22, 12): an edit (tricmotion.edit), the masked part of `known` kept.
+    plant: plant the feet (joints_of)."""
     spec = model.spec
     check_settings(spec, seconds, sampler, steps, guidance, seed)
     if not 2 <= len(ids) <= spec.max_tokens:
@@ -107,4 +113,4 @@ def generate(model, ids: list[int], seconds: float, sampler: str, steps: int, gu
                         known=None if known is None else known[None], known_mask=None if known_mask is None else known_mask[None],
                         guidance_input=spec.guidance_input)
     x2d = out[0, :frames]
-    return Generation(joints_of(x2d, spec), frames, T, x2d, np.stack(alphas), timesteps)
+    return Generation(joints_of(x2d, spec, plant), frames, T, x2d, np.stack(alphas), timesteps)

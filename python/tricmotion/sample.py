@@ -42,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
     check_settings(model.spec, seconds, args.sampler, steps, guidance, args.seed)
     tokens = tokens_of(model, prompt)
     t0 = time.perf_counter()
-    gen = generate(model, tokens.ids, seconds, args.sampler, steps, guidance, args.seed, progress=True)
+    gen = generate(model, tokens.ids, seconds, args.sampler, steps, guidance, args.seed, progress=True,
+                   plant=not args.no_plant_feet)
     took = time.perf_counter() - t0
     data, note = encode_output(kind, gen.joints, model.spec, prompt)
     write_atomic(out, data)
@@ -112,6 +113,9 @@ def add_run_options(p) -> None:
     p.add_argument("--checkpoint", help="sample a training checkpoint with PyTorch instead of the ONNX model")
     p.add_argument("--data",
                    help="with --checkpoint: the dataset it was trained on, for Mean/Std (default: its config's)")
+    p.add_argument("--no-plant-feet", action="store_true",
+                   help="keep the root path as the model predicts it, sliding feet included (default: feet "
+                        "that stand do not slide; docs/design.md, \"Planted feet\")")
     p.add_argument("--threads", type=int, default=0,
                    help=f"intra-op threads, 0..{LIMITS['threads']['max']} (default 0: the runtime's choice; "
                         f"1 helps on a crowded CPU)")

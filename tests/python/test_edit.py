@@ -95,7 +95,7 @@ def test_clip_round_trip_keeps_joints_even_past_180_degrees(model):
     rel = clip - clip[:, :1]
     turned = np.stack([rel[..., 0] * c + rel[..., 2] * s, rel[..., 1], -rel[..., 0] * s + rel[..., 2] * c], -1)
     turned += clip[:, :1] + np.stack([t * 0.3, 0 * t, t * 0.1], -1)[:, None]
-    back = joints_of(edit.clip_to_x2d(turned, spec), spec).astype(np.float64)
+    back = joints_of(edit.clip_to_x2d(turned, spec), spec, plant=False).astype(np.float64)
     theta, shift = edit.world_transform(back, turned)
     err = np.linalg.norm(edit.turn_y(back, theta) + shift - turned, axis=-1).max()
     assert err < 1e-4, err

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from tricmotion.evaluator import checks, kinematics, metrics
-from tricmotion.motion import (bone_lengths, features_to_joints, features_to_joints_fk, fit_bones,
+from tricmotion.motion import (bone_lengths, features_to_joints, features_to_joints_fk, fit_bones, foot_contacts, plant_feet,
                                target_bone_lengths)
 from tricmotion.paths import FIXTURES
 from tricmotion import checkpoint as ckpt
@@ -165,6 +165,56 @@ def test_kinematic_metrics_on_motions_made_to_have_them():
     assert out["drift_in_place_median"] == 0 and out["in_place_clips"] == 1
 
 
+# ---- planted feet --------------------------------------------------------------------------------
+
+def test_plant_feet_stops_a_gliding_body_and_keeps_its_poses():
+    still = np.repeat(fit_bones(_gt_joints())[:1], 30, axis=0).astype(np.float64)
+    still[..., 1] -= still[..., 1].min()
+    gliding = still + np.arange(30)[:, None, None] * np.array([0.05, 0.0, 0.03])   # both feet down, sliding
+    planted = plant_feet(gliding, np.ones((30, 4), bool))
+    assert kinematics.foot_skate(planted) == 0 and kinematics.drift(planted) < 1e-5
+    assert np.allclose(planted - planted[:, :1], gliding - gliding[:, :1], atol=1e-5)   # the poses stay
+    assert np.allclose(planted[0], gliding[0])                                          # frame 0 stays
+    assert np.allclose(planted[..., 1], gliding[..., 1])                                # heights stay
+    # no contact, or one foot only (a step): the model's path stays
+    assert np.allclose(plant_feet(gliding, np.zeros((30, 4), bool)), gliding)
+    one = np.zeros((30, 4), bool)
+    one[:, :2] = True                                                                   # the left foot only
+    assert np.allclose(plant_feet(gliding, one), gliding)
+    # one joint of each foot down (left toe, right ankle): their mean slide is zero, the body follows
+    two = np.zeros((30, 4), bool)
+    two[:, [1, 2]] = True
+    apart = gliding.copy()
+    apart[:, 10, 0] += 0.02 * np.arange(30)                                            # the left toe slides more
+    out = plant_feet(apart, two)
+    assert np.abs(np.diff(out[:, [10, 8]][:, :, [0, 2]].mean(1), axis=0)).max() < 1e-5
+    with pytest.raises(ValueError, match="contacts must be"):
+        plant_feet(gliding, np.ones((30, 3), bool))
+
+
+def test_foot_contacts_need_the_model_and_the_floor():
+    feats = np.load(HML / "new_joint_vecs" / "000000.npy").astype(np.float64)
+    joints = fit_bones(features_to_joints(feats))
+    got = foot_contacts(feats, joints)
+    assert got.shape == (len(feats), 4) and got.any()
+    assert not (got & ~(feats[:, -4:] > 0.5)).any()                   # never where the model says no contact
+    lifted = joints.copy()
+    lifted[:, 10, 1] += np.where(np.arange(len(feats)) % 2 == 0, 0.3, 0.0)   # the left toe 30 cm up every other frame
+    assert not foot_contacts(feats, lifted)[::2, 1].any()
+
+
+def test_plant_feet_keeps_real_motion_nearly_as_it_is():
+    """Real clips move little (their contacts slide little: 000000's feet do slide, its GT skating is
+    0.15), and slide less; on the test split a clip keeps 95% of its distance (docs/design.md)."""
+    for name in sorted((HML / "new_joint_vecs").glob("*.npy")):
+        feats = np.load(name).astype(np.float64)
+        joints = fit_bones(features_to_joints(feats))
+        planted = plant_feet(joints, foot_contacts(feats, joints))
+        path = np.linalg.norm(np.diff(joints[:, 0, [0, 2]], axis=0), axis=-1).sum()
+        assert np.abs(planted - joints).max() < 0.25 * path, name.name
+        assert kinematics.foot_skate(planted) <= kinematics.foot_skate(joints) + 1e-9
+
+
 # ---- per-label metrics ---------------------------------------------------------------------------
 
 def test_per_label_top1_and_macro_mean():
@@ -231,6 +281,19 @@ def test_check_prompts_are_not_training_captions(full_dataset):
                 for c in clip.captions}
     prompts = [p for ps in checks.load_prompts().values() for p in ps]
     assert not [p for p in prompts if p.lower().strip() in captions]
+
+
+@pytest.mark.fulldata
+def test_caption_prompts_are_each_labels_own_training_captions(full_dataset):
+    """`checks run --prompts captions` (the diagnostic): 3 captions per label, each one of that label's."""
+    from tricmotion.action_check import caption_prompts, gt_clips
+    table, _ = checks.load_checks(checks.CHECKS_FILE)
+    got = caption_prompts(full_dataset, set(table))
+    own: dict[str, set] = {}
+    for clip, _split in gt_clips(full_dataset):
+        own.setdefault(clip.action, set()).update(clip.captions)
+    assert set(got) == set(table)
+    assert all(len(set(ps)) == 3 and set(ps) <= own[label] for label, ps in got.items())
 
 
 def test_bone_length_loss_is_zero_on_the_skeleton_and_grows_with_wandering_bones():

@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, fitBones, layoutSlots, normalise, recoverJoints } from '../../web/src/core/motion';
+import { FOOT_JOINTS, PLANT_LIFT, featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, fitBones, footContacts, layoutSlots, normalise, plantFeet, recoverJoints } from '../../web/src/core/motion';
 import { readJson } from './fixtures';
 
 const golden = readJson('golden/motion.json');
@@ -45,7 +45,33 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
           expect(Math.abs(len - Math.hypot(...offsets[j]))).toBeLessThan(1e-6);
         }
     });
+
+    it(`${c.name}: planted feet (foot_contacts, plant_feet) to 1e-6 relative; standing feet stop sliding`, () => {
+      const contacts = footContacts(c.features, c.fitted, c.frames, J);
+      expect(Array.from(contacts)).toEqual(c.contacts);
+      const planted = plantFeet(c.fitted, contacts, c.frames, J);
+      expect(relErr(planted, c.planted)).toBeLessThan(1e-6);
+      // one joint of each foot standing in two frames in a row: their mean slide is zero; one foot
+      // alone standing: the body keeps the model's step (no correction)
+      const K = FOOT_JOINTS.length;
+      for (let f = 1; f < c.frames; f++) {
+        const standing = FOOT_JOINTS.map((_, k) => Boolean(contacts[f * K + k] && contacts[(f - 1) * K + k]));
+        const step = (a: ArrayLike<number>, k: number, axis: number) => a[(f * J + FOOT_JOINTS[k]) * 3 + axis] - a[((f - 1) * J + FOOT_JOINTS[k]) * 3 + axis];
+        const on = standing.flatMap((s, k) => (s ? [k] : []));
+        const bothFeet = (standing[0] || standing[1]) && (standing[2] || standing[3]);
+        for (const axis of [0, 2]) {
+          if (bothFeet) expect(Math.abs(on.reduce((sum, k) => sum + step(planted, k, axis), 0))).toBeLessThan(1e-5);
+          else expect(Math.abs(step(planted, 0, axis) - step(c.fitted, 0, axis))).toBeLessThan(1e-5);
+        }
+      }
+    });
   }
+
+  it('plants the same foot joints with the same lift as Python', () => {
+    expect(Array.from(FOOT_JOINTS)).toEqual(golden.foot_joints);
+    expect(PLANT_LIFT).toBe(golden.plant_lift);
+    expect(golden.cases.find((c: { name: string }) => c.name === 'sliding').contacts.some((v: number) => v)).toBe(true);
+  });
 
   it('normalises and denormalises with Mean/Std, and recovers joints from the normalised 2D layout', () => {
     const c = golden.cases[0];
@@ -56,6 +82,8 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
   });
 
   it('refuses wrong sizes', () => {
+    expect(() => plantFeet(new Float32Array(2 * J * 3), new Uint8Array(4), 2, J)).toThrow(/plantFeet/);
+    expect(() => footContacts(new Float64Array(263), new Float32Array(2 * J * 3), 1, J)).toThrow(/footContacts/);
     expect(() => featuresToJoints(new Float64Array(262), 1, J)).toThrow(/expected 1 x 263/);
     expect(() => featuresFrom2d(new Float64Array(22 * 12 + 1), 1, J)).toThrow(/expected 1 x 22 x 12/);
   });

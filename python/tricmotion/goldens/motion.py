@@ -11,26 +11,33 @@ shape given next to them.
             "features": [F*263 floats]      (F, 263) HumanML3D feature vectors (not normalised)
             "layout2d": [F*22*12 floats]    tricmotion.motion.features_to_2d(features), (F, 22, 12)
             "joints": [F*22*3 floats],      tricmotion.motion.features_to_joints(features), (F, 22, 3) float32
-            "fitted": [F*22*3 floats]}],    tricmotion.motion.fit_bones(joints, offsets), (F, 22, 3) float32
+            "fitted": [F*22*3 floats],      tricmotion.motion.fit_bones(joints, offsets), (F, 22, 3) float32
+            "contacts": [F*4 0/1],          tricmotion.motion.foot_contacts(features, fitted), (F, 4)
+            "planted": [F*22*3 floats]}],   tricmotion.motion.plant_feet(fitted, contacts), (F, 22, 3) float32
  "mean": [263 floats], "std": [263 floats]  HumanML3D's Mean/Std (tests/fixtures/humanml3d), to test
                                             (x - mean) / std and back
  "parents": [22 ints], "offsets": [22*3 floats]   the t2m skeleton's rest offsets (as meta.json's skeleton)
+ "foot_joints": [4 ints], "plant_lift": m       motion.FOOT_JOINTS and PLANT_LIFT (core/motion.ts has the same)
 }
 "fixture": the first 12 frames of tests/fixtures/humanml3d/new_joint_vecs/000000.npy.
 "perturbed": the same frames plus 0.3 * std * N(0, 1) noise from GaussianRNG(7) (large root turns and
 steps, not a real motion: it exercises the yaw integration).
+"sliding": the first SLIDING = 60 frames of the fixture with 0.02 std * N(0, 1) on the root velocity features
+(GaussianRNG(8)): a real motion whose feet slide, for plant_feet.
 """
 import sys
 import json
 
 import numpy as np
 
-from tricmotion.motion import features_to_2d, features_to_joints, fit_bones, target_bone_lengths
+from tricmotion.motion import (FOOT_JOINTS, PLANT_LIFT, ROOT, features_to_2d, features_to_joints, fit_bones, foot_contacts, plant_feet,
+                               target_bone_lengths)
 from tricmotion.skeleton import PARENTS, RAW_OFFSETS
 from tricmotion.paths import FIXTURES, REPO_ROOT
 from tricmotion.rng import GaussianRNG
 
 FRAMES = 12
+SLIDING = 60
 OUT = REPO_ROOT / "tests" / "golden" / "motion.json"
 
 
@@ -43,22 +50,30 @@ OFFSETS = RAW_OFFSETS * target_bone_lengths()[:, None]
 
 def case(name: str, features: np.ndarray) -> dict:
     joints = features_to_joints(features)
+    fitted = fit_bones(joints, OFFSETS)
+    contacts = foot_contacts(features, fitted)
     return {"name": name, "frames": int(features.shape[0]), "features": _floats(features),
             "layout2d": _floats(features_to_2d(features)), "joints": _floats(joints),
-            "fitted": _floats(fit_bones(joints, OFFSETS))}
+            "fitted": _floats(fitted), "contacts": [int(v) for v in contacts.ravel()],
+            "planted": _floats(plant_feet(fitted, contacts))}
 
 
 def main(argv: list[str]) -> None:
     h = FIXTURES / "humanml3d"
-    features = np.load(h / "new_joint_vecs" / "000000.npy").astype(np.float64)[:FRAMES]
+    whole = np.load(h / "new_joint_vecs" / "000000.npy").astype(np.float64)
+    features = whole[:FRAMES]
     mean = np.load(h / "Mean.npy").astype(np.float64)
     std = np.load(h / "Std.npy").astype(np.float64)
     noise = GaussianRNG(7).normal(features.shape).astype(np.float64)
+    sliding = whole[:SLIDING].copy()
+    sliding[:, ROOT] += 0.02 * std[ROOT] * GaussianRNG(8).normal(sliding[:, ROOT].shape).astype(np.float64)
     golden = {"format": "tricmotion-golden-motion/1",
               "source": "tests/fixtures/humanml3d/new_joint_vecs/000000.npy (research use only)",
-              "cases": [case("fixture", features), case("perturbed", features + 0.3 * std * noise)],
+              "cases": [case("fixture", features), case("perturbed", features + 0.3 * std * noise),
+                        case("sliding", sliding)],
               "mean": _floats(mean), "std": _floats(std),
-              "parents": [int(p) for p in PARENTS], "offsets": _floats(OFFSETS)}
+              "parents": [int(p) for p in PARENTS], "offsets": _floats(OFFSETS),
+              "foot_joints": [int(j) for j in FOOT_JOINTS], "plant_lift": PLANT_LIFT}
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(golden, separators=(",", ":"), allow_nan=False) + "\n")
     print(f"wrote {OUT.relative_to(REPO_ROOT)} ({OUT.stat().st_size / 1024:.0f} KiB)")

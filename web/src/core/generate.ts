@@ -8,7 +8,7 @@
  * and a setting reproduce a result.
  */
 import { clipFrames, type LoadedMeta } from './meta';
-import { CHANNELS_2D, fitBones, recoverJoints } from './motion';
+import { CHANNELS_2D, shownJoints } from './motion';
 import { GaussianRNG } from './rng';
 import { guidedX0, sample, samplerTimesteps, type SamplerKind } from './samplers';
 import { motionAlpha, type StepAlpha } from './sfus';
@@ -52,6 +52,8 @@ export interface GenerateRequest {
   /** an edit (core/edit.ts): clean known values and 1 = kept, each (frames, J, 12) normalised 2D */
   known?: ArrayLike<number>;
   knownMask?: ArrayLike<number>;
+  /** feet that stand do not slide (core/motion.ts plantFeet); default true */
+  plantFeet?: boolean;
 }
 
 export interface GenerateStep {
@@ -85,9 +87,10 @@ export async function generate(
   const C = meta.meta.text.dim;
   const { mean, std } = meta.meta.normalisation;
   const { frames, padded: T } = clipFrames(meta, req.duration);
-  // the joints shown and exported stand on the bundle's skeleton when it gives rest offsets (fitBones)
-  const offsets = meta.meta.skeleton.offsets;
-  const onSkeleton = (joints: Float32Array) => (offsets ? fitBones(joints, frames, meta.skeleton.parents, offsets) : joints);
+  // the joints shown and exported stand on the bundle's skeleton when it gives rest offsets (fitBones),
+  // with planted feet unless the request says not
+  const skeleton = { parents: meta.skeleton.parents, offsets: meta.meta.skeleton.offsets };
+  const shown = (x2d: ArrayLike<number>) => shownJoints(x2d, frames, J, mean, std, skeleton, req.plantFeet ?? true);
   const perFrame = J * CHANNELS_2D;
 
   const t0 = now();
@@ -131,15 +134,13 @@ export async function generate(
       last = tNow;
       if (hooks.onStep) {
         const x0 = info.denoised.slice(0, frames * perFrame);
-        const joints = onSkeleton(recoverJoints(x0, frames, J, mean, std));
+        const joints = shown(x0);
         await hooks.onStep({ i: info.i, total, t: info.t, x0, joints, alpha: info.alpha! });
       }
     },
   });
   const x2d = x.slice(0, frames * perFrame);
-  const raw = recoverJoints(x2d, frames, J, mean, std);
-  if (!raw.every(Number.isFinite)) throw new Error('the model produced non-finite joint positions');
-  const joints = onSkeleton(raw);
+  const joints = shown(x2d);
   return { joints, frames, x2d, timings: { textMs, stepMs } };
 }
 

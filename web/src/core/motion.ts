@@ -148,3 +148,97 @@ export function fitBones(joints: ArrayLike<number>, frames: number, parents: rea
   }
   return out;
 }
+
+/** The joints of the 4 contact features, in their order (l_ankle, l_foot, r_ankle, r_foot). */
+export const FOOT_JOINTS = [7, 10, 8, 11] as const;
+/** m above a foot joint's own floor, its 5th-percentile height in the clip (motion.py PLANT_LIFT). */
+export const PLANT_LIFT = 0.05;
+const PLANT_FLOOR_QUANTILE = 0.05;
+
+/** numpy's default (linear) quantile of the values. */
+function quantile(values: Float64Array, q: number): number {
+  const sorted = Float64Array.from(values).sort();
+  const pos = q * (sorted.length - 1);
+  const lo = Math.floor(pos);
+  const hi = Math.min(lo + 1, sorted.length - 1);
+  return sorted[lo] + (pos - lo) * (sorted[hi] - sorted[lo]);
+}
+
+/**
+ * Which foot joint stands on the floor in which frame (python/tricmotion/motion.py foot_contacts):
+ * the model's contact feature says so (> 0.5) and the joint is within PLANT_LIFT of its own lowest
+ * heights in the clip. features (frames, 263) denormalised; joints (frames, J, 3) -> (frames, 4) 0/1.
+ */
+export function footContacts(features: ArrayLike<number>, joints: ArrayLike<number>, frames: number, J: number): Uint8Array {
+  const D = features.length / frames;
+  if (!Number.isInteger(D) || joints.length !== frames * J * 3) throw new Error(`footContacts: ${features.length} feature values and ${joints.length} joint values for ${frames} frames`);
+  const contactAt = featureBlocks(J).contact;
+  const out = new Uint8Array(frames * FOOT_JOINTS.length);
+  FOOT_JOINTS.forEach((joint, k) => {
+    const heights = new Float64Array(frames);
+    for (let f = 0; f < frames; f++) heights[f] = joints[(f * J + joint) * 3 + 1];
+    const floor = quantile(heights, PLANT_FLOOR_QUANTILE);
+    for (let f = 0; f < frames; f++) out[f * FOOT_JOINTS.length + k] = features[f * D + contactAt + k] > 0.5 && heights[f] < floor + PLANT_LIFT ? 1 : 0;
+  });
+  return out;
+}
+
+/**
+ * A body standing on both feet does not glide (python/tricmotion/motion.py plant_feet;
+ * tests/golden/motion.json ties the two): from frame f to f+1, where both feet have a joint in
+ * contact in both frames, the whole body moves in X and Z by minus the mean slide of those joints;
+ * steps on one foot keep the model's path. The correction adds up over the clip, frame 0 stays,
+ * poses and bone lengths are unchanged. joints (frames, J, 3), contacts (frames, 4) -> (frames, J, 3).
+ * FOOT_JOINTS' first two are the left foot's, the last two the right's.
+ */
+export function plantFeet(joints: ArrayLike<number>, contacts: ArrayLike<number>, frames: number, J: number): Float32Array {
+  const K = FOOT_JOINTS.length;
+  if (joints.length !== frames * J * 3 || contacts.length !== frames * K) throw new Error(`plantFeet: ${joints.length} joint values and ${contacts.length} contacts for ${frames} frames`);
+  const out = new Float32Array(joints.length);
+  let shiftX = 0;
+  let shiftZ = 0;
+  for (let f = 0; f < frames; f++) {
+    if (f > 0) {
+      let sx = 0;
+      let sz = 0;
+      let n = 0;
+      const standing = (k: number) => Boolean(contacts[f * K + k] && contacts[(f - 1) * K + k]);
+      const bothFeet = (standing(0) || standing(1)) && (standing(2) || standing(3));
+      FOOT_JOINTS.forEach((joint, k) => {
+        if (!bothFeet || !standing(k)) return;
+        const a = ((f - 1) * J + joint) * 3;
+        const b = (f * J + joint) * 3;
+        sx += joints[b] - joints[a];
+        sz += joints[b + 2] - joints[a + 2];
+        n++;
+      });
+      if (n) {
+        shiftX -= sx / n;
+        shiftZ -= sz / n;
+      }
+    }
+    for (let j = 0; j < J; j++) {
+      const o = (f * J + j) * 3;
+      out[o] = joints[o] + shiftX;
+      out[o + 1] = joints[o + 1];
+      out[o + 2] = joints[o + 2] + shiftZ;
+    }
+  }
+  return out;
+}
+
+/**
+ * The joints the page shows for the model's normalised 2D output (python/tricmotion/pipeline.py
+ * joints_of): recovered from the features, on the skeleton's bones when offsets are given, and with
+ * planted feet unless plant is false. x2d (frames, J, 12) -> (frames, J, 3).
+ */
+export function shownJoints(
+  x2d: ArrayLike<number>, frames: number, J: number, mean: ArrayLike<number>, std: ArrayLike<number>,
+  skeleton: { parents: readonly number[]; offsets?: readonly (readonly number[])[] | null }, plant = true,
+): Float32Array {
+  const features = denormalise(featuresFrom2d(x2d, frames, J), mean, std);
+  const raw = featuresToJoints(features, frames, J);
+  if (!raw.every(Number.isFinite)) throw new Error('the model produced non-finite joint positions');
+  const joints = skeleton.offsets ? fitBones(raw, frames, skeleton.parents, skeleton.offsets) : raw;
+  return plant ? plantFeet(joints, footContacts(features, joints, frames, J), frames, J) : joints;
+}

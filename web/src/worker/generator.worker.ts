@@ -16,7 +16,7 @@ import { Tokenizer } from '@huggingface/tokenizers';
 import type * as OrtTypes from 'onnxruntime-web';
 import { betweenMask, editWindows, extended, partMask, runEdit } from '../core/edit';
 import { generate, type GenerateRequest, type Model } from '../core/generate';
-import { CHANNELS_2D, fitBones, recoverJoints } from '../core/motion';
+import { CHANNELS_2D, shownJoints } from '../core/motion';
 import { DEFAULT_SETTINGS, LIMITS } from '../core/settings';
 import { canCheckDigests, type FileDigest } from '../core/integrity';
 import { clipFrames, parseMeta, type LoadedMeta } from '../core/meta';
@@ -301,10 +301,8 @@ async function runEditJob(m: Extract<ToWorker, { type: 'edit' }>): Promise<void>
     stepMs.push(...r.last.timings.stepMs);
     textMs = r.last.timings.textMs;
     const { mean, std } = meta.meta.normalisation;
-    const raw = recoverJoints(r.x2d, frames, meta.joints, mean, std);
-    if (!raw.every(Number.isFinite)) throw new Error('the model produced non-finite joint positions');
-    const offsets = meta.meta.skeleton.offsets;
-    const joints = offsets ? fitBones(raw, frames, meta.skeleton.parents, offsets) : raw;
+    const skeleton = { parents: meta.skeleton.parents, offsets: meta.meta.skeleton.offsets };
+    const joints = shownJoints(r.x2d, frames, meta.joints, mean, std, skeleton, m.request.plantFeet ?? true);
     return { joints, frames, x2d: r.x2d, textMs, stepMs, extra: { windows: r.windows, offset: { before: r.offsetBefore, after: r.offsetAfter } } };
   });
 }
