@@ -154,22 +154,23 @@ def fit_bones(joints: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarr
 
 
 FOOT_JOINTS = FOOT_LEFT + FOOT_RIGHT   # the joints of the 4 contact features, in their order
-PLANT_LIFT = 0.05                      # m above a foot joint's own floor (its 5th-percentile height)
-PLANT_FLOOR_QUANTILE = 0.05
+# m: the highest a foot joint stands in contact, per FOOT_JOINTS. The data's contact frames (val split)
+# put the ankles at 0.09-0.10 m (median; 95th percentile 0.12-0.13) and the toes at 0.00 (0.03-0.04).
+PLANT_HEIGHTS = (0.15, 0.05, 0.15, 0.05)
 
 
-def foot_contacts(features: np.ndarray, joints: np.ndarray, lift: float = PLANT_LIFT) -> np.ndarray:
+def foot_contacts(features: np.ndarray, joints: np.ndarray) -> np.ndarray:
     """Which foot joint stands on the floor in which frame: the model's contact feature says so
-    (> 0.5) and the joint is within `lift` of its lowest heights in the clip (its 5th percentile:
-    a contact predicted for a lifted foot is not one). features (T, 263) denormalised, joints
-    (T, 22, 3) from them -> (T, 4) bool for FOOT_JOINTS. web/src/core/motion.ts footContacts."""
+    (> 0.5) and the joint is no higher than PLANT_HEIGHTS (a contact predicted for a lifted foot is
+    not one). Frame by frame, so a frame's contacts do not change when the clip is extended.
+    features (T, 263) denormalised, joints (T, 22, 3) from them -> (T, 4) bool for FOOT_JOINTS.
+    web/src/core/motion.ts footContacts."""
     features, joints = np.asarray(features, np.float64), np.asarray(joints, np.float64)
     _check_features(features)
     if joints.shape != (len(features), NUM_JOINTS, 3):
         raise ValueError(f"joints must be ({len(features)}, {NUM_JOINTS}, 3), got {joints.shape}")
     heights = joints[:, list(FOOT_JOINTS), 1]                                        # (T, 4)
-    floor = np.quantile(heights, PLANT_FLOOR_QUANTILE, axis=0)                       # numpy's linear rule
-    return (features[:, CONTACT] > 0.5) & (heights < floor + lift)
+    return (features[:, CONTACT] > 0.5) & (heights <= np.asarray(PLANT_HEIGHTS))
 
 
 def plant_feet(joints: np.ndarray, contacts: np.ndarray) -> np.ndarray:

@@ -211,6 +211,28 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     await page.close();
   });
 
+  it('plants the feet by default; the box redraws the clip unplanted (a whole-body shift in X and Z) and back', async () => {
+    const { page, errors } = await openPage('#prompt=a%20person%20walks&duration=3&sampler=dpm&steps=8&seed=5&backend=wasm', standin);
+    const planted = await generateOn(page);
+    const shown = () => page.evaluate(() => Array.from((window as any).tricmotion.viewer.clip.joints as Float32Array));
+    await page.uncheck('#plant-feet');
+    const free = await shown();
+    expect(maxAbsDiff(free, planted.joints)).toBeGreaterThan(1e-3);   // the stand-in's feet do slide
+    for (let f = 0; f < planted.frames; f++)
+      for (let j = 0; j < 22; j++)
+        for (let a = 0; a < 3; a++) {
+          const shift = (k: number) => free[(f * 22 + k) * 3 + a] - planted.joints[(f * 22 + k) * 3 + a];
+          expect(Math.abs(shift(j) - (a === 1 ? 0 : shift(0)))).toBeLessThan(1e-5);
+        }
+    // the worker makes the same unplanted clip; the box back on gives the planted one again
+    const again = await generateOn(page);
+    expect(maxAbsDiff(again.joints, free)).toBeLessThan(1e-6);
+    await page.check('#plant-feet');
+    expect(maxAbsDiff(await shown(), planted.joints)).toBeLessThan(1e-6);
+    expect(errors).toEqual([]);
+    await page.close();
+  });
+
   it('cancels, and generates again afterwards', async () => {
     const { page } = await openPage('#sampler=ddpm&backend=wasm&duration=9.8', standin);
     await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });

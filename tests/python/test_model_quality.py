@@ -201,6 +201,8 @@ def test_foot_contacts_need_the_model_and_the_floor():
     lifted = joints.copy()
     lifted[:, 10, 1] += np.where(np.arange(len(feats)) % 2 == 0, 0.3, 0.0)   # the left toe 30 cm up every other frame
     assert not foot_contacts(feats, lifted)[::2, 1].any()
+    assert (foot_contacts(feats, lifted)[1::2] == got[1::2]).all()           # frame by frame
+    assert (foot_contacts(feats[:50], joints[:50]) == got[:50]).all()         # a longer clip changes no frame's
 
 
 def test_plant_feet_keeps_real_motion_nearly_as_it_is():

@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { FOOT_JOINTS, PLANT_LIFT, featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, fitBones, footContacts, layoutSlots, normalise, plantFeet, recoverJoints } from '../../web/src/core/motion';
+import { FOOT_JOINTS, PLANT_HEIGHTS, featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, fitBones, footContacts, layoutSlots, normalise, plantFeet, recoverJoints } from '../../web/src/core/motion';
 import { readJson } from './fixtures';
 
 const golden = readJson('golden/motion.json');
@@ -67,9 +67,9 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
     });
   }
 
-  it('plants the same foot joints with the same lift as Python', () => {
+  it('plants the same foot joints at the same heights as Python', () => {
     expect(Array.from(FOOT_JOINTS)).toEqual(golden.foot_joints);
-    expect(PLANT_LIFT).toBe(golden.plant_lift);
+    expect(Array.from(PLANT_HEIGHTS)).toEqual(golden.plant_heights);
     expect(golden.cases.find((c: { name: string }) => c.name === 'sliding').contacts.some((v: number) => v)).toBe(true);
   });
 

@@ -17,7 +17,7 @@ shape given next to them.
  "mean": [263 floats], "std": [263 floats]  HumanML3D's Mean/Std (tests/fixtures/humanml3d), to test
                                             (x - mean) / std and back
  "parents": [22 ints], "offsets": [22*3 floats]   the t2m skeleton's rest offsets (as meta.json's skeleton)
- "foot_joints": [4 ints], "plant_lift": m       motion.FOOT_JOINTS and PLANT_LIFT (core/motion.ts has the same)
+ "foot_joints": [4 ints], "plant_heights": [4 m]   motion.FOOT_JOINTS and PLANT_HEIGHTS (core/motion.ts has the same)
 }
 "fixture": the first 12 frames of tests/fixtures/humanml3d/new_joint_vecs/000000.npy.
 "perturbed": the same frames plus 0.3 * std * N(0, 1) noise from GaussianRNG(7) (large root turns and
@@ -30,7 +30,7 @@ import json
 
 import numpy as np
 
-from tricmotion.motion import (FOOT_JOINTS, PLANT_LIFT, ROOT, features_to_2d, features_to_joints, fit_bones, foot_contacts, plant_feet,
+from tricmotion.motion import (FOOT_JOINTS, PLANT_HEIGHTS, ROOT, features_to_2d, features_to_joints, fit_bones, foot_contacts, plant_feet,
                                target_bone_lengths)
 from tricmotion.skeleton import PARENTS, RAW_OFFSETS
 from tricmotion.paths import FIXTURES, REPO_ROOT
@@ -73,7 +73,7 @@ def main(argv: list[str]) -> None:
                         case("sliding", sliding)],
               "mean": _floats(mean), "std": _floats(std),
               "parents": [int(p) for p in PARENTS], "offsets": _floats(OFFSETS),
-              "foot_joints": [int(j) for j in FOOT_JOINTS], "plant_lift": PLANT_LIFT}
+              "foot_joints": [int(j) for j in FOOT_JOINTS], "plant_heights": list(PLANT_HEIGHTS)}
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(golden, separators=(",", ":"), allow_nan=False) + "\n")
     print(f"wrote {OUT.relative_to(REPO_ROOT)} ({OUT.stat().st_size / 1024:.0f} KiB)")

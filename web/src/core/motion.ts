@@ -151,35 +151,24 @@ export function fitBones(joints: ArrayLike<number>, frames: number, parents: rea
 
 /** The joints of the 4 contact features, in their order (l_ankle, l_foot, r_ankle, r_foot). */
 export const FOOT_JOINTS = [7, 10, 8, 11] as const;
-/** m above a foot joint's own floor, its 5th-percentile height in the clip (motion.py PLANT_LIFT). */
-export const PLANT_LIFT = 0.05;
-const PLANT_FLOOR_QUANTILE = 0.05;
-
-/** numpy's default (linear) quantile of the values. */
-function quantile(values: Float64Array, q: number): number {
-  const sorted = Float64Array.from(values).sort();
-  const pos = q * (sorted.length - 1);
-  const lo = Math.floor(pos);
-  const hi = Math.min(lo + 1, sorted.length - 1);
-  return sorted[lo] + (pos - lo) * (sorted[hi] - sorted[lo]);
-}
+/** m: the highest a foot joint stands in contact, per FOOT_JOINTS (motion.py PLANT_HEIGHTS). */
+export const PLANT_HEIGHTS = [0.15, 0.05, 0.15, 0.05] as const;
 
 /**
  * Which foot joint stands on the floor in which frame (python/tricmotion/motion.py foot_contacts):
- * the model's contact feature says so (> 0.5) and the joint is within PLANT_LIFT of its own lowest
- * heights in the clip. features (frames, 263) denormalised; joints (frames, J, 3) -> (frames, 4) 0/1.
+ * the model's contact feature says so (> 0.5) and the joint is no higher than PLANT_HEIGHTS; frame
+ * by frame. features (frames, 263) denormalised; joints (frames, J, 3) -> (frames, 4) 0/1.
  */
 export function footContacts(features: ArrayLike<number>, joints: ArrayLike<number>, frames: number, J: number): Uint8Array {
   const D = features.length / frames;
   if (!Number.isInteger(D) || joints.length !== frames * J * 3) throw new Error(`footContacts: ${features.length} feature values and ${joints.length} joint values for ${frames} frames`);
   const contactAt = featureBlocks(J).contact;
-  const out = new Uint8Array(frames * FOOT_JOINTS.length);
-  FOOT_JOINTS.forEach((joint, k) => {
-    const heights = new Float64Array(frames);
-    for (let f = 0; f < frames; f++) heights[f] = joints[(f * J + joint) * 3 + 1];
-    const floor = quantile(heights, PLANT_FLOOR_QUANTILE);
-    for (let f = 0; f < frames; f++) out[f * FOOT_JOINTS.length + k] = features[f * D + contactAt + k] > 0.5 && heights[f] < floor + PLANT_LIFT ? 1 : 0;
-  });
+  const K = FOOT_JOINTS.length;
+  const out = new Uint8Array(frames * K);
+  for (let f = 0; f < frames; f++)
+    FOOT_JOINTS.forEach((joint, k) => {
+      out[f * K + k] = features[f * D + contactAt + k] > 0.5 && joints[(f * J + joint) * 3 + 1] <= PLANT_HEIGHTS[k] ? 1 : 0;
+    });
   return out;
 }
 

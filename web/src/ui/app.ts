@@ -2,6 +2,7 @@
 import { MAX_CHAIN_SECONDS, MAX_SEGMENTS, PART_NAMES, chainSeconds, parseChain, segmentProblem, serializeChain, type Segment } from '../core/chain';
 import { clipFromJson, parseSkeleton, type Clip, type Skeleton } from '../core/clip';
 import { MODEL_FILES, type ModelMeta } from '../core/meta';
+import { shownJoints } from '../core/motion';
 import { DEFAULT_LIMITS, DEFAULT_SETTINGS, MAX_LINK_CHARS, clampSettings, parseSettings, serializeSettings, type Limits, type Settings } from '../core/settings';
 import { MotionViewer } from '../viewer/motion-viewer';
 import type { BackendName, EditSpec, FromWorker } from '../worker/protocol';
@@ -58,6 +59,8 @@ export class App {
   private readonly title = document.getElementById('clip-title') as HTMLDivElement;
   private readonly jointLegend = document.getElementById('joint-legend') as HTMLDivElement;
   private readonly modelInfo = document.getElementById('model-info') as HTMLElement;
+  /** plant the feet of what is shown (core/motion.ts plantFeet); a view option: the shown chain is redrawn from its x2d */
+  readonly plantFeet = document.getElementById('plant-feet') as HTMLInputElement;
   private readonly chainInfo = document.getElementById('chain-info') as HTMLDivElement;
   private readonly chainReplay = document.getElementById('chain-replay') as HTMLButtonElement;
   private readonly partSelect = document.getElementById('edit-part') as HTMLSelectElement;
@@ -75,6 +78,7 @@ export class App {
     if (notices.length) this.writeHash(settings); // the link now says what the page uses
     this.controls.setExamples(FALLBACK_EXAMPLES);
     this.controls.form.addEventListener('submit', (e) => { e.preventDefault(); this.generate(); });
+    this.plantFeet.addEventListener('change', () => this.replant());
     this.controls.cancel.addEventListener('click', () => this.cancel());
     document.getElementById('backend')!.addEventListener('change', () => this.loadModel());
     this.partSelect.replaceChildren(...PART_NAMES.map((p) => { const o = document.createElement('option'); o.value = p; o.textContent = p.replace('_', ' '); return o; }));
@@ -240,10 +244,11 @@ export class App {
     this.sfus.clearJointColours();
     this.job = { id, prompt: seg.prompt, settings: s, started: performance.now(), segment: seg };
     this.controls.setBusy(true);
+    this.plantFeet.disabled = true;   // the run's clip is made with the box as it is now
     this.setProgress(0);
     if (seg.kind === 'gen') {
       this.setStatus('Encoding the prompt…');
-      this.client.generate({ type: 'generate', id, prompt: seg.prompt, request: { duration: seg.seconds, ...seg.run, seed: seg.seed } });
+      this.client.generate({ type: 'generate', id, prompt: seg.prompt, request: { duration: seg.seconds, ...seg.run, seed: seg.seed, plantFeet: this.plantFeet.checked } });
       return;
     }
     const chain = this.chain!;
@@ -253,7 +258,7 @@ export class App {
       : seg.kind === 'between' ? { kind: 'between', start: Math.round(seg.from * fps), stop: Math.round(seg.to * fps) }
         : { kind: 'part', part: seg.part };
     this.setStatus(`Editing (${seg.kind === 'between' ? 'in-between' : seg.kind === 'part' ? `regenerate ${seg.part.replace('_', ' ')}` : `extend by ${seg.seconds} s`})…`);
-    this.client.edit({ type: 'edit', id, prompt: seg.prompt, request: { ...gen.run, seed: seg.seed }, edit, base: { x2d: chain.x2d, frames: chain.frames } });
+    this.client.edit({ type: 'edit', id, prompt: seg.prompt, request: { ...gen.run, seed: seg.seed, plantFeet: this.plantFeet.checked }, edit, base: { x2d: chain.x2d, frames: chain.frames } });
   }
 
   /** The chain line under the edit buttons and the remake button. */
@@ -284,11 +289,22 @@ export class App {
   private finishJob(): void {
     this.job = null;
     this.controls.setBusy(false);
+    this.plantFeet.disabled = false;
   }
 
   private setProgress(fraction: number): void {
     (this.progress.firstElementChild as HTMLDivElement).style.width = `${(100 * fraction).toFixed(1)}%`;
     this.progress.setAttribute('aria-valuenow', (100 * fraction).toFixed(0));
+  }
+
+  /** The shown chain again from its x2d, with the feet planted or not as the box now says. */
+  private replant(): void {
+    const clip = this.viewer.clip;
+    if (!this.chain || this.model.state !== 'ready' || !clip || this.job) return;
+    const { meta, skeleton } = this.model;
+    const joints = shownJoints(this.chain.x2d, this.chain.frames, skeleton.parents.length, meta.normalisation.mean,
+      meta.normalisation.std, { parents: skeleton.parents, offsets: meta.skeleton.offsets }, this.plantFeet.checked);
+    this.showClip({ ...clip, joints }, true);
   }
 
   private clipOf(joints: Float32Array, frames: number, title: string): Clip {
