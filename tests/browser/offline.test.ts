@@ -48,10 +48,13 @@ async function fresh(): Promise<{ browser: Browser; server: StaticServer; page: 
     const seen: Seen[] = ((window as any).seen = []);
     let last = '';
     new MutationObserver(() => {
+      // the observer fires while the HTML is still being parsed: #download may be there before its
+      // children (reading those then was this test's intermittent "reading 'children'" page error)
       const box = document.getElementById('download'), status = document.getElementById('status');
-      if (!box || !status) return;
-      const s: Seen = { status: status.textContent ?? '', hidden: box.hidden, lines: Array.from(document.getElementById('download-text')!.children, (c) => c.textContent ?? ''),
-        value: document.getElementById('download-bar')!.getAttribute('value') };
+      const text = document.getElementById('download-text'), bar = document.getElementById('download-bar');
+      if (!box || !status || !text || !bar) return;
+      const s: Seen = { status: status.textContent ?? '', hidden: box.hidden, lines: Array.from(text.children, (c) => c.textContent ?? ''),
+        value: bar.getAttribute('value') };
       const key = JSON.stringify(s);
       if (key !== last) { seen.push(s); last = key; }
     }).observe(document, { subtree: true, childList: true, attributes: true, characterData: true });
