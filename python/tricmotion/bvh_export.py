@@ -10,10 +10,12 @@ triple near gimbal lock). `fit.max_error` / `fit.mean_error` say how far FK of t
 the clip. BVH has no comment syntax that Blender, three's BVHLoader and the project's reader all
 accept, so the fit error goes with the file (the CLI's message, the page's notice), not into it.
 
-Format: HIERARCHY / MOTION, root channels "Xposition Yposition Zposition Zrotation Xrotation
-Yrotation", joints "Zrotation Xrotation Yrotation" (R = Rz Rx Ry), degrees, metres, Y up, an End
-Site (5 cm along the last bone) on every leaf, joints written depth-first in index order, six
-decimals.
+Format: HIERARCHY / MOTION, root channels "Xposition Yposition Zposition" then its rotation
+channels, every joint "Zrotation Xrotation Yrotation" (R = Rz Rx Ry) unless the clip takes it near
+that order's gimbal lock: then "Xrotation Yrotation Zrotation" or "Yrotation Zrotation Xrotation",
+the one furthest from its lock (rotation_fit.euler_orders; readers interpolate Euler channels between
+frames, and near a lock they flip). Degrees, metres, Y up, an End Site (5 cm along the last bone) on
+every leaf, joints written depth-first in index order, six decimals.
 """
 from __future__ import annotations
 
@@ -21,8 +23,9 @@ from typing import Sequence
 
 import numpy as np
 
-from tricmotion.rotation_fit import (Fit, best_rotation, children_of, depth_first, euler_zxy,  # noqa: F401
-                                     euler_zxy_continuous, fit_rotations, rest_offsets, shortest_arc)
+from tricmotion.rotation_fit import (Fit, best_rotation, children_of, depth_first, euler_continuous,  # noqa: F401
+                                     euler_orders, euler_zxy, euler_zxy_continuous, fit_rotations, rest_offsets,
+                                     shortest_arc)
 
 END_SITE_LENGTH = 0.05  # metres past each leaf joint, along its bone
 
@@ -48,8 +51,10 @@ def _fmt(values) -> str:
     return " ".join("0.000000" if (s := f"{v:.6f}") == "-0.000000" else s for v in values)
 
 
-def hierarchy(parents: Sequence[int], names: Sequence[str], offsets: np.ndarray) -> list[str]:
-    """The HIERARCHY section's lines."""
+def hierarchy(parents: Sequence[int], names: Sequence[str], offsets: np.ndarray,
+              orders: Sequence[str] | None = None) -> list[str]:
+    """The HIERARCHY section's lines; orders[j]: joint j's rotation channel order (default ZXY)."""
+    orders = orders or ["ZXY"] * len(parents)
     children = children_of(parents)
     lines = ["HIERARCHY"]
 
@@ -57,8 +62,8 @@ def hierarchy(parents: Sequence[int], names: Sequence[str], offsets: np.ndarray)
         pad = "\t" * depth
         lines.extend([f"{pad}{'ROOT' if j == 0 else 'JOINT'} {names[j]}", f"{pad}{{",
                       f"{pad}\tOFFSET {_fmt(offsets[j])}",
-                      f"{pad}\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation" if j == 0
-                      else f"{pad}\tCHANNELS 3 Zrotation Xrotation Yrotation"])
+                      f"{pad}\tCHANNELS {6 if j == 0 else 3} " + ("Xposition Yposition Zposition " if j == 0 else "")
+                      + " ".join(f"{axis}rotation" for axis in orders[j])])
         for c in children[j]:
             write_joint(c, depth + 1)
         if not children[j]:
@@ -91,9 +96,10 @@ def bvh_with_fit(joints: np.ndarray, parents: Sequence[int], names: Sequence[str
     0's bones), and the rotation fit (its error: how far the file's FK lands from the clip)."""
     parents, joints, offsets, fit = checked_fit(joints, parents, names, fps, offsets, "BVH export")
     order = depth_first(children_of(parents))
-    degrees = euler_zxy_continuous(fit.local)[:, order]                        # (F, J, 3) file order
+    orders = euler_orders(fit.local)
+    degrees = euler_continuous(fit.local, orders)[:, order]                    # (F, J, 3) file order
     rows = np.concatenate([joints[:, 0], degrees.reshape(len(joints), -1)], axis=1)   # (F, 3 + 3J)
-    lines = hierarchy(parents, names, offsets)
+    lines = hierarchy(parents, names, offsets, orders)
     lines.extend(["MOTION", f"Frames: {len(joints)}", f"Frame Time: {1.0 / fps:.6f}"])
     lines.extend(_fmt(row) for row in rows)
     return "\n".join(lines) + "\n", fit

@@ -173,6 +173,48 @@ def nearest_euler(m: np.ndarray, previous: np.ndarray) -> np.ndarray:
     return np.where(pick_b[:, None], b, a)
 
 
+# BVH rotation channel orders a joint may take: Z X Y and its cyclic relabellings. A relabelling is a
+# proper rotation of the axes, so one Euler routine (euler_zxy, nearest_euler) serves all three: the
+# angles about (A, B, C) of m are the (z, x, y) of m with its rows and columns permuted to (B, C, A).
+EULER_ORDERS = ("ZXY", "XYZ", "YZX")
+EULER_GAIN = 10.0    # degrees: another order must shorten a joint's largest Euler step by this much to be taken
+_AXIS = {"X": 0, "Y": 1, "Z": 2}
+
+
+def relabelled(m: np.ndarray, order: str) -> np.ndarray:
+    """m (..., 3, 3) written in the axes where `order` reads as Z X Y: its rows and columns taken
+    in the order (B, C, A) of order "ABC"."""
+    a, b, c = (_AXIS[k] for k in order)
+    p = [b, c, a]
+    return m[..., p, :][..., :, p]
+
+
+def euler_orders(local: np.ndarray) -> list[str]:
+    """Each joint's channel order for a clip's local rotations (F, J, 3, 3): the one whose angles
+    change least from one frame to the next (the largest step of its three channels over the clip),
+    ZXY unless another's is smaller by EULER_GAIN. A BVH reader interpolates each channel linearly
+    between frames; near an order's gimbal lock (ZXY's is 90 degrees about X: a body lying down)
+    its angles swing far in one step and the in-between pose flips."""
+    steps = {o: _largest_step(euler_zxy_continuous(relabelled(local, o))) for o in EULER_ORDERS}   # (J,) each
+    out = []
+    for j in range(local.shape[1]):
+        best = min(EULER_ORDERS, key=lambda o: (steps[o][j], EULER_ORDERS.index(o)))
+        out.append(best if steps[best][j] < steps[EULER_ORDERS[0]][j] - EULER_GAIN else EULER_ORDERS[0])
+    return out
+
+
+def _largest_step(angles: np.ndarray) -> np.ndarray:
+    """(F, J, 3) degrees -> (J,): the largest change of one channel in one frame step (0 for one frame)."""
+    return np.abs(np.diff(angles, axis=0)).max(axis=(0, 2)) if len(angles) > 1 else np.zeros(angles.shape[1])
+
+
+def euler_continuous(local: np.ndarray, orders: list[str]) -> np.ndarray:
+    """BVH angles in degrees of local rotations (F, J, 3, 3), joint j's in orders[j] (its channels'
+    order), each frame the equivalent triple nearest the previous frame's. -> (F, J, 3)"""
+    m = np.stack([relabelled(local[:, j], o) for j, o in enumerate(orders)], axis=1)
+    return euler_zxy_continuous(m)
+
+
 def euler_zxy_continuous(local: np.ndarray) -> np.ndarray:
     """BVH angles (z, x, y) in degrees of local rotations (F, J, 3, 3), each frame the equivalent
     triple nearest the previous frame's (frame 0: nearest zero). -> (F, J, 3)"""

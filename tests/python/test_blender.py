@@ -41,12 +41,12 @@ def blender(tmp_path_factory):
     return {c.name: (c, f) for c, f in zip(clips, files)}, seen, png
 
 
-# Known defect, kept visible: the step-8,000 model's lie-down passes near the gimbal lock of the BVH's
-# ZXY channels (the body pitches to horizontal), so 6 of its 79 frame steps hold an Euler jump of more
-# than 90 degrees (`python scripts/measure_exports.py`), one of them in a smooth step: Blender's half
-# frame lands 6.2 cm from the midpoint there (limit 5 cm). Blender reads the file exactly (whole
-# frames 8e-6 m from the file's FK); the fix is in the exporter (a per-joint channel order away from
-# the lock). strict: the day it passes, this marker must go.
+# Known defect, kept visible: the step-8,000 model's lie-down pitches the body through the gimbal lock
+# of ZXY channels. The exporter's per-joint channel order (rotation_fit.euler_orders) took its Euler
+# jumps over 90 degrees from 8 to 1 (`python scripts/measure_exports.py`), but one smooth step still
+# puts Blender's BVH half frame 7.4 cm from the midpoint (limit 5 cm; the head, its pelvis and spine2
+# both swinging ~40 degrees in that frame; the GLB: 3.1 cm). Blender reads the file exactly (whole
+# frames 5e-6 m from the file's FK). strict: the day it passes, this marker must go.
 KNOWN_EULER_FLIPS = {("lie-down", "bvh")}
 
 
@@ -55,7 +55,7 @@ KNOWN_EULER_FLIPS = {("lie-down", "bvh")}
 def test_blender_reads_the_motion(blender, name, fmt, request):
     if (name, fmt) in KNOWN_EULER_FLIPS:
         request.applymarker(pytest.mark.xfail(strict=True, reason="BVH Euler channels near gimbal lock: a half-frame "
-                                              "jump of 6.2 cm in a smooth step (see KNOWN_EULER_FLIPS)"))
+                                              "jump of 7.4 cm in a smooth step (see KNOWN_EULER_FLIPS)"))
     clips, seen, _ = blender
     clip, files = clips[name]
     glb = open(files["glb"], "rb").read() if fmt == "glb" else None

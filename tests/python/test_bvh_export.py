@@ -3,7 +3,7 @@ solvers, Euler unwrapping, bad input. The rotation fit itself: test_rotation_fit
 import numpy as np
 import pytest
 
-from tricmotion.bvh_export import best_rotation, children_of, depth_first, euler_zxy, shortest_arc, to_bvh
+from tricmotion.bvh_export import best_rotation, bvh_with_fit, children_of, depth_first, euler_zxy, shortest_arc, to_bvh
 from tricmotion.data.bvh import bvh_positions, parse_bvh
 from tricmotion.data.kinematics import euler_matrices
 from tricmotion.paths import FIXTURES
@@ -194,3 +194,20 @@ def test_a_model_skeleton_gives_the_offsets_and_the_error_is_reported():
     assert max_error < 0.03                                                     # mocap: pelvis/spine3 nearly rigid
     with pytest.raises(ValueError, match=r"offsets must be \(22, 3\)"):
         to_bvh(joints, PARENTS, JOINT_NAMES, FPS, skeleton[:5])
+
+
+def test_a_root_pitching_through_90_degrees_takes_another_channel_order_and_stays_smooth():
+    """ZXY locks at 90 degrees about X (a body lying down); the exporter gives such a joint the
+    order furthest from its lock (rotation_fit.euler_orders) and the file still reads back exactly."""
+    from tricmotion.goldens.bvh import SKELETON, synthetic
+    from tricmotion.rotation_fit import euler_continuous, euler_orders, euler_zxy_continuous
+
+    joints = synthetic()                       # root pitch 0 -> 160 degrees about X, yaw 0 -> 90
+    text, fit = bvh_with_fit(joints, PARENTS, JOINT_NAMES, 20, SKELETON)
+    orders = euler_orders(fit.local)
+    assert orders[0] != "ZXY" and orders.count("ZXY") >= 20
+    root_line = next(line for line in text.splitlines() if "CHANNELS 6" in line)
+    assert root_line.strip() == f"CHANNELS 6 Xposition Yposition Zposition {' '.join(a + 'rotation' for a in orders[0])}"
+    step = lambda e: np.abs(np.diff(e[:, 0], axis=0)).max()                                    # noqa: E731
+    assert step(euler_zxy_continuous(fit.local)) > 80 > 30 > step(euler_continuous(fit.local, orders))
+    assert np.abs(read_back(text) - fit.fk).max() < 1e-5

@@ -53,8 +53,11 @@ describe('BVH export', () => {
     const lines = text.split('\n');
     expect(lines[0]).toBe('HIERARCHY');
     expect(lines[1]).toBe('ROOT pelvis');
-    expect(text).toContain('CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation');
-    expect(text.match(/CHANNELS 3 Zrotation Xrotation Yrotation/g)).toHaveLength(21);
+    // ZXY for every joint that stays away from that order's gimbal lock, else XYZ or YZX
+    const orders = '(Zrotation Xrotation Yrotation|Xrotation Yrotation Zrotation|Yrotation Zrotation Xrotation)';
+    expect(text).toMatch(new RegExp(`CHANNELS 6 Xposition Yposition Zposition ${orders}\n`));
+    expect(text.match(new RegExp(`CHANNELS 3 ${orders}\n`, 'g'))).toHaveLength(21);
+    expect(text.match(/CHANNELS 3 Zrotation Xrotation Yrotation/g)!.length).toBeGreaterThanOrEqual(15);
     expect(text.match(/End Site/g)).toHaveLength(5);
     expect(text.match(/^\s*JOINT /gm)).toHaveLength(21);
     expect(text).toContain('MOTION\nFrames: 116\nFrame Time: 0.050000\n');

@@ -8,12 +8,14 @@
  * how far the file's forward kinematics lands from the clip (BVH has no comment line that every
  * reader accepts, so the fit error is told to the user, not written into the file).
  *
- * Format: HIERARCHY / MOTION, root channels "Xposition Yposition Zposition Zrotation Xrotation
- * Yrotation", joints "Zrotation Xrotation Yrotation" (R = Rz Rx Ry), degrees, metres, Y up, an
- * End Site on every leaf, joints written depth-first in index order.
+ * Format: HIERARCHY / MOTION, root channels "Xposition Yposition Zposition" then its rotation
+ * channels, every joint "Zrotation Xrotation Yrotation" (R = Rz Rx Ry) unless the clip takes it near
+ * that order's gimbal lock: then "Xrotation Yrotation Zrotation" or "Yrotation Zrotation Xrotation",
+ * the one furthest from its lock (./fit eulerOrders). Degrees, metres, Y up, an End Site on every
+ * leaf, joints written depth-first in index order.
  */
 import { childrenOf, type Clip } from './clip';
-import { depthFirst, eulerZxyContinuous, fitRotations, position, restOffsets } from './fit';
+import { depthFirst, eulerContinuous, eulerOrders, fitRotations, position, restOffsets, type EulerOrder } from './fit';
 import { norm, type Vec3 } from './quat';
 
 /** End Site length (metres) past each leaf joint, along its bone. */
@@ -32,16 +34,15 @@ function fmt(x: number): string {
   return s === '-0.000000' ? '0.000000' : s;
 }
 
-function hierarchy(clip: Clip, offsets: Vec3[], children: number[][]): string[] {
+function hierarchy(clip: Clip, offsets: Vec3[], children: number[][], orders: readonly EulerOrder[]): string[] {
   const { jointNames } = clip.skeleton;
   const lines: string[] = ['HIERARCHY'];
   const writeJoint = (j: number, depth: number) => {
     const pad = '\t'.repeat(depth);
     lines.push(`${pad}${j === 0 ? 'ROOT' : 'JOINT'} ${jointNames[j]}`, `${pad}{`);
     lines.push(`${pad}\tOFFSET ${offsets[j].map(fmt).join(' ')}`);
-    lines.push(j === 0
-      ? `${pad}\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation`
-      : `${pad}\tCHANNELS 3 Zrotation Xrotation Yrotation`);
+    const rotations = [...orders[j]].map((axis) => `${axis}rotation`).join(' ');
+    lines.push(j === 0 ? `${pad}\tCHANNELS 6 Xposition Yposition Zposition ${rotations}` : `${pad}\tCHANNELS 3 ${rotations}`);
     for (const c of children[j]) writeJoint(c, depth + 1);
     if (children[j].length === 0) {
       const o = offsets[j];
@@ -62,8 +63,9 @@ export function toBvh(clip: Clip): BvhResult {
   const order = depthFirst(children);
   const offsets = restOffsets(clip);
   const fit = fitRotations(clip, offsets);
-  const angles = eulerZxyContinuous(fit.local);
-  const lines = hierarchy(clip, offsets, children);
+  const orders = eulerOrders(fit.local);
+  const angles = eulerContinuous(fit.local, orders);
+  const lines = hierarchy(clip, offsets, children, orders);
   lines.push('MOTION', `Frames: ${clip.frames}`, `Frame Time: ${(1 / clip.fps).toFixed(6)}`);
   for (let t = 0; t < clip.frames; t++) {
     const values: number[] = [...position(clip, t, 0)];

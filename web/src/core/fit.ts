@@ -141,6 +141,46 @@ export function eulerZxyNear(q: Quat, previous: Vec3): Vec3 {
   return dist2(b, previous) < dist2(a, previous) ? b : a;
 }
 
+/** BVH rotation channel orders a joint may take (python/tricmotion/rotation_fit.py EULER_ORDERS):
+ * Z X Y and its cyclic relabellings, so one Euler routine (eulerZxyNear) serves all three. */
+export const EULER_ORDERS = ['ZXY', 'XYZ', 'YZX'] as const;
+export type EulerOrder = (typeof EULER_ORDERS)[number];
+/** degrees: another order must shorten a joint's largest Euler step by this much to be taken */
+export const EULER_GAIN = 10;
+const AXIS = { X: 0, Y: 1, Z: 2 } as const;
+
+/** q written in the axes where `order` reads as Z X Y (rotation_fit.relabelled): its vector part in the order (B, C, A) of "ABC". */
+export function relabelled(q: Quat, order: EulerOrder): Quat {
+  const [a, b, c] = [...order].map((k) => AXIS[k as keyof typeof AXIS]);
+  const v = [q[1], q[2], q[3]];
+  return [q[0], v[b], v[c], v[a]];
+}
+
+/** Each joint's channel order for a clip's local rotations [frame][joint] (rotation_fit.euler_orders):
+ * the one whose angles change least from one frame to the next (the largest step of its three
+ * channels over the clip), ZXY unless another's is smaller by EULER_GAIN. */
+export function eulerOrders(local: Quat[][]): EulerOrder[] {
+  const J = local[0]?.length ?? 0;
+  const steps = EULER_ORDERS.map((o) => {
+    const angles = eulerZxyContinuous(local.map((frame) => frame.map((q) => relabelled(q, o))));
+    const largest = new Array<number>(J).fill(0);
+    for (let t = 1; t < angles.length; t++)
+      for (let j = 0; j < J; j++)
+        for (let k = 0; k < 3; k++) largest[j] = Math.max(largest[j], Math.abs(angles[t][j][k] - angles[t - 1][j][k]));
+    return largest;
+  });
+  return Array.from({ length: J }, (_, j) => {
+    let best = 0;
+    for (let k = 1; k < EULER_ORDERS.length; k++) if (steps[k][j] < steps[best][j]) best = k;
+    return steps[best][j] < steps[0][j] - EULER_GAIN ? EULER_ORDERS[best] : EULER_ORDERS[0];
+  });
+}
+
+/** BVH angles [frame][joint] in degrees, joint j's in orders[j] (its channels' order), each frame nearest the previous. */
+export function eulerContinuous(local: Quat[][], orders: readonly EulerOrder[]): Vec3[][] {
+  return eulerZxyContinuous(local.map((frame) => frame.map((q, j) => relabelled(q, orders[j]))));
+}
+
 /** BVH angles [frame][joint] = (z, x, y) in degrees, each frame nearest the previous (frame 0: zero). */
 export function eulerZxyContinuous(local: Quat[][]): Vec3[][] {
   let previous: Vec3[] = local[0]?.map(() => [0, 0, 0]) ?? [];
