@@ -3,6 +3,8 @@
 #
 #     scripts/release.sh CHECKPOINT NAME      e.g. scripts/release.sh checkpoints/demo/release.pt release-step9000
 #
+# Sampling at the shipped default guidance, limits.json's guidance.default (the CLI's and, through
+# meta.json, the page's; chosen by the action checks: README, "The model").
 # 1. the test-split evaluation (docs/evals/NAME-dpm10), the fixed subset a fresh clone reproduces
 #    (docs/evals/release-subset300, tests/python/test_committed_state.py; only for release.pt), the action checks
 #    (docs/evals/checks-NAME); 2. the export to public/models; 3. what the page and the tests take
@@ -16,18 +18,20 @@ py=.venv/bin/python
 tm=.venv/bin/tricmotion
 export HF_HUB_OFFLINE=1
 step() { echo; echo "== $*"; }
+g=$($py -c 'from tricmotion.limits import LIMITS; print(LIMITS["guidance"]["default"])')
+echo "shipped default guidance (limits.json): $g"
 
 step "evaluation on the test split: docs/evals/$name-dpm10"
-$tm eval --checkpoint "$ckpt" --sampler dpm --steps 10 --guidance 4 --out "docs/evals/$name-dpm10"
+$tm eval --checkpoint "$ckpt" --sampler dpm --steps 10 --guidance "$g" --out "docs/evals/$name-dpm10"
 if [ "$ckpt" = checkpoints/demo/release.pt ]; then   # the committed training state's own report
   step "the subset a fresh clone reproduces: docs/evals/release-subset300"
   $tm eval --checkpoint "$ckpt" --data cache/dataset --limit 300 --mm-captions 0 --repetitions 2 --seed 0 \
       --threads 2 --out docs/evals/release-subset300
 fi
 step "action checks: docs/evals/checks-$name"
-$tm checks run --checkpoint "$ckpt" --out "docs/evals/checks-$name"
+$tm checks run --checkpoint "$ckpt" --guidance "$g" --out "docs/evals/checks-$name"
 step "export: public/models"
-$tm export --checkpoint "$ckpt" --out public/models
+$tm export --checkpoint "$ckpt" --guidance "$g" --out public/models
 step "the shipped model's pipeline golden, intro clip and gallery"
 $py -m tricmotion.goldens pipeline public/models tests/golden/pipeline-shipped.json
 $py -m tricmotion.goldens intro

@@ -1,7 +1,7 @@
 """Render one prompt per label family to a PNG sheet (the README's gallery), to check a model by eye.
 
     python scripts/render_gallery.py [--model public/models | --checkpoint CKPT] [--out docs/gallery.png]
-        [--sampler dpm --steps 10 --guidance 4 --seed 0 --seconds 4]
+        [--sampler dpm --steps 10 --guidance G --seed 0 --seconds 4]
 
 Each row: four poses seen from the front (the clip starts facing the viewer; the subject's left in
 blue, right in red) and the root path from above, with the prompt. Same pipeline as `tricmotion
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from tricmotion.data.contact_sheet import VIEW_NOTE, draw_sheet
 from tricmotion.paths import REPO_ROOT
-from tricmotion.pipeline import generate
+from tricmotion.pipeline import DEFAULTS, generate
 from tricmotion.runtime import load_model
 
 # one prompt per label family of the training data (Bandai contents, HDM05 classes, CMU, dance)
@@ -38,7 +38,7 @@ def main() -> None:
     p.add_argument("--out", default=str(REPO_ROOT / "docs" / "gallery.png"))
     p.add_argument("--sampler", default="dpm")
     p.add_argument("--steps", type=int, default=10)
-    p.add_argument("--guidance", type=float, default=4.0)
+    p.add_argument("--guidance", type=float, default=DEFAULTS["guidance"], help="default: the page's and the CLI's (limits.json)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--seconds", type=float, default=4.0)
     p.add_argument("--threads", type=int, default=1)

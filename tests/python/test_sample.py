@@ -92,6 +92,17 @@ def test_limits_and_defaults_are_the_pages():
     assert "sampler: 'dpm'," in ts
 
 
+def test_the_shipped_models_default_guidance_is_the_clis():
+    """The page takes its default guidance from meta.json once the model is loaded, the CLI from
+    limits.json: for the shipped model they are one value (`tricmotion export --guidance`), so the
+    same prompt and seed give the same motion in both without a flag."""
+    import json
+    from tricmotion.limits import LIMITS
+
+    meta = json.loads((REPO_ROOT / "public" / "models" / "meta.json").read_text())
+    assert meta["diffusion"]["guidance"] == LIMITS["guidance"]["default"] == pipeline.DEFAULTS["guidance"]
+
+
 # ---- the pipeline and the output files -------------------------------------------------------------
 
 def test_generate_returns_the_alpha_history(model):

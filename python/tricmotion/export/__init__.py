@@ -27,14 +27,17 @@ from tricmotion.bundle import MODEL_FILES, file_digests
 from tricmotion.files import check_output
 from tricmotion.export.denoiser import MAX_ABS_DIFF, denoiser_parity, export_denoiser, parity_inputs
 from tricmotion.export.folder import replace_folder
+from tricmotion.limits import check_number
 from tricmotion.export.provenance import example_prompts, load_training_data, make_meta
 from tricmotion.export.text_encoder import CHECK_PROMPTS, export_text_encoder
 from tricmotion.trained import load_trained
 
 
-def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = None) -> dict:
-    """Export `checkpoint` into the folder `out` (see the module docstring). Returns the checks, the
-    file sizes and the wall time."""
+def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = None,
+           guidance: float | None = None) -> dict:
+    """Export `checkpoint` into the folder `out` (see the module docstring). guidance: the page's
+    default guidance scale written to meta.json (default: the checkpoint config's). Returns the
+    checks, the file sizes and the wall time."""
     start = time.perf_counter()
     out = Path(out)
     trained = load_trained(checkpoint)
@@ -51,7 +54,7 @@ def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = No
         with tempfile.TemporaryDirectory() as work:
             text = export_text_encoder(folder, Path(work), examples + list(CHECK_PROMPTS))
         checks = {"denoiser": parity, "text_encoder": text}
-        meta = make_meta(trained, dataset, examples, checks, file_digests(folder))
+        meta = make_meta(trained, dataset, examples, checks, file_digests(folder), guidance)
         (folder / "meta.json").write_text(json.dumps(meta, indent=1, allow_nan=False) + "\n")
         summary.update(name=meta["model"]["name"], checks=checks)
 
@@ -63,7 +66,9 @@ def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = No
 
 def run(args: argparse.Namespace) -> int:
     check_output(args.out, folder=True)
-    summary = export(args.checkpoint, args.out, args.data)
+    if args.guidance is not None:
+        check_number("--guidance", args.guidance, "guidance")
+    summary = export(args.checkpoint, args.out, args.data, args.guidance)
     for r in summary["checks"]["denoiser"]:
         print(f"denoiser onnxruntime vs PyTorch, B={r['B']} T={r['T']} L={r['L']}: x0 max abs "
               f"{r['x0_max_abs']:.2e}, alpha max abs {r['alpha_max_abs']:.2e}")
@@ -83,4 +88,7 @@ def register(sub) -> None:
     p.add_argument("--checkpoint", required=True, help="a runs/NAME/checkpoints/step_*.pt of `tricmotion train`")
     p.add_argument("--out", required=True, help="the model folder to (re)write, e.g. public/models")
     p.add_argument("--data", help="the training dataset (default: the folder recorded in the checkpoint)")
+    p.add_argument("--guidance", type=float,
+                   help="the default guidance scale meta.json gives the page (default: the checkpoint config's "
+                        "diffusion.guidance); the shipped value is chosen by the action checks (README)")
     p.set_defaults(func=run)

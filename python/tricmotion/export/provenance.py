@@ -105,8 +105,10 @@ def skeleton_offsets() -> list[list[float]]:
     return [[round(float(v), 7) for v in row] for row in offsets]
 
 
-def make_meta(trained: Trained, data: MotionData, examples: list[str], checks: dict, files: dict) -> dict:
-    """meta.json of the bundle exported from `trained` (tricmotion.bundle.build_meta)."""
+def make_meta(trained: Trained, data: MotionData, examples: list[str], checks: dict, files: dict,
+              guidance: float | None = None) -> dict:
+    """meta.json of the bundle exported from `trained` (tricmotion.bundle.build_meta); guidance: the
+    default scale it gives the page (None: the config's)."""
     m, d = trained.cfg.model, trained.cfg.diffusion
     if (d.schedule, d.prediction) != ("cosine", "x0"):
         raise ValueError(f"the page samples a cosine schedule with x0 prediction; this model has "
@@ -128,7 +130,7 @@ def make_meta(trained: Trained, data: MotionData, examples: list[str], checks: d
     return bundle.build_meta(
         name=name, width=m.D, n_blocks=m.n_blocks, s=m.s, max_frames=m.max_frames, domains=list(DOMAINS),
         model_config=m.to_dict(), fps=skeleton.FPS, joint_names=list(skeleton.JOINT_NAMES),
-        parents=list(skeleton.PARENTS), offsets=skeleton_offsets(), chain=d.steps, guidance=d.guidance,
+        parents=list(skeleton.PARENTS), offsets=skeleton_offsets(), chain=d.steps, guidance=d.guidance if guidance is None else float(guidance),
         alpha_bar=cosine_schedule(d.steps)["alpha_bar"], mean=data.mean, std=data.std,
         max_tokens=TEXT_MAX_TOKENS, text_dim=DIM, examples=examples, provenance=provenance, files=files,
         guidance_input=m.guidance_input)
