@@ -32,14 +32,15 @@ from tricmotion.paths import REPO_ROOT
 
 PROBE = REPO_ROOT / "scripts" / "blender_probe.py"
 DEFAULT_BLENDER_PYTHON = REPO_ROOT / ".venv-blender" / "bin" / "python"
-# (name, prompt): generated with the shipped model, SEED, SECONDS, DPM-10, guidance 4
+# (name, prompt): generated with the shipped model, SEED, SECONDS, DPM-10, the shipped default guidance
 CLIPS = (
     ("walk", "a person walks forward"),
     ("raised-arm", "a person raises the right arm above the head"),
     ("turn", "a person turns around"),
     ("lie-down", "a person lies down on the ground"),
 )
-SEED, SECONDS, SAMPLER, STEPS, GUIDANCE = 1, 4.0, "dpm", 10, 4.0
+SEED, SECONDS, SAMPLER, STEPS = 1, 4.0, "dpm", 10
+GUIDANCE = json.loads((REPO_ROOT / "python" / "tricmotion" / "limits.json").read_text())["guidance"]["default"]  # the shipped default
 TOLERANCE = 1e-3          # metres, on top of the fit error (6-decimal BVH text, float32 GLB)
 HALF_FRAME_LIMIT = 0.05   # metres
 SMOOTH_STEP = 0.25        # metres per frame step (5 m/s)

@@ -402,8 +402,8 @@ describe('edits with the stand-in model', () => {
  */
 const LINK_CASES: [string, string, RegExp | null, Record<string, string>][] = [
   // [id, hash, the warn notice (null: none), control values after]
-  ['guidance past the limit', '#guidance=15', /guidance="15" is outside 0-10; using the default 4/, { guidance: '4' }],
-  ['guidance NaN', '#guidance=NaN', /guidance="NaN" is not a number/, { guidance: '4' }],
+  ['guidance past the limit', '#guidance=15', /guidance="15" is outside 0-10; using the default 2/, { guidance: '2' }],
+  ['guidance NaN', '#guidance=NaN', /guidance="NaN" is not a number/, { guidance: '2' }],
   ['guidance off the grid', '#guidance=4.33', null, { guidance: '4.3' }],
   ['duration past the limit', '#duration=9.84', /duration="9.84" is outside 2-9.8 s/, { duration: '6' }],
   ['duration Infinity', '#duration=Infinity', /duration="Infinity" is not a number/, { duration: '6' }],
