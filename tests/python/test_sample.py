@@ -62,7 +62,7 @@ def test_thread_count_does_not_change_the_motion(model_dir, tmp_path, threads):
     run = GOLDEN["runs"][0]
     out = tmp_path / "motion.npy"
     assert cli(model_dir, out, "--seconds", GOLDEN["duration"], "--seed", GOLDEN["seed"], "--sampler", run["sampler"],
-               "--steps", run["steps"], "--threads", threads) == 0
+               "--steps", run["steps"], "--guidance", GOLDEN["guidance"], "--threads", threads) == 0
     np.testing.assert_array_equal(np.load(out).ravel(), np.asarray(run["joints"], np.float32))
 
 
@@ -351,7 +351,8 @@ def test_checkpoint_cli(checkpoint, checkpoint_model, tmp_path):
                  "--out", str(out)]) == 0
     joints = np.load(out)
     assert joints.shape == (40, 22, 3) and np.isfinite(joints).all()
-    gen = pipeline.generate(checkpoint_model, checkpoint_model.tokenize("a person jumps").ids, 2.0, "dpm", 3, 4.0, 42)
+    gen = pipeline.generate(checkpoint_model, checkpoint_model.tokenize("a person jumps").ids, 2.0, "dpm", 3,
+                            pipeline.DEFAULTS["guidance"], 42)                       # the CLI's default
     np.testing.assert_array_equal(gen.joints, joints)
     assert gen.alpha.shape == (3, 1, 40 // 4 + 2, 22, 3)
 
