@@ -471,7 +471,7 @@ describe('fuzz: the page', () => {
     });
     expect(during).toEqual({ seed: true, sampler: true, prompt: true, duration: true, guidance: true, steps: true, backend: true, generate: true, cancel: false });
     await page.waitForFunction(() => (window as any).tricmotion.job === null, null, { timeout: 120_000 });
-    expect(await page.locator('#clip-title').textContent()).toMatch(/DDPM 50 steps · g 4 · seed 11/);
+    expect(await page.locator('#clip-title').textContent()).toMatch(/DDPM 50 steps · g 2 · seed 11/);
     expect(await page.evaluate(() => location.hash)).toMatch(/seed=11/);   // the link too
     expect(await page.isEnabled('#seed')).toBe(true);
     await page.close();
