@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tricmotion.limits import LIMITS
 from tricmotion.paths import REPO_ROOT
 
 PROBE = REPO_ROOT / "scripts" / "blender_probe.py"
@@ -40,7 +41,7 @@ CLIPS = (
     ("lie-down", "a person lies down on the ground"),
 )
 SEED, SECONDS, SAMPLER, STEPS = 1, 4.0, "dpm", 10
-GUIDANCE = json.loads((REPO_ROOT / "python" / "tricmotion" / "limits.json").read_text())["guidance"]["default"]  # the shipped default
+GUIDANCE = LIMITS["guidance"]["default"]   # the shipped default (the CLI's and the page's)
 TOLERANCE = 1e-3          # metres, on top of the fit error (6-decimal BVH text, float32 GLB)
 HALF_FRAME_LIMIT = 0.05   # metres
 SMOOTH_STEP = 0.25        # metres per frame step (5 m/s)
