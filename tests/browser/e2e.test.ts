@@ -216,6 +216,7 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     const planted = await generateOn(page);
     const shown = () => page.evaluate(() => Array.from((window as any).tricmotion.viewer.clip.joints as Float32Array));
     await page.uncheck('#plant-feet');
+    expect(await page.evaluate(() => location.hash)).toMatch(/[#&]plant=0(&|$)/);   // the link says so
     const free = await shown();
     expect(maxAbsDiff(free, planted.joints)).toBeGreaterThan(1e-3);   // the stand-in's feet do slide
     for (let f = 0; f < planted.frames; f++)
@@ -229,6 +230,22 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     expect(maxAbsDiff(again.joints, free)).toBeLessThan(1e-6);
     await page.check('#plant-feet');
     expect(maxAbsDiff(await shown(), planted.joints)).toBeLessThan(1e-6);
+    expect(await page.evaluate(() => location.hash)).toMatch(/[#&]plant=1(&|$)/);
+    // a link that says plant=0, edited in place, redraws the shown clip unplanted
+    await page.evaluate(() => { location.hash = location.hash.replace('plant=1', 'plant=0'); });
+    await page.waitForFunction(() => !(document.getElementById('plant-feet') as HTMLInputElement).checked);
+    expect(maxAbsDiff(await shown(), free)).toBeLessThan(1e-6);
+    expect(errors).toEqual([]);
+    await page.close();
+  });
+
+  it('opens a link with plant=0 with the box off, and makes the clip unplanted', async () => {
+    const { page, errors } = await openPage('#prompt=a%20person%20walks&duration=3&sampler=dpm&steps=8&seed=5&backend=wasm&plant=0', standin);
+    expect(await page.isChecked('#plant-feet')).toBe(false);
+    const free = await generateOn(page);
+    await page.check('#plant-feet');
+    const planted = await page.evaluate(() => Array.from((window as any).tricmotion.viewer.clip.joints as Float32Array));
+    expect(maxAbsDiff(free.joints, planted)).toBeGreaterThan(1e-3);
     expect(errors).toEqual([]);
     await page.close();
   });
@@ -414,6 +431,7 @@ const LINK_CASES: [string, string, RegExp | null, Record<string, string>][] = [
   ['seed past 2^32', '#seed=4294967296', /seed="4294967296" is above 4294967295/, { seed: '42' }],
   ['sampler unknown', '#sampler=euler', /sampler="euler" is not one of ddpm, ddim, dpm/, { sampler: 'dpm' }],
   ['backend unknown', '#backend=cuda', /backend="cuda" is not one of auto, webgpu, wasm/, { backend: 'auto' }],
+  ['plant not 1 or 0', '#plant=yes', /plant="yes" is not 1 \(on\) or 0 \(off\); using the default 1/, {}],
   ['unknown key', '#colour=red', /Ignored unknown setting "colour"/, {}],
   ['duplicate key', '#seed=1&seed=2', /"seed" appears twice in the link; using the first/, { seed: '1' }],
   ['prompt too long', `#prompt=${'w'.repeat(2001)}`, /prompt="w{40}…" is longer than 2000 characters/, {}],

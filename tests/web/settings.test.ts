@@ -5,7 +5,7 @@ import {
 
 describe('URL-hash settings', () => {
   it('round-trips every field through the hash', () => {
-    const s: Settings = { prompt: 'a man jumps & spins 180° — twice?', duration: 9.8, sampler: 'ddim', steps: 20, guidance: 2.5, seed: 4294967295, backend: 'wasm' };
+    const s: Settings = { prompt: 'a man jumps & spins 180° — twice?', duration: 9.8, sampler: 'ddim', steps: 20, guidance: 2.5, seed: 4294967295, backend: 'wasm', plant: false };
     const hash = '#' + serializeSettings(s);
     const back = parseSettings(hash);
     expect(back.notices).toEqual([]);
@@ -32,6 +32,17 @@ describe('URL-hash settings', () => {
       const { settings, notices } = parseSettings(bad);
       expect(settings, bad).toEqual(DEFAULT_SETTINGS);
       expect(notices, bad).toHaveLength(1);
+    }
+  });
+
+  it('reads plant=1 / plant=0 and refuses anything else with a notice', () => {
+    expect(parseSettings('plant=0')).toEqual({ settings: { ...DEFAULT_SETTINGS, plant: false }, notices: [] });
+    expect(parseSettings('plant=1').settings.plant).toBe(true);
+    expect(serializeSettings({ ...DEFAULT_SETTINGS, plant: false })).toMatch(/(^|&)plant=0($|&)/);
+    for (const bad of ['plant=true', 'plant=', 'plant=2']) {
+      const { settings, notices } = parseSettings(bad);
+      expect(settings, bad).toEqual(DEFAULT_SETTINGS);
+      expect(notices, bad).toEqual([expect.stringMatching(/plant=".*" is not 1 \(on\) or 0 \(off\); using the default 1/)]);
     }
   });
 

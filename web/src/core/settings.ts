@@ -29,6 +29,8 @@ export interface Settings {
   /** seed of the Gaussian generator, an integer in [0, 2^32) */
   seed: number;
   backend: BackendChoice;
+  /** plant the feet of what is shown and exported (core/motion.ts plantFeet); `plant=1|0` in the link */
+  plant: boolean;
 }
 
 /** Ranges the page accepts. `maxSteps` is the model's chain length once meta.json is loaded. */
@@ -51,6 +53,7 @@ export const DEFAULT_SETTINGS: Settings = {
   guidance: LIMITS.guidance.default,
   seed: LIMITS.seed.default,
   backend: 'auto',
+  plant: true,
 };
 
 export const MAX_SEED = LIMITS.seed.max;
@@ -74,7 +77,12 @@ export interface ParsedSettings {
 }
 
 type Field = keyof Settings;
-const FIELDS: readonly Field[] = ['prompt', 'duration', 'sampler', 'steps', 'guidance', 'seed', 'backend'];
+const FIELDS: readonly Field[] = ['prompt', 'duration', 'sampler', 'steps', 'guidance', 'seed', 'backend', 'plant'];
+
+/** A field's value as the link writes it (booleans as 1 / 0). */
+function formatField(value: Settings[Field]): string {
+  return typeof value === 'boolean' ? (value ? '1' : '0') : String(value);
+}
 
 function parseNumber(text: string): number | null {
   if (!/^[+-]?(\d+(\.\d*)?|\.\d+)$/.test(text.trim())) return null;
@@ -123,6 +131,9 @@ function validateField(key: Field, raw: string, limits: Limits): { value: Settin
     case 'backend':
       if (!(BACKENDS as readonly string[]).includes(raw)) return { why: `not one of ${BACKENDS.join(', ')}` };
       return { value: raw as BackendChoice };
+    case 'plant':
+      if (raw !== '1' && raw !== '0') return { why: 'not 1 (on) or 0 (off)' };
+      return { value: raw === '1' };
   }
 }
 
@@ -159,7 +170,7 @@ export function parseSettings(hash: string, limits: Limits = DEFAULT_LIMITS, def
     const field = key as Field;
     const result = validateField(field, raw, limits);
     if ('why' in result) {
-      notices.push(`Setting ${field}="${shorten(raw)}" is ${result.why}; using the default ${String(defaults[field])}.`);
+      notices.push(`Setting ${field}="${shorten(raw)}" is ${result.why}; using the default ${formatField(defaults[field])}.`);
     } else {
       (settings as unknown as Record<Field, Settings[Field]>)[field] = result.value;
     }
@@ -176,7 +187,7 @@ export function clampSettings(settings: Settings, limits: Limits, defaults: Sett
 /** The hash (without '#') that `parseSettings` reads back to the same settings. */
 export function serializeSettings(s: Settings): string {
   const params = new URLSearchParams();
-  for (const key of FIELDS) params.set(key, String(s[key]));
+  for (const key of FIELDS) params.set(key, formatField(s[key]));
   return params.toString();
 }
 

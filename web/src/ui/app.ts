@@ -59,8 +59,6 @@ export class App {
   private readonly title = document.getElementById('clip-title') as HTMLDivElement;
   private readonly jointLegend = document.getElementById('joint-legend') as HTMLDivElement;
   private readonly modelInfo = document.getElementById('model-info') as HTMLElement;
-  /** plant the feet of what is shown (core/motion.ts plantFeet); a view option: the shown chain is redrawn from its x2d */
-  readonly plantFeet = document.getElementById('plant-feet') as HTMLInputElement;
   private readonly chainInfo = document.getElementById('chain-info') as HTMLDivElement;
   private readonly chainReplay = document.getElementById('chain-replay') as HTMLButtonElement;
   private readonly partSelect = document.getElementById('edit-part') as HTMLSelectElement;
@@ -78,7 +76,8 @@ export class App {
     if (notices.length) this.writeHash(settings); // the link now says what the page uses
     this.controls.setExamples(FALLBACK_EXAMPLES);
     this.controls.form.addEventListener('submit', (e) => { e.preventDefault(); this.generate(); });
-    this.plantFeet.addEventListener('change', () => this.replant());
+    // the Plant feet box is a view option: the shown chain is redrawn from its x2d
+    this.controls.plant.addEventListener('change', () => this.replant());
     this.controls.cancel.addEventListener('click', () => this.cancel());
     document.getElementById('backend')!.addEventListener('change', () => this.loadModel());
     this.partSelect.replaceChildren(...PART_NAMES.map((p) => { const o = document.createElement('option'); o.value = p; o.textContent = p.replace('_', ' '); return o; }));
@@ -244,11 +243,10 @@ export class App {
     this.sfus.clearJointColours();
     this.job = { id, prompt: seg.prompt, settings: s, started: performance.now(), segment: seg };
     this.controls.setBusy(true);
-    this.plantFeet.disabled = true;   // the run's clip is made with the box as it is now
     this.setProgress(0);
     if (seg.kind === 'gen') {
       this.setStatus('Encoding the prompt…');
-      this.client.generate({ type: 'generate', id, prompt: seg.prompt, request: { duration: seg.seconds, ...seg.run, seed: seg.seed, plantFeet: this.plantFeet.checked } });
+      this.client.generate({ type: 'generate', id, prompt: seg.prompt, request: { duration: seg.seconds, ...seg.run, seed: seg.seed, plantFeet: s.plant } });
       return;
     }
     const chain = this.chain!;
@@ -258,7 +256,7 @@ export class App {
       : seg.kind === 'between' ? { kind: 'between', start: Math.round(seg.from * fps), stop: Math.round(seg.to * fps) }
         : { kind: 'part', part: seg.part };
     this.setStatus(`Editing (${seg.kind === 'between' ? 'in-between' : seg.kind === 'part' ? `regenerate ${seg.part.replace('_', ' ')}` : `extend by ${seg.seconds} s`})…`);
-    this.client.edit({ type: 'edit', id, prompt: seg.prompt, request: { ...gen.run, seed: seg.seed, plantFeet: this.plantFeet.checked }, edit, base: { x2d: chain.x2d, frames: chain.frames } });
+    this.client.edit({ type: 'edit', id, prompt: seg.prompt, request: { ...gen.run, seed: seg.seed, plantFeet: s.plant }, edit, base: { x2d: chain.x2d, frames: chain.frames } });
   }
 
   /** The chain line under the edit buttons and the remake button. */
@@ -289,7 +287,6 @@ export class App {
   private finishJob(): void {
     this.job = null;
     this.controls.setBusy(false);
-    this.plantFeet.disabled = false;
   }
 
   private setProgress(fraction: number): void {
@@ -303,7 +300,7 @@ export class App {
     if (!this.chain || this.model.state !== 'ready' || !clip || this.job) return;
     const { meta, skeleton } = this.model;
     const joints = shownJoints(this.chain.x2d, this.chain.frames, skeleton.parents.length, meta.normalisation.mean,
-      meta.normalisation.std, { parents: skeleton.parents, offsets: meta.skeleton.offsets }, this.plantFeet.checked);
+      meta.normalisation.std, { parents: skeleton.parents, offsets: meta.skeleton.offsets }, this.controls.plant.checked);
     this.showClip({ ...clip, joints }, true);
   }
 
@@ -482,7 +479,9 @@ export class App {
     this.linkChain = parsedChain.segments;
     this.renderChain();
     this.showHashNotices(notices);
+    const replant = settings.plant !== this.controls.plant.checked;
     this.controls.set(settings);
+    if (replant) this.replant();
     if (notices.length) this.writeHash(settings);
   }
 

@@ -18,6 +18,8 @@ export class Controls {
   private readonly guidanceOut = $('guidance-out') as HTMLOutputElement;
   private readonly seed = $('seed') as HTMLInputElement;
   private readonly backend = $('backend') as HTMLSelectElement;
+  /** on the player bar, outside the form: it changes what is shown, not how a motion is made */
+  readonly plant = $('plant-feet') as HTMLInputElement;
   readonly generate = $('generate') as HTMLButtonElement;
   readonly cancel = $('cancel') as HTMLButtonElement;
   private readonly examples = $('examples') as HTMLDivElement;
@@ -31,6 +33,7 @@ export class Controls {
     this.set(initial);
     this.form.addEventListener('input', () => this.changed());
     this.form.addEventListener('change', () => this.changed());
+    this.plant.addEventListener('change', () => this.changed());
     ($('seed-random') as HTMLButtonElement).addEventListener('click', () => {
       this.seed.value = String(randomSeed());
       this.changed();
@@ -76,6 +79,7 @@ export class Controls {
     this.guidance.value = String(s.guidance);
     this.seed.value = String(s.seed);
     this.backend.value = s.backend;
+    this.plant.checked = s.plant;
     this.last = s;
     this.refresh();
   }
@@ -95,6 +99,7 @@ export class Controls {
       guidance: num(this.guidance, this.last.guidance, false),
       seed: num(this.seed, this.last.seed, true),
       backend: this.backend.value as BackendChoice,
+      plant: this.plant.checked,
     };
   }
 
@@ -104,6 +109,7 @@ export class Controls {
     this.busy = busy;
     for (const el of this.form.querySelectorAll<HTMLInputElement | HTMLSelectElement | HTMLTextAreaElement | HTMLButtonElement>('input, select, textarea, button'))
       if (el !== this.cancel) el.disabled = busy;
+    this.plant.disabled = busy;   // the run's clip is made with the box as it is now
     this.cancel.disabled = !busy;
     if (!busy) this.refresh();   // DDPM keeps its steps field disabled
   }
