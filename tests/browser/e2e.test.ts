@@ -275,6 +275,8 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     const cases: [string, string | Buffer, RegExp][] = [
       ['**/models/meta.json', '{"format": "tricmotion-web-model/1", "model": 3', /meta.json is not valid JSON/],
       ['**/models/denoiser.onnx', Buffer.from('this is not an onnx file'), /denoiser.onnx is 24 bytes, meta.json says \d+/],
+      // fetched side by side with the models: its error is the one shown, once they have settled
+      ['**/models/tokenizer.json', Buffer.from('{}'), /tokenizer.json is 2 bytes, meta.json says \d+/],
     ];
     for (const [url, body, want] of cases) {
       const { page } = await openPage('#backend=wasm', standin, browser, (p) => p.route(url, (r) => r.fulfill({ status: 200, body, contentType: 'application/octet-stream' })));

@@ -103,6 +103,12 @@ describe('the model download and this browser’s copies (stand-in model)', () =
     expect(await page.locator('#download-bar').evaluate((e) => e.tagName)).toBe('PROGRESS');
     expect([downloads(server, 'denoiser.onnx'), downloads(server, 'text_encoder.onnx')]).toEqual([1, 1]);
     expect(await page.locator('#backend-badge').textContent()).not.toMatch(/cache/);
+    // the badge's tooltip says where the load went; the stages add up to the total it shows
+    const title = await page.locator('#backend-badge').getAttribute('title');
+    const stages = [...(title ?? '').matchAll(/(\w+) ([\d.]+) s/g)].map((m) => [m[1], Number(m[2])] as const);
+    expect(stages.map(([k]) => k)).toEqual(['meta', 'files', 'sessions', 'warmup']);
+    const total = Number((await page.locator('#backend-badge').textContent())!.match(/loaded in ([\d.]+) s/)![1]);
+    expect(Math.abs(stages.reduce((a, [, v]) => a + v, 0) - total)).toBeLessThanOrEqual(0.07);
 
     await page.reload();
     await ready(page);

@@ -326,6 +326,7 @@ export class App {
         else this.notices.clear('integrity');
         this.applyModel(m.meta);
         this.loadMs = m.loadMs;
+        this.badge.title = `Load, stage by stage: ${Object.entries(m.stages).map(([k, v]) => `${k} ${(v / 1000).toFixed(2)} s`).join(', ')}`;
         this.loadCached = m.cached;
         this.download.hide();
         this.renderBadge();
@@ -342,6 +343,7 @@ export class App {
         this.download.hide();
         this.setStatus(m.kind === 'missing' ? 'No model loaded.' : 'Model failed to load.');
         this.badge.textContent = '';
+        this.badge.title = '';
         this.settle();
         break;
       }

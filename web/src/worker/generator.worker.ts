@@ -24,7 +24,7 @@ import { samplerTimesteps } from '../core/samplers';
 import { tokenize } from '../core/text';
 import { LoadError, fetchChecked, modelFile, modelSource, openModelCache } from './model-files';
 import { sessionModel } from './ort-model';
-import { DENOISE_MEASURE, SESSIONS_MARK, type BackendName, type FromWorker, type EditSpec, type LoadFailure, type SessionsMark, type ToWorker } from './protocol';
+import { DENOISE_MEASURE, SESSIONS_MARK, type BackendName, type FromWorker, type EditSpec, type LoadFailure, type LoadStages, type SessionsMark, type ToWorker } from './protocol';
 
 type Ort = typeof OrtTypes;
 
@@ -136,16 +136,22 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
   const files = canCheckDigests() ? meta.meta.files : undefined;
   const unchecked = meta.meta.files === undefined ? 'meta.json lists no file hashes, so the model files were not checked for damage'
     : files === undefined ? 'this page is not in a secure context (no SubtleCrypto), so the model files were not checked for damage' : undefined;
-  post({ type: 'loading', text: 'Loading the tokenizer…' });
-  const [tokJson, tokConfig] = await Promise.all([fetchJson(baseUrl, 'tokenizer.json', files), fetchJson(baseUrl, 'tokenizer_config.json', files)]);
+  const tMeta = performance.now();
+  // the tokenizer and the two models come side by side (the models' download is what the user waits for)
+  const tokenizerRead = Promise.all([fetchJson(baseUrl, 'tokenizer.json', files), fetchJson(baseUrl, 'tokenizer_config.json', files)]);
+  const modelsRead = loadModels(baseUrl, files);
+  modelsRead.catch(() => undefined);   // awaited below: an early failure is not unhandled meanwhile
+  const [tokJson, tokConfig] = await tokenizerRead.catch(async (e) => { await modelsRead.catch(() => undefined); throw e; });
   let tokenizer: Tokenizer;
   try {
     tokenizer = new Tokenizer(tokJson as object, tokConfig as object);
   } catch (e) {
+    await modelsRead.catch(() => undefined);
     throw new LoadError('corrupt', `tokenizer.json could not be read: ${message(e)}`);
   }
-  const { denoiser, textEncoder, cached } = await loadModels(baseUrl, files);
+  const { denoiser, textEncoder, cached } = await modelsRead;
   modelBytes = { denoiser, textEncoder };
+  const tFiles = performance.now();
 
   let fallback: string | undefined;
   let sessions: Awaited<ReturnType<typeof createSessions>> | undefined;
@@ -166,10 +172,13 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
     post({ type: 'loading', text: 'Starting WASM…' });
     sessions = await createSessions(meta, 'wasm');
   }
+  const tSessions = performance.now();
   post({ type: 'loading', text: 'Warming up…' });
   await warmUp(meta, tokenizer, sessions);
   loaded = { meta, tokenizer, ...sessions };
-  post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: performance.now() - t0, fallback, unchecked, cached });
+  const tEnd = performance.now();
+  const stages: LoadStages = { meta: tMeta - t0, files: tFiles - tMeta, sessions: tSessions - tFiles, warmup: tEnd - tSessions };
+  post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: tEnd - t0, stages, fallback, unchecked, cached });
 }
 
 const DOWNLOADING = 'Downloading the models…';

@@ -33,7 +33,8 @@ export type FromWorker =
   | ({ type: 'progress' } & FileProgress)
   /** unchecked: why the files could not be checked against meta.json's sha256 (undefined: they were);
    * cached: both model files came from this browser's cache */
-  | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; fallback?: string; unchecked?: string; cached: boolean }
+  /** stages: where loadMs went, in ms (LoadStages) */
+  | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; stages: LoadStages; fallback?: string; unchecked?: string; cached: boolean }
   | { type: 'load-error'; kind: LoadFailure; message: string }
   /** a generation began: its prompt's token count (before/after truncation), frames and timesteps;
    * an edit posts one per window (window k of windows, frames of that window) */
@@ -50,3 +51,8 @@ export type FromWorker =
 export const SESSIONS_MARK = 'tricmotion:sessions';      // detail: SessionsMark
 export const DENOISE_MEASURE = 'tricmotion:denoise';     // one per denoiser call of the current generation
 export interface SessionsMark { backend: BackendName; wasmThreads: number }
+
+/** The worker's load, stage by stage (ms, in this order; they add up to loadMs): meta.json; the
+ * tokenizer and both ONNX files, fetched (or read from the cache) and checked side by side; the two
+ * onnxruntime sessions (a failed WebGPU try included); the warm-up calls. */
+export interface LoadStages { meta: number; files: number; sessions: number; warmup: number }
