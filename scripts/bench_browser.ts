@@ -67,6 +67,8 @@ interface Result {
   workerLoadMs: number;
   /** where the worker's load went (protocol.ts LoadStages) */
   stages: Record<string, number>;
+  /** the sessions stage's parts (protocol.ts SessionsMark.ms) */
+  sessionMs: Record<string, number>;
   pageLoadMs: number;
   wasmThreads: number;
   crossOriginIsolated: boolean;
@@ -124,7 +126,7 @@ function recordWorkerMessages(): void {
       this.addEventListener('message', (e: MessageEvent) => {
         const m = e.data as Record<string, unknown>;
         const kept: Record<string, unknown> = { at: performance.now() };
-        for (const [k, v] of Object.entries(m)) if (typeof v !== 'object' || k === 'stepMs') kept[k] = v;
+        for (const [k, v] of Object.entries(m)) if (typeof v !== 'object' || k === 'stepMs' || k === 'stages') kept[k] = v;
         log.push(kept);
       });
     }
@@ -186,7 +188,7 @@ async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'n
   const model = await page.evaluate(() => (window as any).tricmotion.model.meta.model as { name: string; D: number; blocks: number });
   if (errors.length) throw new Error(`page errors: ${errors.join(' | ')}`);
   await page.close();
-  return { model: model.name, params: `D=${model.D}, ${model.blocks} blocks`, workerLoadMs: loaded.loadMs, stages: loaded.stages, pageLoadMs, wasmThreads: sessions.wasmThreads, crossOriginIsolated: coi, clicks };
+  return { model: model.name, params: `D=${model.D}, ${model.blocks} blocks`, workerLoadMs: loaded.loadMs, stages: loaded.stages, sessionMs: sessions.ms, pageLoadMs, wasmThreads: sessions.wasmThreads, crossOriginIsolated: coi, clicks };
 }
 
 /** onnxruntime-node on the same denoiser.onnx, B as the page runs it (2, or 1 for a guidance-distilled
@@ -234,7 +236,7 @@ function report(results: Result[]): void {
   console.log();
   for (const r of results) {
     console.log(`${r.name}: model "${r.model}"; WASM threads ${r.wasmThreads} (crossOriginIsolated ${r.crossOriginIsolated}); load average (1, 5, 15 min) ${r.loadBefore} before, ${r.loadAfter} after`);
-    console.log(`  load, worker       ${Object.entries(r.stages).map(([k, v]) => `${k} ${f0(v)} ms`).join(', ')} (total ${f0(r.workerLoadMs)} ms)`);
+    console.log(`  load, worker       ${Object.entries(r.stages).map(([k, v]) => `${k} ${f0(v)} ms`).join(', ')} (total ${f0(r.workerLoadMs)} ms); sessions: ${Object.entries(r.sessionMs).map(([k, v]) => `${k} ${f0(v)} ms`).join(', ')}`);
     for (const c of r.clicks) {
       console.log(`  ${c.label.padEnd(18)} ${c.steps} steps, ${c.frames} frames, ${c.tokens} tokens: click->motion ${f0(c.clickToMotionMs)} ms, click->worker started ${f0(c.clickToStartedMs)} ms, click->first preview ${f0(c.clickToFirstPreviewMs)} ms, ` +
         `text ${f0(c.textMs)} ms, denoiser median ${f0(median(c.denoiseMs))} ms (min ${f0(Math.min(...c.denoiseMs))}, max ${f0(Math.max(...c.denoiseMs))})`);

@@ -100,7 +100,9 @@ function checkNames(session: OrtTypes.InferenceSession, file: string, inputs: Re
 }
 
 async function createSessions(meta: LoadedMeta, backend: BackendName): Promise<Pick<Loaded, 'ort' | 'denoiser' | 'textEncoder' | 'backend'>> {
+  const t0 = performance.now();
   const ort = await importOrt(backend);
+  const t1 = performance.now();
   const opts: OrtTypes.InferenceSession.SessionOptions = { executionProviders: [backend], graphOptimizationLevel: 'all' };
   const create = async (bytes: ArrayBuffer, file: string, extra?: OrtTypes.InferenceSession.SessionOptions) => {
     try {
@@ -113,11 +115,13 @@ async function createSessions(meta: LoadedMeta, backend: BackendName): Promise<P
   const names = meta.meta.onnx;
   // the "w8" text encoder must keep its DequantizeLinear nodes (docs/design.md, "Text": else 3x slower on WASM)
   const textEncoder = await create(modelBytes!.textEncoder, 'text_encoder.onnx', { extra: { session: { disable_quant_qdq: '1' } } } as OrtTypes.InferenceSession.SessionOptions);
+  const t2 = performance.now();
   const denoiser = await create(modelBytes!.denoiser, 'denoiser.onnx');
+  const ms = { runtime: t1 - t0, textEncoder: t2 - t1, denoiser: performance.now() - t2 };
   checkNames(textEncoder, 'text_encoder.onnx', names.text_encoder.inputs, names.text_encoder.outputs);
   checkNames(denoiser, 'denoiser.onnx', names.denoiser.inputs, names.denoiser.outputs);
   // onnxruntime sets numThreads to 1 when it cannot use threads (no cross-origin isolation)
-  performance.mark(SESSIONS_MARK, { detail: { backend, wasmThreads: ort.env.wasm.numThreads ?? 1 } satisfies SessionsMark });
+  performance.mark(SESSIONS_MARK, { detail: { backend, wasmThreads: ort.env.wasm.numThreads ?? 1, ms } satisfies SessionsMark });
   return { ort, denoiser, textEncoder, backend };
 }
 

@@ -50,7 +50,9 @@ export type FromWorker =
 /** User Timing entries in the worker (scripts/bench_browser.ts reads them) */
 export const SESSIONS_MARK = 'tricmotion:sessions';      // detail: SessionsMark
 export const DENOISE_MEASURE = 'tricmotion:denoise';     // one per denoiser call of the current generation
-export interface SessionsMark { backend: BackendName; wasmThreads: number }
+/** ms: the session creation's parts (importing onnxruntime's JS; the first session, which also
+ * fetches and compiles onnxruntime's .wasm; the second) */
+export interface SessionsMark { backend: BackendName; wasmThreads: number; ms: { runtime: number; textEncoder: number; denoiser: number } }
 
 /** The worker's load, stage by stage (ms, in this order; they add up to loadMs): meta.json; the
  * tokenizer and both ONNX files, fetched (or read from the cache) and checked side by side; the two
