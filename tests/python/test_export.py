@@ -122,6 +122,11 @@ def test_onnx_graphs_have_the_names_types_and_ir_the_page_reads(exported):
     assert types == {"x_t": 1, "t": 7, "words": 1, "word_mask": 9, "sentence": 1, "frame_mask": 9}  # f32, i64, bool
     assert not {n.op_type for n in proto.graph.node} & {"DFT", "STFT", "RandomNormal", "RandomNormalLike", "Dropout"}
     assert not [i.name for i in proto.graph.initializer if "ccmd" in i.name]
+    # saved pre-optimised: the file is the graph meta.json counts, about half the traced one, its
+    # Constant nodes folded into initializers
+    nodes = exported["meta"]["provenance"]["checks"]["denoiser_nodes"]
+    assert len(proto.graph.node) == nodes["pre_optimised"] < 0.7 * nodes["traced"]
+    assert not [n for n in proto.graph.node if n.op_type == "Constant"]
 
     proto, ins, outs = graph_io(out / "text_encoder.onnx")
     assert proto.ir_version == onnx_files.IR_VERSION and proto.opset_import[0].version == 17

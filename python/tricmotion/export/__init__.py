@@ -2,7 +2,8 @@
 
 The folder holds exactly what web/src/core/meta.ts describes (format "tricmotion-web-model/1"):
     denoiser.onnx          the inference path of TriCMotion (no CCMD), opset 17, IR 8, dynamic B, T, L:
-                           (x_t, t, words, word_mask, sentence, frame_mask) -> (x0, alpha)
+                           (x_t, t, words, word_mask, sentence, frame_mask) -> (x0, alpha), saved
+                           after onnxruntime's basic graph optimisation (standard ops; loads faster)
     text_encoder.onnx      MiniLM in the "w8" form: int8 per-channel weights, each behind a
                            DequantizeLinear, fp32 compute: (input_ids, attention_mask) -> last_hidden_state
     tokenizer.json, tokenizer_config.json   copied from the MiniLM package
@@ -46,14 +47,15 @@ def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = No
     summary: dict = {}
 
     def fill(folder: Path) -> None:
-        export_denoiser(trained.model, trained.cfg, folder / "denoiser.onnx")
+        nodes = export_denoiser(trained.model, trained.cfg, folder / "denoiser.onnx")
         parity = denoiser_parity(trained.model, folder / "denoiser.onnx", parity_inputs(trained.cfg))
         worst = max(max(r["x0_max_abs"], r["alpha_max_abs"]) for r in parity)
         if worst > MAX_ABS_DIFF:
             raise RuntimeError(f"denoiser.onnx differs from PyTorch by {worst:.2e} > {MAX_ABS_DIFF}: {parity}")
         with tempfile.TemporaryDirectory() as work:
             text = export_text_encoder(folder, Path(work), examples + list(CHECK_PROMPTS))
-        checks = {"denoiser": parity, "text_encoder": text}
+        checks = {"denoiser": parity, "denoiser_nodes": {"traced": nodes[0], "pre_optimised": nodes[1]},
+                  "text_encoder": text}
         meta = make_meta(trained, dataset, examples, checks, file_digests(folder), guidance)
         (folder / "meta.json").write_text(json.dumps(meta, indent=1, allow_nan=False) + "\n")
         summary.update(name=meta["model"]["name"], checks=checks)
@@ -72,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
     for r in summary["checks"]["denoiser"]:
         print(f"denoiser onnxruntime vs PyTorch, B={r['B']} T={r['T']} L={r['L']}: x0 max abs "
               f"{r['x0_max_abs']:.2e}, alpha max abs {r['alpha_max_abs']:.2e}")
+    n = summary["checks"]["denoiser_nodes"]
+    print(f"denoiser graph: {n['traced']} nodes traced, {n['pre_optimised']} saved (onnxruntime's basic optimisation)")
     t = summary["checks"]["text_encoder"]
     print(f"text encoder w8 vs fp32 PyTorch, {t['tokens']} tokens of {t['prompts']} prompts: token cosine min "
           f"{t['w8_token_cos_min']:.5f} mean {t['w8_token_cos_mean']:.5f}, sentence cosine min "

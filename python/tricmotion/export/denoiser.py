@@ -13,7 +13,7 @@ from torch import Tensor
 from tricmotion import skeleton
 from tricmotion.bundle import DENOISER_OUTPUTS, GUIDANCE_INPUT, denoiser_inputs as input_roles
 from tricmotion.config import RunConfig
-from tricmotion.export.onnx_files import OPSET, save_onnx, session
+from tricmotion.export.onnx_files import OPSET, pre_optimise, save_onnx, session
 from tricmotion.model import TriCMotion
 from tricmotion.text import TextEncoder
 
@@ -50,8 +50,9 @@ def parity_inputs(cfg: RunConfig) -> list[dict[str, Tensor]]:
             for k, (B, frac, L) in enumerate(PARITY_CASES)]
 
 
-def export_denoiser(model: TriCMotion, cfg: RunConfig, path: Path) -> None:
-    """torch.onnx.export (the TorchScript tracer) of model.inference_module()."""
+def export_denoiser(model: TriCMotion, cfg: RunConfig, path: Path) -> tuple[int, int]:
+    """torch.onnx.export (the TorchScript tracer) of model.inference_module(), saved pre-optimised
+    (onnx_files.pre_optimise); returns the node counts before and after that."""
     example = denoiser_inputs(cfg, B=2, T=4 * cfg.model.s, L=6, seed=0)
     roles = input_roles(cfg.model.guidance_input)
     dyn = {"x_t": {0: "B", 1: "T"}, "t": {0: "B"}, "words": {0: "B", 1: "L"}, "word_mask": {0: "B", 1: "L"},
@@ -76,6 +77,7 @@ def export_denoiser(model: TriCMotion, cfg: RunConfig, path: Path) -> None:
     if ccmd:
         raise RuntimeError(f"the exported denoiser holds CCMD weights {ccmd[:3]}: it must be the inference path")
     save_onnx(proto, path)
+    return pre_optimise(path)
 
 
 def denoiser_parity(model: TriCMotion, path: Path, cases: list[dict[str, Tensor]]) -> list[dict]:
