@@ -565,6 +565,25 @@ describe('the shipped model (public/models)', () => {
     await page.close();
   });
 
+  it(HAVE_MODEL ? 'gives the same motion on WebGPU (SwiftShader) as on WASM: the pre-optimised graph runs on both' : 'WebGPU: not shipped yet', async () => {
+    if (!HAVE_MODEL) return;
+    const gpu = await launch(WEBGPU_FLAGS);
+    try {
+      const hash = '#prompt=a%20person%20jumps&duration=2&sampler=dpm&steps=2&seed=3';
+      const { page: p1 } = await openPage(`${hash}&backend=wasm`, undefined, gpu);
+      const wasm = await generateOn(p1, 280_000);
+      await p1.close();
+      const { page: p2 } = await openPage(`${hash}&backend=webgpu`, undefined, gpu);
+      const webgpu = await generateOn(p2, 280_000);
+      const notices = await p2.locator('#notices li').allTextContents();
+      await p2.close();
+      expect(webgpu.backend, `WebGPU did not run: ${notices.join(' | ')}`).toBe('webgpu');
+      expect(maxAbsDiff(webgpu.joints, wasm.joints)).toBeLessThan(1e-3);
+    } finally {
+      await gpu.close();
+    }
+  });
+
   it(HAVE_MODEL ? 'extends a 6 s clip past 9.8 s and regenerates its upper body on WASM (time per edit)' : 'edits: not shipped yet', async () => {
     if (!HAVE_MODEL) return;
     const { page, errors } = await openPage('#prompt=a%20person%20walks%20forward&duration=6&sampler=dpm&steps=10&seed=1&backend=wasm');
