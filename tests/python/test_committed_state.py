@@ -1,5 +1,6 @@
 """What a fresh clone can do with the committed training state alone (docs/training-state.md):
-continue the demo run from checkpoints/demo/release.pt, and reproduce the committed evaluation of it
+continue the demo run from checkpoints/demo/release.pt (the shipped leg) or a newer leg committed
+beside it (checkpoints/demo/leg*-step*.pt), and reproduce the committed evaluation of the release
 with the committed evaluator. Both need the built dataset (the fulldata fixture builds it)."""
 import json
 import subprocess
@@ -15,6 +16,8 @@ from tricmotion import checkpoint as ckpt
 # must reproduce it (the full table's command is in the README; it takes ~5 min on 2 cores)
 SUBSET_ARGS = ["--limit", "300", "--mm-captions", "0", "--repetitions", "2", "--seed", "0"]
 SUBSET_REPORT = paths.REPO_ROOT / "docs" / "evals" / "release-subset300.json"
+# the shipped leg, and every newer leg committed to resume from (checkpoints/demo/legs.md)
+LEGS = [paths.RELEASE_CHECKPOINT, *sorted((paths.REPO_ROOT / "checkpoints" / "demo").glob("leg*-step*.pt"))]
 
 
 def test_committed_files_are_what_the_configs_and_commands_name():
@@ -22,22 +25,24 @@ def test_committed_files_are_what_the_configs_and_commands_name():
     cfg = RunConfig.load(paths.REPO_ROOT / "configs" / "demo.json")
     for rel in (cfg.train.perceptual_encoder, cfg.train.init):
         assert (paths.REPO_ROOT / rel).is_file(), rel
-    for f in (paths.EVAL_EVALUATOR, paths.PERCEP_EVALUATOR, paths.RELEASE_CHECKPOINT):
+    for f in (paths.EVAL_EVALUATOR, paths.PERCEP_EVALUATOR, *LEGS):
         assert f.is_file() and f.stat().st_size < 40e6, f
-    state = ckpt.load_checkpoint(paths.RELEASE_CHECKPOINT)
-    assert state["optimizer"]["state"] and state["ema"] is not None      # a run can go on, not just sample
-    assert RunConfig.from_json(state["config"]).model == cfg.model
+    for f in LEGS:
+        state = ckpt.load_checkpoint(f)
+        assert state["optimizer"]["state"] and state["ema"] is not None      # a run can go on, not just sample
+        assert RunConfig.from_json(state["config"]).model == cfg.model
 
 
 @pytest.mark.fulldata
 @pytest.mark.slow
-def test_the_release_checkpoint_resumes_for_a_few_steps(full_dataset, tmp_path):
+@pytest.mark.parametrize("leg", LEGS, ids=lambda p: p.name)
+def test_the_committed_legs_resume_for_a_few_steps(leg, full_dataset, tmp_path):
     from tricmotion.config import RunConfig
     from tricmotion.train.loop import train
-    state = ckpt.load_checkpoint(paths.RELEASE_CHECKPOINT)
+    state = ckpt.load_checkpoint(leg)
     step = int(state["step"])
     cfg = RunConfig.load(paths.REPO_ROOT / "configs" / "demo.json").with_changes("data", root=str(full_dataset))
-    summary = train(cfg, tmp_path / "demo", resume=str(paths.RELEASE_CHECKPOINT), progress=False, until=step + 2)
+    summary = train(cfg, tmp_path / "demo", resume=str(leg), progress=False, until=step + 2)
     assert summary["step"] == step + 2 and summary["steps_run"] == 2
     assert np.isfinite(summary["last"]["loss"])
     after = ckpt.load_checkpoint(ckpt.latest_checkpoint(tmp_path / "demo"))
