@@ -275,13 +275,14 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     const cases: [string, string | Buffer, RegExp][] = [
       ['**/models/meta.json', '{"format": "tricmotion-web-model/1", "model": 3', /meta.json is not valid JSON/],
       ['**/models/denoiser.onnx', Buffer.from('this is not an onnx file'), /denoiser.onnx is 24 bytes, meta.json says \d+/],
-      // fetched side by side with the models: its error is the one shown, once they have settled
+      // fetched side by side with the models: its error is the one shown
       ['**/models/tokenizer.json', Buffer.from('{}'), /tokenizer.json is 2 bytes, meta.json says \d+/],
     ];
     for (const [url, body, want] of cases) {
-      const { page } = await openPage('#backend=wasm', standin, browser, (p) => p.route(url, (r) => r.fulfill({ status: 200, body, contentType: 'application/octet-stream' })));
+      const { page, errors } = await openPage('#backend=wasm', standin, browser, (p) => p.route(url, (r) => r.fulfill({ status: 200, body, contentType: 'application/octet-stream' })));
       await expect.poll(() => page.locator('#notices li.error').allTextContents(), { timeout: 30_000 }).toEqual([expect.stringMatching(want)]);
       expect(await page.locator('#notices li.error').textContent()).toMatch(/model files are broken/);
+      expect(errors).toEqual([]);
       await page.close();
     }
   });
@@ -450,6 +451,7 @@ describe('fuzz: the page', () => {
       if (notice) expect(warns).toEqual([expect.stringMatching(notice)]);
       else expect(warns).toEqual([]);
       for (const [field, value] of Object.entries(values)) expect(await page.inputValue(`#${field}`), field).toBe(value);
+      if (id.startsWith('plant')) expect(await page.isChecked('#plant-feet')).toBe(true);   // the default, on
       if (notice) {  // the link now says what the page uses: reading it back gives no notice
         const rewritten = await page.evaluate(() => location.hash);
         expect(rewritten.length).toBeLessThan(hash.length + 2000);
@@ -481,7 +483,7 @@ describe('fuzz: the page', () => {
     await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
     const during = await page.evaluate(() => {
       (window as any).tricmotion.generate();
-      const state = Object.fromEntries(['seed', 'sampler', 'prompt', 'duration', 'guidance', 'steps', 'backend', 'generate', 'cancel']
+      const state = Object.fromEntries(['seed', 'sampler', 'prompt', 'duration', 'guidance', 'steps', 'backend', 'plant-feet', 'generate', 'cancel']
         .map((id) => [id, (document.getElementById(id) as HTMLInputElement).disabled]));
       // a script (or a stale event) changing the form mid-run does not relabel the result
       const seed = document.getElementById('seed') as HTMLInputElement;
@@ -489,10 +491,15 @@ describe('fuzz: the page', () => {
       seed.dispatchEvent(new Event('input', { bubbles: true }));
       return state;
     });
-    expect(during).toEqual({ seed: true, sampler: true, prompt: true, duration: true, guidance: true, steps: true, backend: true, generate: true, cancel: false });
+    expect(during).toEqual({ seed: true, sampler: true, prompt: true, duration: true, guidance: true, steps: true, backend: true, 'plant-feet': true, generate: true, cancel: false });
+    // nor does a link edited mid-run: it is put back, with a notice
+    await page.evaluate(() => { location.hash = location.hash.replace('seed=11', 'seed=5').replace('plant=1', 'plant=0'); });
+    await expect.poll(() => page.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/link was changed while a motion was being made; it was put back/)]);
+    expect(await page.evaluate(() => location.hash)).toMatch(/seed=11.*plant=1/);
     await page.waitForFunction(() => (window as any).tricmotion.job === null, null, { timeout: 120_000 });
     expect(await page.locator('#clip-title').textContent()).toMatch(/DDPM 50 steps · g 2 · seed 11/);
     expect(await page.evaluate(() => location.hash)).toMatch(/seed=11/);   // the link too
+    expect(await page.isChecked('#plant-feet')).toBe(true);
     expect(await page.isEnabled('#seed')).toBe(true);
     await page.close();
   });
@@ -582,7 +589,7 @@ describe('the shipped model (public/models)', () => {
     } finally {
       await gpu.close();
     }
-  });
+  }, 600_000);
 
   it(HAVE_MODEL ? 'extends a 6 s clip past 9.8 s and regenerates its upper body on WASM (time per edit)' : 'edits: not shipped yet', async () => {
     if (!HAVE_MODEL) return;

@@ -39,7 +39,7 @@ def pre_optimise(path: Path) -> tuple[int, int]:
         opts.optimized_model_filepath = str(Path(tmp) / path.name)
         ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
         before, proto = onnx.load(str(path)), onnx.load(opts.optimized_model_filepath)
-    foreign = sorted({f"{n.domain}.{n.op_type}" for n in proto.graph.node if n.domain not in ("", "ai.onnx")})
+    foreign = sorted({f"{n.domain}.{n.op_type}" for n in _nodes(proto) if n.domain not in ("", "ai.onnx")})
     if foreign:
         raise RuntimeError(f"the basic graph optimisation brought in operators outside ONNX: {foreign}")
     # onnxruntime's saved graph imports every opset it knows (ai.onnx.ml, com.microsoft, ...): keep ONNX's
@@ -48,3 +48,18 @@ def pre_optimise(path: Path) -> tuple[int, int]:
     proto.opset_import.extend(used)
     save_onnx(proto, path)
     return len(before.graph.node), len(proto.graph.node)
+
+
+def _nodes(proto: onnx.ModelProto):
+    """Every node of the model: the graph's, its subgraphs' (If, Loop, Scan) and its functions'."""
+    def walk(nodes):
+        for n in nodes:
+            yield n
+            for a in n.attribute:
+                if a.HasField("g"):
+                    yield from walk(a.g.node)
+                for g in a.graphs:
+                    yield from walk(g.node)
+    yield from walk(proto.graph.node)
+    for f in proto.functions:
+        yield from walk(f.node)

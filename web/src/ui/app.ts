@@ -312,7 +312,7 @@ export class App {
   private onWorker(m: FromWorker): void {
     switch (m.type) {
       case 'loading':
-        this.setStatus(m.text);
+        if (this.model.state === 'loading') this.setStatus(m.text);   // not after a failed load's last downloads
         break;
       case 'progress':
         if (this.model.state === 'loading') this.download.update(m);
@@ -475,6 +475,11 @@ export class App {
   }
 
   private readHash(): void {
+    if (this.job) {   // the settings are locked while a run uses them (Controls.setBusy): the link too
+      this.notices.show('warn', 'The link was changed while a motion was being made; it was put back (change it again once the run has ended).', 'hash');
+      this.writeHash(this.job.settings);
+      return;
+    }
     const { settings, notices: settingNotices } = parseSettings(location.hash, this.limits, this.defaults);
     const parsedChain = parseChain(location.hash, this.limits.maxSteps);
     const notices = [...settingNotices, ...parsedChain.notices];

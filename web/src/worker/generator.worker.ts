@@ -145,12 +145,13 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
   const tokenizerRead = Promise.all([fetchJson(baseUrl, 'tokenizer.json', files), fetchJson(baseUrl, 'tokenizer_config.json', files)]);
   const modelsRead = loadModels(baseUrl, files);
   modelsRead.catch(() => undefined);   // awaited below: an early failure is not unhandled meanwhile
-  const [tokJson, tokConfig] = await tokenizerRead.catch(async (e) => { await modelsRead.catch(() => undefined); throw e; });
+  // a broken tokenizer is said at once; the downloads still running then end unheard (the page
+  // takes no progress once the load has failed)
+  const [tokJson, tokConfig] = await tokenizerRead;
   let tokenizer: Tokenizer;
   try {
     tokenizer = new Tokenizer(tokJson as object, tokConfig as object);
   } catch (e) {
-    await modelsRead.catch(() => undefined);
     throw new LoadError('corrupt', `tokenizer.json could not be read: ${message(e)}`);
   }
   const { denoiser, textEncoder, cached } = await modelsRead;
