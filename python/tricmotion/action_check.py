@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from tricmotion import paths
+from tricmotion.limits import LIMITS, check_number
 
 
 def gt_clips(root: Path):
@@ -107,6 +108,7 @@ def run_checks(args: argparse.Namespace) -> int:
         raise ValueError("--seeds must be at least 1")
     from tricmotion.files import check_output
 
+    check_number("--guidance", args.guidance, "guidance")
     for suffix in (".json", ".md"):
         check_output(Path(args.out).with_suffix(suffix))
     table, version = checks.load_checks(checks.CHECKS_FILE)
@@ -132,7 +134,7 @@ def run_checks(args: argparse.Namespace) -> int:
     norm = load_split(root, "train")
     if args.prompts == "captions":
         prompts = caption_prompts(root, set(table))
-    guidance = cfg.diffusion.guidance if args.guidance is None else args.guidance
+    guidance = args.guidance
     jobs = [(label, p) for label in table for p in prompts[label]]
     frames = [min(int(round(table[label].seconds * 20)), cfg.model.max_frames) for label, _ in jobs]
     text = TextEncoder()
@@ -233,7 +235,8 @@ def register(sub) -> None:
     r.add_argument("--seeds", type=int, default=3)
     r.add_argument("--sampler", default="dpm", choices=("ddpm", "ddim", "dpm"))
     r.add_argument("--steps", type=int, default=10)
-    r.add_argument("--guidance", type=float, help="default: the model's config")
+    r.add_argument("--guidance", type=float, default=LIMITS["guidance"]["default"],
+                   help=f"classifier-free guidance (default {LIMITS['guidance']['default']:g}: the shipped one, limits.json)")
     r.add_argument("--prompts", default="user", choices=("user", "captions"),
                    help="user: the hand-written prompts (the check); captions: each label's 3 most frequent "
                         "training captions, a diagnostic (does the model miss the action or the user's words?)")

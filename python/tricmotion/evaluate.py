@@ -1,7 +1,10 @@
 """`tricmotion eval`: sample a trained denoiser on the test split and score it with the `eval` evaluator.
 
     tricmotion eval --checkpoint runs/demo/checkpoints/step_000002000.pt --sampler dpm --steps 10 \
-        --guidance 4 --out runs/demo/eval-dpm10
+        --out runs/demo/eval-dpm10
+
+Guidance defaults to the shipped one (limits.json's guidance.default, what the page and `tricmotion
+sample` use), so the report scores what a user gets; --guidance G scores another scale.
 
 One generation per test clip: a caption of that clip (seeded choice) and the clip's length (at most
 196 frames), sampled in batches with classifier-free guidance, the noise from tricmotion.rng (seed +
@@ -25,7 +28,7 @@ import numpy as np
 
 from tricmotion import paths
 from tricmotion.files import check_output
-from tricmotion.limits import check_number
+from tricmotion.limits import LIMITS, check_number
 
 
 def run_name(checkpoint: str | Path) -> str:
@@ -153,7 +156,8 @@ def register(sub) -> None:
                    help=f"the `eval` evaluator checkpoint (default the committed {paths.EVAL_EVALUATOR.relative_to(paths.REPO_ROOT)})")
     p.add_argument("--sampler", default="dpm", help="ddpm | ddim | dpm (default dpm)")
     p.add_argument("--steps", type=int, default=10, help="sampling steps (ddpm: 50)")
-    p.add_argument("--guidance", type=float, default=4.0)
+    p.add_argument("--guidance", type=float, default=LIMITS["guidance"]["default"],
+                   help=f"classifier-free guidance (default {LIMITS['guidance']['default']:g}: the shipped one, limits.json)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--batch", type=int, default=32, help="generations per forward batch")
     p.add_argument("--repetitions", type=int, default=20)

@@ -54,8 +54,12 @@ def test_the_committed_legs_resume_for_a_few_steps(leg, full_dataset, tmp_path):
 @pytest.mark.slow
 def test_a_clone_reproduces_the_committed_evaluation(full_dataset, tmp_path):
     out = tmp_path / "subset"
+    committed_meta = json.loads(SUBSET_REPORT.read_text())["meta"]
+    assert committed_meta["step"] == ckpt.load_checkpoint(paths.RELEASE_CHECKPOINT)["step"], \
+        "docs/evals/release-subset300 is a report of another release (scripts/release.sh remakes it)"
+    guidance = ["--guidance", str(committed_meta["guidance"])]   # the report says at which scale it sampled
     res = subprocess.run([sys.executable, "-m", "tricmotion", "eval", "--checkpoint", str(paths.RELEASE_CHECKPOINT),
-                          "--data", str(full_dataset), *SUBSET_ARGS, "--out", str(out)],
+                          "--data", str(full_dataset), *SUBSET_ARGS, *guidance, "--out", str(out)],
                          capture_output=True, text=True, timeout=1800)
     assert res.returncode == 0, res.stderr[-2000:]
     mine, committed = (json.loads(p.read_text()) for p in (out.with_suffix(".json"), SUBSET_REPORT))

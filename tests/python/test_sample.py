@@ -381,3 +381,14 @@ def test_bundle_spec_golden_is_current():
     from tricmotion import bundle
 
     assert json.loads((REPO_ROOT / "tests" / "golden" / "bundle-spec.json").read_text()) == bundle.spec()
+
+
+def test_eval_and_the_checks_sample_at_the_shipped_guidance_by_default():
+    """`tricmotion eval` and `tricmotion checks run` without --guidance score what a user gets: the
+    shipped scale, limits.json's (not the training config's, which validation keeps)."""
+    from tricmotion.cli import build_parser
+    from tricmotion.limits import LIMITS
+
+    ev = build_parser("eval").parse_args(["eval", "--checkpoint", "c.pt", "--out", "o"])
+    ch = build_parser("checks").parse_args(["checks", "run", "--out", "o"])
+    assert ev.guidance == ch.guidance == LIMITS["guidance"]["default"] != 4.0
