@@ -66,6 +66,11 @@ class TrainConfig:
     lambda_bone: float = 0.0        # + lambda_bone * L_bone: the x0 estimate's bone lengths against the skeleton's
     lambda_foot: float = 0.0        # + lambda_foot * L_foot: planted feet (x0's contact labels) must not slide
     lambda_vel: float = 0.0         # + lambda_vel * L_vel: joint velocities of the x0 estimate against x0's (MDM)
+    # the squared error of the root (rotation velocity, XZ velocity, height) and foot-contact features
+    # counts root_weight times in L_simple and L_fcf: HumanML3D's Std divides those blocks by feat_bias
+    # = 5 (their error weighs 25x); our Std (data/build.py) does not, so 1 trains as before, 25 as
+    # on HumanML3D's normalisation (docs/design.md, "Diffusion and training")
+    root_weight: float = 1.0
     fcf_weights: tuple[float, ...] | None = None  # None: w_j = j / (1 + ... + J), {.1,.2,.3,.4} for J=4
     perceptual_encoder: str | None = None         # path of a frozen motion encoder; None: no L_p
     precision: str = "bf16"         # "fp32", "bf16" (autocast) or "bf16-pure" (train/precision.py)
@@ -84,8 +89,11 @@ class TrainConfig:
             _positive_int(self, name)
         for name in ("warmup_steps", "threads", "seed"):
             _positive_int(self, name, 0)
-        for name in ("lr", "weight_decay", "min_lr_ratio", "grad_clip", "lambda_fcf", "lambda_p", "lambda_bone", "lambda_foot", "lambda_vel"):
+        for name in ("lr", "weight_decay", "min_lr_ratio", "grad_clip", "lambda_fcf", "lambda_p", "lambda_bone", "lambda_foot", "lambda_vel",
+                     "root_weight"):
             _finite(self, name)
+        if self.root_weight <= 0:
+            raise ValueError(f"TrainConfig.root_weight must be > 0, got {self.root_weight}")
         if self.lr <= 0:
             raise ValueError(f"TrainConfig.lr must be > 0, got {self.lr}")
         if self.threads > LIMITS["threads"]["max"]:

@@ -104,6 +104,21 @@ def test_masked_mse_counts_real_frames_and_used_slots_only():
         masked_mse(pred, target, mask[:, :4])
 
 
+def test_root_weight_counts_the_root_and_contact_features_that_many_times():
+    """train.root_weight: features 0-3 (root) and 259-262 (foot contacts) weigh root_weight in the
+    mean; the others, and the mean's denominator, are unchanged (HumanML3D's feat_bias = 5 -> 25)."""
+    from tricmotion.motion import features_to_2d
+    T = 8
+    mask = torch.ones(1, T, dtype=torch.bool)
+    target = torch.zeros(1, T, 22, 12)
+    for index, weight in ((0, 25.0), (3, 25.0), (261, 25.0), (4, 1.0), (200, 1.0)):
+        feats = torch.zeros(1, T, 263)
+        feats[0, 0, index] = 1.0                                   # one feature off by 1 in one frame
+        pred = features_to_2d(feats)
+        assert masked_mse(pred, target, mask, root_weight=25.0).item() == pytest.approx(weight / (T * 263))
+        assert masked_mse(pred, target, mask).item() == pytest.approx(1 / (T * 263))
+
+
 def test_drop_text_replaces_whole_samples_by_the_null_text():
     from tricmotion.text import TextEncoder
     null = TextEncoder.null(1, 1)

@@ -113,7 +113,9 @@ def _iter_raw(cfg: BuildConfig, data_dir: Path, dropped: list, bar):
 def hml3d_mean_std(features: list[np.ndarray], joints_num: int = 22) -> tuple[np.ndarray, np.ndarray]:
     """Mean/Std as HumanML3D computes them: per-dimension mean; std averaged within each feature
     block (root rotation velocity, root linear velocity, root height, positions, rotations,
-    velocities, contacts), so no single dimension dominates."""
+    velocities, contacts), so no single dimension dominates. HumanML3D then divides the root and
+    contact blocks' std by feat_bias = 5; we do not (every data version so far is built this way):
+    train.root_weight weighs those features in the loss instead (docs/design.md, "Root weight")."""
     data = np.concatenate(features, axis=0).astype(np.float64)
     mean, std = data.mean(0), data.std(0)
     edges = [0, 1, 3, 4, 4 + (joints_num - 1) * 3, 4 + (joints_num - 1) * 9,

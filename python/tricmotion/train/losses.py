@@ -59,16 +59,28 @@ def slot_mask(device=None) -> torch.Tensor:
     return torch.as_tensor((SLOT_SOURCE >= 0).reshape(22, 12), dtype=torch.float32, device=device)
 
 
-def masked_mse(pred: torch.Tensor, target: torch.Tensor, frame_mask: torch.Tensor) -> torch.Tensor:
-    """Mean squared error over real frames and used slots. pred, target (B,T,22,12); frame_mask (B,T) bool."""
+def slot_weights(root_weight: float, device=None) -> torch.Tensor:
+    """(22, 12) float: the used slots' loss weights, root_weight for the root values and foot contacts
+    (joint 0's slots 0..7: features 0-3 and 259-262), 1 elsewhere, 0 for the unused slot."""
+    w = slot_mask(device)
+    w[0, :8] *= root_weight
+    return w
+
+
+def masked_mse(pred: torch.Tensor, target: torch.Tensor, frame_mask: torch.Tensor,
+               root_weight: float = 1.0) -> torch.Tensor:
+    """Mean squared error over real frames and used slots, the root's and contacts' counted root_weight
+    times (slot_weights; the mean still divides by the number of used slots, as HumanML3D's
+    normalisation would). pred, target (B,T,22,12); frame_mask (B,T) bool."""
     if pred.shape != target.shape or pred.ndim != 4 or pred.shape[-2:] != (22, 12):
         raise ValueError(f"masked_mse: pred {tuple(pred.shape)} and target {tuple(target.shape)} "
                          "must both be (B,T,22,12)")
     if frame_mask.shape != pred.shape[:2]:
         raise ValueError(f"masked_mse: frame_mask {tuple(frame_mask.shape)} must be (B,T) = {tuple(pred.shape[:2])}")
-    w = frame_mask.to(torch.float32)[:, :, None, None] * slot_mask(pred.device)  # (B,T,22,12)
+    frames = frame_mask.to(torch.float32)[:, :, None, None]                     # (B,T,1,1)
     err = (pred.float() - target.float()).square()
-    return (err * w).sum() / w.sum().clamp_min(1.0)
+    weighted = (err * frames * slot_weights(root_weight, pred.device)).sum()
+    return weighted / (frames * slot_mask(pred.device)).sum().clamp_min(1.0)
 
 
 def perceptual_loss(encoder: MotionEncoder, x0_hat: torch.Tensor, x0: torch.Tensor,
@@ -163,11 +175,12 @@ def drop_text(words: torch.Tensor, word_mask: torch.Tensor, sentence: torch.Tens
 def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf: float,
                      fcf_weights: list[float], lambda_p: float = 0.0,
                      encoder: MotionEncoder | None = None, lambda_bone: float = 0.0, lambda_foot: float = 0.0,
-                     lambda_vel: float = 0.0, norm: tuple[torch.Tensor, torch.Tensor] | None = None
-                     ) -> dict[str, torch.Tensor]:
+                     lambda_vel: float = 0.0, norm: tuple[torch.Tensor, torch.Tensor] | None = None,
+                     root_weight: float = 1.0) -> dict[str, torch.Tensor]:
     """One training step's loss terms. batch: x0 (B,T,22,12), frame_mask (B,T), words, word_mask,
     sentence (already CFG-dropped). Draws t ~ U{0..T-1} and the noise from torch's global RNG.
-    norm: the data's (mean, std) (263,), which L_bone, L_foot and L_vel need.
+    norm: the data's (mean, std) (263,), which L_bone, L_foot and L_vel need. root_weight: the root's
+    and contacts' weight in L_simple and L_fcf (masked_mse).
 
     Returns {"loss", "simple", "fcf", "fcf_1".."fcf_J", "p", "bone", "foot", "vel"}; "loss" carries the gradient."""
     x0, frame_mask = batch["x0"], batch["frame_mask"]
@@ -177,7 +190,7 @@ def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf
     x_t = q_sample(x0, t, noise, schedule) * frame_mask[:, :, None, None]
     out = model(x_t, t, batch["words"], batch["word_mask"], batch["sentence"], frame_mask)
     x0_hat = out["x0"]
-    terms = {"simple": masked_mse(x0_hat, x0, frame_mask)}
+    terms = {"simple": masked_mse(x0_hat, x0, frame_mask, root_weight)}
     loss = terms["simple"]
     fcf = out.get("fcf")
     if fcf:
@@ -185,7 +198,7 @@ def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf
             raise ValueError(f"model returned {len(fcf)} CCMD estimates but fcf_weights has {len(fcf_weights)}")
         total = x0.new_zeros((), dtype=torch.float32)
         for j, (est, w) in enumerate(zip(fcf, fcf_weights), start=1):
-            terms[f"fcf_{j}"] = masked_mse(est, x0, frame_mask)
+            terms[f"fcf_{j}"] = masked_mse(est, x0, frame_mask, root_weight)
             total = total + w * terms[f"fcf_{j}"]
         terms["fcf"] = total
         loss = loss + lambda_fcf * total
