@@ -187,7 +187,8 @@ def test_diffusion_losses_combine_the_terms_with_their_weights():
 
 # ---- config ------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", ["tiny", "demo", "base", "large"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in CONFIGS.glob("*.json")
+                                              if not p.stem.startswith("evaluator_")))   # run configs
 def test_every_config_loads_and_round_trips(name):
     cfg = RunConfig.load(CONFIGS / f"{name}.json")
     assert RunConfig.from_json(cfg.to_json()) == cfg
@@ -204,6 +205,8 @@ def test_config_errors_name_the_problem(tmp_path):
         TrainConfig(precision="fp8")
     with pytest.raises(ValueError, match="batch_size"):
         TrainConfig(batch_size=0)
+    with pytest.raises(ValueError, match="root_weight"):
+        TrainConfig(root_weight=0.0)
     with pytest.raises(ValueError, match="split"):
         DataConfig(split="dev")
     (tmp_path / "bad.json").write_text("{not json")
