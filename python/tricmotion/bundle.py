@@ -24,6 +24,8 @@ from typing import Callable
 
 import numpy as np
 
+from tricmotion.limits import LIMITS
+
 FORMAT = "tricmotion-web-model/1"
 NULL_TEXT = "zeros-first-token"
 MODEL_FILES = ("meta.json", "denoiser.onnx", "text_encoder.onnx", "tokenizer.json", "tokenizer_config.json")
@@ -77,6 +79,7 @@ class ModelSpec:
     parents: tuple[int, ...]
     offsets: np.ndarray | None = None   # (22, 3) rest offsets, metres: the joints are put on these bones (fit_bones)
     guidance_input: bool = False        # guidance-distilled: one row per step, the scale as an input
+    max_guidance: float | None = None   # a student's top scale (the range it learned); None: limits.json's
 
 
 # ---- building meta.json ----------------------------------------------------------------------------
@@ -86,9 +89,11 @@ def build_meta(*, name: str, width: int, n_blocks: int, s: int, max_frames: int,
                alpha_bar: np.ndarray, mean: np.ndarray, std: np.ndarray, max_tokens: int, text_dim: int,
                examples: list[str], provenance: dict, model_config: dict | None = None,
                offsets: list[list[float]] | None = None, files: dict | None = None,
-               guidance_input: bool = False) -> dict:
+               guidance_input: bool = False, guidance_max: float | None = None) -> dict:
     """meta.json as a dict, keys in the order of the file. model_config (the full ModelConfig),
-    offsets and files (`file_digests`) are left out when None (the Vitest fixture has none of them)."""
+    offsets and files (`file_digests`) are left out when None (the Vitest fixture has none of them).
+    guidance_max: a guidance-distilled student's top scale (it learned w in [0, guidance_max]):
+    diffusion.guidance_max, which the page's and the CLI's guidance may not pass."""
     model = {"name": name, "D": width, "blocks": n_blocks, "s": s, "max_frames": max_frames, "domains": list(domains)}
     if model_config is not None:
         model["config"] = model_config
@@ -101,6 +106,7 @@ def build_meta(*, name: str, width: int, n_blocks: int, s: int, max_frames: int,
         "fps": fps,
         "skeleton": skeleton,
         "diffusion": {"steps": chain, "schedule": "cosine", "prediction": "x0", "guidance": float(guidance),
+                      **({} if guidance_max is None else {"guidance_max": float(guidance_max)}),
                       "alpha_bar": [float(v) for v in alpha_bar]},
         "normalisation": {"mean": [float(v) for v in mean], "std": [float(v) for v in std]},
         "text": {"max_tokens": max_tokens, "dim": text_dim, "null": NULL_TEXT},
@@ -247,6 +253,14 @@ def read_meta(path: Path) -> tuple[dict, ModelSpec]:
         guidance_input=GUIDANCE_INPUT in meta["onnx"]["denoiser"]["inputs"])
     if spec.guidance_input:
         _field(meta, f"onnx.denoiser.inputs.{GUIDANCE_INPUT}", str)
+    if "guidance_max" in meta["diffusion"]:
+        top = _field(meta, "diffusion.guidance_max", (int, float),
+                     lambda v: LIMITS["guidance"]["min"] < v <= LIMITS["guidance"]["max"],
+                     f"a number in ({LIMITS['guidance']['min']:g}, {LIMITS['guidance']['max']:g}]")
+        if _field(meta, "diffusion.guidance", (int, float)) > top:
+            raise ValueError(f"meta.json: diffusion.guidance ({meta['diffusion']['guidance']}) must not pass "
+                             f"diffusion.guidance_max ({top})")
+        spec = replace(spec, max_guidance=float(top))
     _field(meta, "text.dim", int, pos_int, "an integer >= 1")
     _check_parents(parents)
     if "files" in meta:

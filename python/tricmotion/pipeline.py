@@ -62,7 +62,12 @@ def check_settings(spec: ModelSpec, seconds: float, sampler: str, steps: int, gu
     if sampler == "ddpm" and steps != spec.chain:
         raise ValueError(f"ddpm walks the whole chain: steps must be {spec.chain}, got {steps} "
                          f"(use dpm or ddim for fewer)")
-    check_number("guidance", guidance, "guidance")
+    top = spec.max_guidance
+    try:
+        check_number("guidance", guidance, "guidance", max_value=top)
+    except ValueError as e:
+        raise ValueError(f"{e}" + (f" (this model is a guidance-distilled student that learned scales up to "
+                                    f"{top:g}: meta.json diffusion.guidance_max)" if top is not None else "")) from None
     check_number("seed", seed, "seed", integer=True)
 
 

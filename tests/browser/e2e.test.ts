@@ -424,7 +424,7 @@ const LINK_CASES: [string, string, RegExp | null, Record<string, string>][] = [
   // [id, hash, the warn notice (null: none), control values after]
   ['guidance past the limit', '#guidance=15', /guidance="15" is outside 0-10; using the default 2/, { guidance: '2' }],
   ['guidance NaN', '#guidance=NaN', /guidance="NaN" is not a number/, { guidance: '2' }],
-  ['guidance off the grid', '#guidance=4.33', null, { guidance: '4.3' }],
+  ['guidance off the grid', '#guidance=3.33', null, { guidance: '3.3' }],
   ['duration past the limit', '#duration=9.84', /duration="9.84" is outside 2-9.8 s/, { duration: '6' }],
   ['duration Infinity', '#duration=Infinity', /duration="Infinity" is not a number/, { duration: '6' }],
   ['duration off the grid', '#duration=6.04', null, { duration: '6' }],
@@ -463,6 +463,21 @@ describe('fuzz: the page', () => {
       await page.close();
     });
   }
+
+  // a guidance-distilled student learned scales up to its guidance_max; a guided model has none (0-10 above)
+  const studentTop: number | undefined = HAVE_MODEL ? JSON.parse(readFileSync(`${SHIPPED}/meta.json`, 'utf8')).diffusion.guidance_max : undefined;
+  it.runIf(studentTop !== undefined)('link: a guidance past the scales the shipped student learned (meta.json diffusion.guidance_max)', async () => {
+    const top = studentTop!;
+    const { page, errors } = await openPage(`#guidance=${top + 2}`);
+    await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+    expect(await page.locator('#notices li.warn').allTextContents())
+      .toEqual([expect.stringMatching(new RegExp(`For this model: .*guidance="${top + 2}" is outside 0-${top}; using the default 2`))]);
+    expect(await page.inputValue('#guidance')).toBe('2');
+    expect(await page.getAttribute('#guidance', 'max')).toBe(String(top));
+    expect(await page.evaluate(() => location.hash)).toMatch(/guidance=2(&|$)/);
+    expect(errors).toEqual([]);
+    await page.close();
+  });
 
   it('typed values: a field left invalid keeps its last valid value; the prompt stops at 2000 characters', async () => {
     const { page } = await openPage('#seed=7');

@@ -147,3 +147,17 @@ def test_an_exported_student_samples_one_row_per_step(runs):
     torch_model.encode = onnx_model.encode       # the same words (the bundle's text encoder is int8)
     ref = generate(torch_model, ids, 2.0, "dpm", 5, 3.5, seed=7)
     np.testing.assert_allclose(got.x2d, ref.x2d, atol=1e-4)
+    # the scales it learned are the page's and the CLI's limit: diffusion.guidance_max
+    assert meta["diffusion"]["guidance_max"] == runs["student_cfg"].train.guidance_range[1] == 10.0
+    meta["diffusion"].update(guidance_max=3.0, guidance=2.0)
+    (out / "meta.json").write_text(json.dumps(meta))
+    capped = load_model(out, None, threads=1)
+    assert capped.spec.max_guidance == 3.0
+    generate(capped, ids, 2.0, "dpm", 2, 3.0, seed=7)
+    with pytest.raises(ValueError, match=r"guidance must be in 0\.\.3.*learned scales up to 3"):
+        generate(capped, ids, 2.0, "dpm", 2, 3.5, seed=7)
+    for bad in (0, 11, "4", True, 1.5):                  # 1.5: below the default scale (2)
+        meta["diffusion"]["guidance_max"] = bad
+        (out / "meta.json").write_text(json.dumps(meta))
+        with pytest.raises(ValueError, match="guidance_max"):
+            load_model(out, None, threads=1)

@@ -27,4 +27,18 @@ describe('the model bundle contract', () => {
     delete meta.onnx.denoiser.inputs[spec.denoiser.inputs[5]];
     expect(() => parseMeta(meta)).toThrow(/onnx\.denoiser\.inputs\.frame_mask/);
   });
+
+  it('reads a student\'s guidance_max (the scales it learned) and refuses one out of range or below the default', () => {
+    const meta = JSON.parse(readFileSync(`${REPO}tests/fixtures/web/meta.json`, 'utf8'));
+    expect(parseMeta(meta).meta.diffusion.guidance_max).toBeUndefined();
+    meta.diffusion.guidance = 2;
+    meta.diffusion.guidance_max = 4;
+    expect(parseMeta(meta).meta.diffusion.guidance_max).toBe(4);
+    for (const bad of [0, 11, '4', null]) {
+      meta.diffusion.guidance_max = bad;
+      expect(() => parseMeta(meta)).toThrow(/diffusion\.guidance_max/);
+    }
+    meta.diffusion.guidance_max = 1.5;
+    expect(() => parseMeta(meta)).toThrow(/must not pass diffusion\.guidance_max/);
+  });
 });

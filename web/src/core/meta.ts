@@ -33,6 +33,7 @@
 import { parseSkeleton, type Skeleton } from './clip';
 import { featureBlocks } from './motion';
 import { cosineSchedule, type Schedule } from './schedule';
+import { LIMITS } from './settings';
 
 // The bundle's names, as python/tricmotion/bundle.py defines them (tests/web/meta.test.ts checks
 // these against tests/golden/bundle-spec.json, written from that module).
@@ -74,6 +75,8 @@ export interface ModelMeta {
     prediction: string;
     /** default guidance scale (4) */
     guidance: number;
+    /** a guidance-distilled student's top scale (it learned w in [0, guidance_max]); absent: limits.json's max */
+    guidance_max?: number;
     /** alpha_bar[t], t = 0..steps-1: checked against the page's own cosine schedule */
     alpha_bar: number[];
   };
@@ -186,6 +189,12 @@ export function parseMeta(raw: unknown): LoadedMeta {
   if (d.schedule !== 'cosine') throw new MetaError('diffusion.schedule', `must be "cosine" (the only schedule the page has), got ${JSON.stringify(d.schedule)}`);
   if (d.prediction !== 'x0') throw new MetaError('diffusion.prediction', `must be "x0", got ${JSON.stringify(d.prediction)}`);
   if (typeof d.guidance !== 'number' || !Number.isFinite(d.guidance)) throw new MetaError('diffusion.guidance', 'must be a number');
+  if (d.guidance_max !== undefined) {
+    const top = d.guidance_max;
+    if (typeof top !== 'number' || !Number.isFinite(top) || top <= LIMITS.guidance.min || top > LIMITS.guidance.max)
+      throw new MetaError('diffusion.guidance_max', `must be a number in (${LIMITS.guidance.min}, ${LIMITS.guidance.max}], got ${JSON.stringify(top)}`);
+    if (d.guidance > top) throw new MetaError('diffusion.guidance', `(${d.guidance}) must not pass diffusion.guidance_max (${top})`);
+  }
   const alphaBar = numbers(d.alpha_bar, 'diffusion.alpha_bar', steps, true);
   const schedule = cosineSchedule(steps);
   alphaBar.forEach((a, t) => {

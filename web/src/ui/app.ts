@@ -426,14 +426,20 @@ export class App {
   }
 
   private applyModel(meta: ModelMeta): void {
-    this.limits = { ...DEFAULT_LIMITS, maxSteps: meta.diffusion.steps, maxDuration: Math.min(DEFAULT_LIMITS.maxDuration, meta.model.max_frames / meta.fps) };
+    // a guidance-distilled student says up to which scale it learned (diffusion.guidance_max)
+    this.limits = { ...DEFAULT_LIMITS, maxSteps: meta.diffusion.steps, maxDuration: Math.min(DEFAULT_LIMITS.maxDuration, meta.model.max_frames / meta.fps),
+      maxGuidance: Math.min(DEFAULT_LIMITS.maxGuidance, meta.diffusion.guidance_max ?? DEFAULT_LIMITS.maxGuidance) };
     this.defaults = { ...DEFAULT_SETTINGS, guidance: meta.diffusion.guidance };
+    const asked = this.controls.get();   // before the new limits: a range input clamps its value to its max silently
     this.controls.setLimits(this.limits);
     this.controls.setFps(meta.fps);
     if (meta.examples?.length) this.controls.setExamples(meta.examples);
-    const { settings, notices } = clampSettings(this.controls.get(), this.limits, this.defaults);
-    if (notices.length) this.notices.show('warn', `For this model: ${notices.join(' ')}`, 'limits');
+    const { settings, notices } = clampSettings(asked, this.limits, this.defaults);
     this.controls.set(settings);
+    if (notices.length) {   // the link says what the page now uses, as after any refused value
+      this.notices.show('warn', `For this model: ${notices.join(' ')}`, 'limits');
+      this.writeHash(settings);
+    }
     this.sfus.setJointNames(meta.skeleton.joint_names);
     const p = meta.provenance;
     this.modelInfo.textContent = `Model “${meta.model.name}” · ${meta.model.blocks} blocks · s = ${meta.model.s} · ${p.train_steps} training steps · data ${p.data_version} · ${p.licences.join('; ')}`;
