@@ -23,6 +23,7 @@ import numpy as np
 
 from tricmotion import paths
 from tricmotion.limits import LIMITS, check_number
+from tricmotion.data.version import same_data
 
 
 def gt_clips(root: Path):
@@ -125,7 +126,7 @@ def run_checks(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     trained = load_trained(args.checkpoint, ema=not args.no_ema)
     cfg = trained.cfg
-    if trained.data_version != version:
+    if not same_data(trained.data_version, version):
         print(f"note: the checks were calibrated on {version}, the model trained on {trained.data_version}",
               file=sys.stderr)
     root = paths.dataset_root(cfg.data.root, args.data)

@@ -24,6 +24,7 @@ from tricmotion.config import RunConfig
 from tricmotion.model import TriCMotion
 from tricmotion.motion import FEATURE_DIM
 from tricmotion.text import DIM, text_encoder_id
+from tricmotion.data.version import same_data
 
 
 @dataclass
@@ -84,7 +85,7 @@ def training_data_root(trained: Trained, override: str | Path | None = None) -> 
                                 f"pass --data DIR, the dataset it was trained on")
     info = root / "build_info.json"
     found = json.loads(info.read_text()).get("data_version") if info.is_file() else None
-    if found and found != trained.data_version:
+    if found and not same_data(found, trained.data_version):
         raise ValueError(f"{root} holds data version {found}, but {trained.path.name} was trained on "
                          f"{trained.data_version}: pass --data with the dataset it was trained on")
     notes = [] if found else [f"{root} has no data version: cannot check that its Mean/Std are the "

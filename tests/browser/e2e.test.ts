@@ -479,6 +479,21 @@ describe('fuzz: the page', () => {
     await page.close();
   });
 
+  it.runIf(studentTop !== undefined)('link: a chain made past the shipped student\'s guidance_max is refused once the model loads', async () => {
+    const top = studentTop!;
+    const seg = (s: string) => `seg=${encodeURIComponent(s)}`;
+    const { page, errors } = await openPage(`#${seg(`gen~3~4,dpm,10,${top + 2}~a person walks`)}&${seg('extend~4~2~and waves')}`);
+    expect(await page.evaluate(() => (window as any).tricmotion.linkChain.length)).toBe(2);   // fine for limits.json's 0-10
+    await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+    expect(await page.locator('#notices li.warn').allTextContents())
+      .toEqual([expect.stringMatching(new RegExp(`For this model: Chain segment 1 .* its guidance ${top + 2} is outside 0-${top}; it and the 1 after it were dropped`))]);
+    expect(await page.evaluate(() => (window as any).tricmotion.linkChain.length)).toBe(0);
+    expect(await page.isHidden('#chain-replay')).toBe(true);
+    expect(await page.evaluate(() => location.hash)).not.toMatch(/seg=/);
+    expect(errors).toEqual([]);
+    await page.close();
+  });
+
   it('typed values: a field left invalid keeps its last valid value; the prompt stops at 2000 characters', async () => {
     const { page } = await openPage('#seed=7');
     await page.evaluate(() => {   // what a browser's number field holds after junk typing: '' (invalid)

@@ -47,16 +47,18 @@ def committed_data_version() -> str:
 def full_dataset() -> Path:
     from tricmotion.data.build import BuildConfig, build
 
+    from tricmotion.data.version import same_data
+
     root = CACHE / "dataset"
     info = root / "build_info.json"
     want = committed_data_version()
-    if info.is_file() and json.loads(info.read_text()).get("data_version") == want:
+    if info.is_file() and same_data(json.loads(info.read_text()).get("data_version"), want):
         return root
     data_dir = paths.shared_dir() / "data"
     if not data_dir.is_dir():
         pytest.fail(f"fulldata tests need the source archives in {data_dir} (deselect them: -m 'not fulldata')")
     report = build(BuildConfig(), data_dir, root, workers=2, sheet=False)
-    assert report["data_version"] == want, f"built {report['data_version']}, the committed state needs {want}"
+    assert same_data(report["data_version"], want), f"built {report['data_version']}, the committed state needs {want}"
     return root
 
 

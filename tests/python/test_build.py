@@ -8,7 +8,8 @@ from tricmotion import motion
 from tricmotion.cli import main
 from tricmotion.data import sources
 from tricmotion.data.archive import pack_folder
-from tricmotion.data.build import BuildConfig, build, windows
+from tricmotion.data.build import BuildConfig, build, build_version, windows
+from tricmotion.data.version import ALIASES, canonical, same_data
 from tricmotion.data.dataset import load_split
 from tricmotion.paths import FIXTURES
 
@@ -50,7 +51,8 @@ def test_layout_is_humanml3d_and_loads(built):
         assert len((out / "texts" / f"{cid}.txt").read_text().splitlines()) >= 3
     train = load_split(out, "train")
     assert train.mean.shape == (263,) and (train.std > 0).all()
-    assert report["data_version"].startswith("tricmotion-data-")
+    assert report["data_version"] == build_version(BuildConfig(), report_dir(report))[0]
+    assert len(report["features_sha256"]) == 12 and len(report["archives_sha256"]) == 3
     assert report["captions"] >= 3 * report["clips"]
 
 
@@ -101,3 +103,35 @@ def test_missing_sources_give_a_clear_message(tmp_path, capsys):
     assert "missing source archives" in err and "bandai-namco-research-motion.tar.xz" in err
     assert main(["data", "build", "--data-dir", str(tmp_path / "nowhere")]) == 2
     assert "no source data" in capsys.readouterr().err
+
+
+def report_dir(report):
+    from pathlib import Path
+    return Path(report["data_dir"])
+
+
+def test_the_data_version_names_the_inputs_not_the_bytes_written(built, tmp_path):
+    """Built from the same archives and config, the version is the same whatever the CPU makes of
+    the floats (data/version.py); another archive byte, config or split file gives another."""
+    _, report = built
+    data_dir = report_dir(report)
+    version = report["data_version"]
+    assert version.startswith("tricmotion-data-f1-in-") and len(version) == len("tricmotion-data-f1-in-") + 12
+    assert build_version(BuildConfig(), data_dir)[0] == version
+    assert build_version(BuildConfig(limit=3), data_dir)[0] != version
+    assert build_version(BuildConfig(sources=("bandai", "hdm05")), data_dir)[0] != version
+    changed = tmp_path / "sources"
+    changed.mkdir()
+    for name in report["archives_sha256"]:
+        (changed / name).write_bytes((data_dir / name).read_bytes())
+    archive = changed / sources.ARCHIVES["hdm05"]
+    archive.write_bytes(archive.read_bytes() + b"\0")
+    assert build_version(BuildConfig(), changed)[0] != version
+
+
+def test_same_data_reads_the_first_form_names_through_their_aliases():
+    old, new = next(iter(ALIASES.items()))
+    assert canonical(old) == new and canonical(new) == new
+    assert same_data(old, new) and same_data(new, old) and same_data(new, new)
+    assert not same_data(old, "tricmotion-data-f1-in-000000000000")
+    assert not same_data(None, None) and not same_data(new, None)

@@ -67,3 +67,20 @@ def test_a_clone_reproduces_the_committed_evaluation(full_dataset, tmp_path):
         for metric in ("top1", "top3", "macro_top1", "fid", "fid_balanced", "mm_dist", "diversity"):
             a, b = mine["rows"][row][metric]["mean"], committed["rows"][row][metric]["mean"]
             assert a == pytest.approx(b, rel=0.02, abs=2e-3), (row, metric)   # CPU threads move the last bits
+
+
+@pytest.mark.fulldata
+def test_the_committed_data_version_names_the_data_built_here(full_dataset):
+    """The committed files record the first-form name of their data (data/version.py ALIASES: a hash
+    of feature bytes, which differ between CPUs); the build of the same archives here, under its
+    inputs name, must be that data: the Mean/Std the shipped bundle was exported with, to the bit,
+    and the same clips."""
+    from tricmotion.data.version import canonical, same_data
+    info = json.loads((full_dataset / "build_info.json").read_text())
+    recorded = ckpt.load_checkpoint(paths.RELEASE_CHECKPOINT)["data_version"]
+    assert same_data(info["data_version"], recorded) and info["data_version"] == canonical(recorded)
+    meta = json.loads((paths.REPO_ROOT / "public" / "models" / "meta.json").read_text())
+    assert same_data(meta["provenance"]["data_version"], recorded)
+    for name, key in (("Mean.npy", "mean"), ("Std.npy", "std")):
+        np.testing.assert_array_equal(np.load(full_dataset / name), np.asarray(meta["normalisation"][key], np.float32))
+    assert info["clips"] == 7012 and sum(len((full_dataset / f"{s}.txt").read_text().split()) for s in ("train", "val", "test")) == 7012

@@ -566,3 +566,21 @@ def test_compile_with_bf16_pure_is_refused_on_cpu_with_the_reason(env, tmp_path)
     with pytest.raises(ValueError, match="bf16-pure gives NaN"):
         train(cfg, tmp_path / "run", progress=False)
     assert not (tmp_path / "run").exists()                       # refused before anything is written
+
+
+def test_the_cli_precision_overrides_the_config_and_says_when_bf16_is_emulated(env, tmp_path):
+    from tricmotion.train.loop import cpu_has_bf16
+    cfg = tiny_config(env["data"], steps=1, batch_size=2, checkpoint_every=1)
+    cfg.with_changes("train", precision="bf16-pure").save(tmp_path / "cfg.json")
+    res = subprocess.run(_train_cli(tmp_path / "cfg.json", tmp_path / "run", "--precision", "fp32"),
+                         capture_output=True, text=True, timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert RunConfig.from_json(_final_state(tmp_path / "run")["config"]).train.precision == "fp32"
+    assert "without bf16 kernels" not in res.stdout + res.stderr          # fp32: nothing to say
+    res = subprocess.run(_train_cli(tmp_path / "cfg.json", tmp_path / "run2"), capture_output=True, text=True,
+                         timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert ("without bf16 kernels" in res.stdout) == (not cpu_has_bf16())
+    bad = subprocess.run(_train_cli(tmp_path / "cfg.json", tmp_path / "run3", "--precision", "fp16"),
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "--precision: invalid choice: 'fp16'" in bad.stderr

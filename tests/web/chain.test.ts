@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { chainSeconds, parseChain, segmentProblem, serializeChain, type Segment } from '../../web/src/core/chain';
-import { parseSettings } from '../../web/src/core/settings';
+import { DEFAULT_LIMITS, parseSettings } from '../../web/src/core/settings';
 
 const gen: Segment = { kind: 'gen', prompt: 'a person walks forward', seed: 5, seconds: 3, run: { sampler: 'dpm', steps: 4, guidance: 4 } };
 const chain: Segment[] = [
@@ -31,6 +31,16 @@ describe('the chain in the link', () => {
     expect(many.segments).toHaveLength(24);
     const long = parseChain(`#${serializeChain([{ ...gen, seconds: 9.8 }, ...Array.from({ length: 20 }, (): Segment => ({ kind: 'extend', prompt: 'x', seed: 1, seconds: 7.8 }))])}`);
     expect(long.notices).toEqual([expect.stringMatching(/segment 16 .* would be 126.8 s long \(at most 120 s\)/)]);
+  });
+
+  it('checks the gen segment against the loaded model\'s limits (a student\'s guidance_max, its chain length)', () => {
+    const hash = `#${serializeChain(chain)}`;
+    const student = { ...DEFAULT_LIMITS, maxGuidance: 3 };
+    expect(parseChain(hash, student).notices).toEqual([expect.stringMatching(/segment 1 .* its guidance 4 is outside 0-3; it and the 3 after it were dropped/)]);
+    expect(parseChain(hash, student).segments).toEqual([]);
+    expect(parseChain(hash, { ...DEFAULT_LIMITS, maxSteps: 3 }).notices).toEqual([expect.stringMatching(/its steps 4 are outside 1-3/)]);
+    expect(parseChain(hash, { ...DEFAULT_LIMITS, maxDuration: 2.5 }).notices).toEqual([expect.stringMatching(/its length 3 s is outside 2-2.5 s/)]);
+    expect(parseChain(hash, { ...DEFAULT_LIMITS, maxGuidance: 4 })).toEqual({ segments: chain, notices: [] });
   });
 
   it('says why an edit cannot follow', () => {

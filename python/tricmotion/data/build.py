@@ -27,12 +27,14 @@ from tricmotion import motion
 from tricmotion.data import captions as cap
 from tricmotion.data import sources, splits
 from tricmotion.data.qc import QCConfig, check_clip
+from tricmotion.data.version import inputs_version
 from tricmotion.files import check_output
 from tricmotion.limits import LIMITS
 from tricmotion.paths import REPO_ROOT, cache_dir, shared_dir
 from tricmotion.skeleton import FPS
 
 COMMITTED_SPLITS = REPO_ROOT / "python" / "tricmotion" / "data" / "splits"
+CAPTION_TEMPLATES = cap.TABLE_FILE
 BUILD_FORMAT = 1  # bump when the processing changes what a clip's features are
 
 
@@ -133,6 +135,13 @@ def assign(base_groups: dict[str, str], ratios) -> tuple[dict[str, str], list[st
     return {b: committed.get(b, rule[b]) for b in base_groups}, new
 
 
+def build_version(cfg: BuildConfig, data_dir: Path) -> tuple[str, dict[str, str]]:
+    """The data version of this build (data/version.py: its inputs, not its output bytes) and the
+    archives' sha256."""
+    extra = [COMMITTED_SPLITS / f"{name}.txt" for name in splits.SPLIT_NAMES] + [CAPTION_TEMPLATES]
+    return inputs_version(cfg, data_dir, sources.ARCHIVES, BUILD_FORMAT, extra)
+
+
 def build(cfg: BuildConfig, data_dir: Path, out_dir: Path, workers: int = 2, sheet: bool = True) -> dict:
     missing = [sources.ARCHIVES[s] for s in cfg.sources if not (data_dir / sources.ARCHIVES[s]).is_file()]
     if missing:
@@ -198,11 +207,12 @@ def build(cfg: BuildConfig, data_dir: Path, out_dir: Path, workers: int = 2, she
     (tmp / "labels.json").write_text(json.dumps(labels, indent=1, sort_keys=True))
 
     report = summarize(kept, dropped, raw_frames, source_of, split_of, new_ids, cfg)
-    digest = hashlib.sha256()
+    report["data_version"], report["archives_sha256"] = build_version(cfg, data_dir)
+    digest = hashlib.sha256()   # the bytes written: equal builds on one CPU, not across CPUs (data/version.py)
     for cid in sorted(labels):
         digest.update(cid.encode())
         digest.update((tmp / "new_joint_vecs" / f"{cid}.npy").read_bytes())
-    report["data_version"] = f"tricmotion-data-f{BUILD_FORMAT}-{digest.hexdigest()[:12]}"
+    report["features_sha256"] = digest.hexdigest()[:12]
     report["config"] = asdict(cfg)
     report["data_dir"] = str(data_dir)
     report["build_seconds"] = round(time.time() - t0, 1)

@@ -24,6 +24,7 @@ from tricmotion.evaluator.model import TextMotionModel, load_checkpoint, save_ch
 from tricmotion.evaluator.protocol import same_label_keys
 from tricmotion.evaluator.text_features import CaptionFeatures
 from tricmotion.paths import REPO_ROOT, cache_dir
+from tricmotion.data.version import same_data
 
 NAMES = ("eval", "percep")
 
@@ -136,7 +137,7 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
     last = out_dir / "last.pt"
     if last.is_file():
         ckpt = load_checkpoint(last)
-        if not same_run(ckpt["config"], cfg) or ckpt["data_version"] != data_version:
+        if not same_run(ckpt["config"], cfg) or not same_data(ckpt["data_version"], data_version):
             raise ValueError(f"{last} was trained with another config or data version "
                              f"({ckpt['data_version']}); delete {out_dir} to start again")
         model.load_state_dict(ckpt["model"])

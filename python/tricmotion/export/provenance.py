@@ -20,6 +20,7 @@ from tricmotion.motion import target_bone_lengths
 from tricmotion.text import DIM, TEXT_MAX_TOKENS, text_encoder_id
 from tricmotion.data.dataset import data_version, load_data
 from tricmotion.trained import Trained, training_data_root
+from tricmotion.data.version import same_data
 
 EXAMPLES_PER_SOURCE = 3
 EXAMPLE_WORDS = (3, 8)    # (fewest, most) words of an example prompt
@@ -54,7 +55,7 @@ def load_training_data(trained: Trained, root: str | Path | None = None) -> Moti
     root, _ = training_data_root(trained, root)     # + the clips' hash below when it has no version
     data = load_data(replace(cfg, data=replace(cfg.data, root=str(root))))
     version = data_version(data)
-    if version != trained.data_version:
+    if not same_data(version, trained.data_version):
         raise ValueError(f"{root} holds data version {version}, but {trained.path} was trained on "
                          f"{trained.data_version}: pass --data with the dataset it was trained on")
     if not (np.isfinite(data.mean).all() and np.isfinite(data.std).all() and (data.std > 0).all()):

@@ -1,5 +1,8 @@
 """`tricmotion train --config configs/X.json [--data DIR] [--out runs/NAME] [--resume [CKPT]] [--steps N]`
 
+The demo configs train in bf16 (precision bf16-pure), fast on CPUs with AMX or AVX-512 BF16; on
+other CPUs add --precision fp32 (docs/training-state.md, "Precision").
+
 Continue the shipped demo model's training on a fresh clone (its full state is committed):
     tricmotion train --config configs/demo.json --out runs/demo --resume checkpoints/demo/release.pt --steps N
 
@@ -12,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from tricmotion import paths
+from tricmotion.config import PRECISIONS
 from tricmotion.files import check_output
 
 
@@ -39,6 +43,8 @@ def run(args: argparse.Namespace) -> int:
         cfg = cfg.with_changes("train", steps=args.steps)
     if args.init is not None:
         cfg = cfg.with_changes("train", init=repo_relative(args.init))
+    if args.precision is not None:
+        cfg = cfg.with_changes("train", precision=args.precision)
     resume = repo_relative(args.resume) if isinstance(args.resume, str) else args.resume
     for flag, path in (("--resume", resume if isinstance(resume, str) else None), ("--init", args.init)):
         if path is not None and not (paths.REPO_ROOT / path).is_file():
@@ -63,5 +69,8 @@ def register(sub) -> None:
     p.add_argument("--init", help="start a new run from this checkpoint's weights (overrides train.init)")
     p.add_argument("--steps", type=int, help="total steps (overrides train.steps; the LR schedule ends there)")
     p.add_argument("--until", type=int, help="end this leg at step N (checkpointed); the schedule keeps train.steps")
+    p.add_argument("--precision", choices=PRECISIONS,
+                   help="overrides train.precision (a resumed leg may change it); fp32 on a CPU without bf16 "
+                        "kernels (no AVX-512 BF16 or AMX), where bf16 steps run emulated, many times slower")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (the CSV log is still written)")
     p.set_defaults(func=run)

@@ -20,6 +20,7 @@ import torch
 
 from tricmotion.diffusion.schedule import q_sample
 from tricmotion.train.losses import drop_text, masked_mse
+from tricmotion.data.version import same_data
 
 
 def load_teacher(path, data_version: str, device: torch.device) -> torch.nn.Module:
@@ -27,7 +28,7 @@ def load_teacher(path, data_version: str, device: torch.device) -> torch.nn.Modu
     from tricmotion.trained import load_trained
 
     teacher = load_trained(path, ema=True, device=str(device))
-    if teacher.data_version not in (None, data_version):
+    if teacher.data_version is not None and not same_data(teacher.data_version, data_version):
         raise ValueError(f"train.teacher {path} was trained on data {teacher.data_version}, this data is {data_version}")
     if teacher.cfg.model.guidance_input:
         raise ValueError(f"train.teacher {path} is itself a distilled model: give the guided model it came from")

@@ -35,6 +35,7 @@ from tricmotion.train.losses import MotionEncoder, diffusion_losses, drop_text, 
 from tricmotion.train.sampler import batch_indices, crop_rng, label_shares, label_weights
 from tricmotion.train.text_cache import CaptionBank, cache_path, load_or_build
 from tricmotion.text import TextEncoder, text_encoder_id
+from tricmotion.data.version import same_data
 
 
 class WarmupSchedule:
@@ -221,6 +222,14 @@ def _check_resumable(saved: RunConfig, cfg: RunConfig) -> None:
         raise ValueError("cannot resume: the config differs from the checkpoint's: " + "; ".join(sorted(diff)))
 
 
+def cpu_has_bf16() -> bool:
+    """Whether oneDNN has native bf16 kernels on this CPU (AVX-512 BF16 or AMX)."""
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
+
+
 def checksum(model: torch.nn.Module) -> str:
     """A short hash of every tensor of the model's state_dict (ranks in sync <=> equal)."""
     h = hashlib.sha256()
@@ -258,7 +267,7 @@ def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cf
     grown = _grown(saved.model, cfg.model)
     if grown is None:
         raise ValueError(f"train.init {path}: its model config differs from this run's")
-    if state.get("data_version") not in (None, version):
+    if state.get("data_version") is not None and not same_data(state["data_version"], version):
         raise ValueError(f"train.init {path} was trained on data {state['data_version']}, this data is {version}")
     # a distilled student starts as the teacher it learns from: its EMA weights, the ones it samples with
     weights = state["ema"] if cfg.train.teacher and state.get("ema") is not None else state["model"]
@@ -305,6 +314,10 @@ def train(cfg: RunConfig, run_dir: str | Path, resume: bool | str | Path = False
 def _train(cfg: RunConfig, run_dir: Path, resume: bool | str | Path, progress: bool, d: dist.Dist,
            until: int | None = None) -> dict:
     tc = cfg.train
+    if tc.precision != "fp32" and d.device.type == "cpu" and not cpu_has_bf16() and d.main:
+        print(f"note: train.precision {tc.precision!r} on a CPU without bf16 kernels (no AVX-512 BF16 or AMX): "
+              "its bf16 steps run emulated, many times slower than fp32; --precision fp32 "
+              "(docs/training-state.md, \"Precision\")")
     if tc.compile and tc.precision == "bf16-pure" and d.device.type == "cpu":   # before anything is written
         raise ValueError("train.compile with precision bf16-pure gives NaN losses on the CPU (torch.compile's CPU "
                          "backend): use precision bf16 to compile, or compile false")
@@ -353,7 +366,7 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool | str | Path, progress: b
         print(f"--resume: no checkpoint in {run_dir}, starting from step 0")
     if latest is not None:
         _check_resumable(RunConfig.from_json(state["config"]), cfg)
-        if state["data_version"] != version:
+        if not same_data(state["data_version"], version):
             raise ValueError(f"cannot resume {latest}: it was trained on data {state['data_version']}, "
                              f"this data is {version}")
         model.load_state_dict(state["model"])

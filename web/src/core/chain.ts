@@ -12,7 +12,7 @@
  * the entries after it are dropped (each edit works on the motion the ones before it made).
  */
 import BODY_PARTS from '../../../python/tricmotion/body_parts.json';
-import { LIMITS, MAX_PROMPT_CHARS, MAX_SEED, SAMPLERS, onGrid, type SamplerName } from './settings';
+import { DEFAULT_LIMITS, LIMITS, MAX_PROMPT_CHARS, MAX_SEED, SAMPLERS, onGrid, type Limits, type SamplerName } from './settings';
 
 export const CHAIN_KEY = 'seg';
 export const PART_NAMES = Object.keys(BODY_PARTS.parts);
@@ -78,7 +78,7 @@ export function serializeChain(segments: readonly Segment[]): string {
   return p.toString();
 }
 
-function parseSegment(raw: string, maxSteps: number): Segment | string {
+function parseSegment(raw: string, limits: Limits): Segment | string {
   const parts = raw.split('~');
   if (parts.length < 4) return 'not kind~seed~argument~prompt';
   const [kind, seedText, arg] = parts;
@@ -94,9 +94,9 @@ function parseSegment(raw: string, maxSteps: number): Segment | string {
       const gv = num(g ?? '');
       if (rest.length || seconds === null || st === null || gv === null || !(SAMPLERS as readonly string[]).includes(sampler))
         return `its settings "${arg}" are not SECONDS,SAMPLER,STEPS,GUIDANCE`;
-      if (seconds < LIMITS.seconds.min || seconds > LIMITS.seconds.max) return `its length ${seconds} s is outside ${LIMITS.seconds.min}-${LIMITS.seconds.max} s`;
-      if (st < 1 || st > maxSteps) return `its steps ${st} are outside 1-${maxSteps}`;
-      if (gv < LIMITS.guidance.min || gv > LIMITS.guidance.max) return `its guidance ${gv} is outside ${LIMITS.guidance.min}-${LIMITS.guidance.max}`;
+      if (seconds < limits.minDuration || seconds > limits.maxDuration) return `its length ${seconds} s is outside ${limits.minDuration}-${limits.maxDuration} s`;
+      if (st < 1 || st > limits.maxSteps) return `its steps ${st} are outside 1-${limits.maxSteps}`;
+      if (gv < LIMITS.guidance.min || gv > limits.maxGuidance) return `its guidance ${gv} is outside ${LIMITS.guidance.min}-${limits.maxGuidance}`;
       return { kind, prompt, seed, seconds: onGrid(seconds, LIMITS.seconds.step), run: { sampler: sampler as SamplerName, steps: st, guidance: onGrid(gv, LIMITS.guidance.step) } };
     }
     case 'extend': {
@@ -118,8 +118,10 @@ function parseSegment(raw: string, maxSteps: number): Segment | string {
 
 const shorten = (t: string, n = 40) => (t.length > n ? `${t.slice(0, n)}…` : t);
 
-/** The chain in a hash's `seg` entries; bad entries -> a notice, and the chain stops before them. */
-export function parseChain(hash: string, maxSteps: number = LIMITS.steps.max): { segments: Segment[]; notices: string[] } {
+/** The chain in a hash's `seg` entries; bad entries -> a notice, and the chain stops before them.
+ * `limits` are the page's for the loaded model (a guidance-distilled student's maxGuidance, its chain's
+ * maxSteps), so a link made for another model is checked again when a model loads (ui/app.ts applyModel). */
+export function parseChain(hash: string, limits: Limits = DEFAULT_LIMITS): { segments: Segment[]; notices: string[] } {
   const body = hash.startsWith('#') ? hash.slice(1) : hash;
   let raws: string[];
   try {
@@ -132,7 +134,7 @@ export function parseChain(hash: string, maxSteps: number = LIMITS.steps.max): {
   if (raws.length > MAX_SEGMENTS)
     notices.push(`The link's chain has ${raws.length} segments (at most ${MAX_SEGMENTS}); using the first ${MAX_SEGMENTS}.`);
   for (const [i, raw] of raws.slice(0, MAX_SEGMENTS).entries()) {
-    const seg = parseSegment(raw, maxSteps);
+    const seg = parseSegment(raw, limits);
     const why = typeof seg === 'string' ? seg : segmentProblem(seg, segments);
     if (why !== null) {
       const dropped = Math.min(raws.length, MAX_SEGMENTS) - i;

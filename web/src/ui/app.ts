@@ -436,13 +436,23 @@ export class App {
     if (meta.examples?.length) this.controls.setExamples(meta.examples);
     const { settings, notices } = clampSettings(asked, this.limits, this.defaults);
     this.controls.set(settings);
-    if (notices.length) {   // the link says what the page now uses, as after any refused value
-      this.notices.show('warn', `For this model: ${notices.join(' ')}`, 'limits');
+    // the link's chain was read before the model's limits were known: its segments are checked again
+    const chainNotices = !this.job && this.linkChain.length ? this.recheckLinkChain() : [];
+    if (notices.length || chainNotices.length) {   // the link says what the page now uses, as after any refused value
+      this.notices.show('warn', `For this model: ${[...notices, ...chainNotices].join(' ')}`, 'limits');
       this.writeHash(settings);
     }
     this.sfus.setJointNames(meta.skeleton.joint_names);
     const p = meta.provenance;
     this.modelInfo.textContent = `Model “${meta.model.name}” · ${meta.model.blocks} blocks · s = ${meta.model.s} · ${p.train_steps} training steps · data ${p.data_version} · ${p.licences.join('; ')}`;
+  }
+
+  /** The link's chain against the loaded model's limits (a student's guidance_max): what it refuses. */
+  private recheckLinkChain(): string[] {
+    const { segments, notices } = parseChain(location.hash, this.limits);
+    this.linkChain = segments;
+    this.renderChain();
+    return notices;
   }
 
   private renderBadge(): void {
@@ -487,7 +497,7 @@ export class App {
       return;
     }
     const { settings, notices: settingNotices } = parseSettings(location.hash, this.limits, this.defaults);
-    const parsedChain = parseChain(location.hash, this.limits.maxSteps);
+    const parsedChain = parseChain(location.hash, this.limits);
     const notices = [...settingNotices, ...parsedChain.notices];
     this.linkChain = parsedChain.segments;
     this.renderChain();
