@@ -101,7 +101,7 @@ def run_checks(args: argparse.Namespace) -> int:
     from tricmotion.evaluator import checks
     from tricmotion.motion import features_to_joints, fit_bones, foot_contacts, plant_feet
     from tricmotion.text import TextEncoder
-    from tricmotion.trained import load_trained
+    from tricmotion.trained import check_guidance, load_trained
 
     if not Path(args.checkpoint).is_file():
         raise FileNotFoundError(f"checkpoint {args.checkpoint} does not exist")
@@ -125,6 +125,7 @@ def run_checks(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     trained = load_trained(args.checkpoint, ema=not args.no_ema)
+    check_guidance(trained, args.guidance)
     cfg = trained.cfg
     if not same_data(trained.data_version, version):
         print(f"note: the checks were calibrated on {version}, the model trained on {trained.data_version}",

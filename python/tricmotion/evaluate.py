@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     from tricmotion.evaluator.embed import Evaluator
     from tricmotion.evaluator.protocol import evaluate_motions, markdown_table, write_report
     from tricmotion.text import TextEncoder
-    from tricmotion.trained import load_trained, sample_captions, training_data_root
+    from tricmotion.trained import check_guidance, load_trained, sample_captions, training_data_root
 
     from tricmotion.evaluator.protocol import DIVERSITY_PAIRS, MM_PAIRS
 
@@ -96,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
     for note in notes:
         print(f"warning: {note}", file=sys.stderr)
     cfg = trained.cfg
+    check_guidance(trained, args.guidance)
     if args.steps > cfg.diffusion.steps:
         raise ValueError(f"--steps must be in 1..{cfg.diffusion.steps} (the model's chain), got {args.steps}")
     if args.sampler == "ddpm" and args.steps != cfg.diffusion.steps:

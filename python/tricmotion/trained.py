@@ -39,6 +39,16 @@ class Trained:
     weights: str      # "ema" or "model"
 
 
+def check_guidance(trained: Trained, guidance: float, flag: str = "--guidance") -> None:
+    """A guidance-distilled student (model.guidance_input) learned the scales of train.guidance_range
+    only; above them it extrapolates, so a scale past its top is refused by name."""
+    if trained.cfg.model.guidance_input:
+        top = trained.cfg.train.guidance_range[1]
+        if guidance > top:
+            raise ValueError(f"{flag} {guidance:g} is above the scales this student learned (train.guidance_range "
+                             f"up to {top:g}; {trained.path.name} is a guidance-distilled student)")
+
+
 def load_trained(path: str | Path, ema: bool = True, device: str = "cpu") -> Trained:
     """The denoiser of a `tricmotion train` checkpoint: its EMA weights when it has them and `ema`."""
     path = Path(path)

@@ -161,3 +161,19 @@ def test_an_exported_student_samples_one_row_per_step(runs):
         (out / "meta.json").write_text(json.dumps(meta))
         with pytest.raises(ValueError, match="guidance_max"):
             load_model(out, None, threads=1)
+
+
+def test_eval_and_checks_refuse_scales_above_those_the_student_learned(runs):
+    """`tricmotion eval` / `checks run` / `export` call trained.check_guidance: a student extrapolates
+    past train.guidance_range, a guided model takes any scale."""
+    import dataclasses
+    from tricmotion.trained import check_guidance, load_trained
+
+    student = load_trained(runs["student"])
+    check_guidance(student, 10.0)
+    narrow = dataclasses.replace(student, cfg=student.cfg.with_changes("train", guidance_range=(0.0, 4.0)))
+    check_guidance(narrow, 4.0)
+    with pytest.raises(ValueError, match=r"--guidance 6 is above the scales this student learned \(train.guidance_range up to 4"):
+        check_guidance(narrow, 6.0)
+    teacher = load_trained(runs["teacher"])
+    check_guidance(dataclasses.replace(teacher, cfg=teacher.cfg.with_changes("train", guidance_range=(0.0, 4.0))), 10.0)

@@ -19,7 +19,7 @@ from tricmotion.model import DOMAINS
 from tricmotion.motion import target_bone_lengths
 from tricmotion.text import DIM, TEXT_MAX_TOKENS, text_encoder_id
 from tricmotion.data.dataset import data_version, load_data
-from tricmotion.trained import Trained, training_data_root
+from tricmotion.trained import Trained, check_guidance, training_data_root
 from tricmotion.data.version import same_data
 
 EXAMPLES_PER_SOURCE = 3
@@ -128,11 +128,8 @@ def make_meta(trained: Trained, data: MotionData, examples: list[str], checks: d
     }
     if trained.cfg.train.teacher:     # a guidance-distilled student: the guided model it learned from
         provenance["teacher"] = trained.cfg.train.teacher
-    top = trained.cfg.train.guidance_range[1] if m.guidance_input else None
     shipped = d.guidance if guidance is None else float(guidance)
-    if top is not None and shipped > top:
-        raise ValueError(f"--guidance {shipped:g} is above the scales this student learned (train.guidance_range "
-                         f"up to {top:g})")
+    check_guidance(trained, shipped)
     return bundle.build_meta(
         name=name, width=m.D, n_blocks=m.n_blocks, s=m.s, max_frames=m.max_frames, domains=list(DOMAINS),
         model_config=m.to_dict(), fps=skeleton.FPS, joint_names=list(skeleton.JOINT_NAMES),
@@ -140,4 +137,4 @@ def make_meta(trained: Trained, data: MotionData, examples: list[str], checks: d
         alpha_bar=cosine_schedule(d.steps)["alpha_bar"], mean=data.mean, std=data.std,
         max_tokens=TEXT_MAX_TOKENS, text_dim=DIM, examples=examples, provenance=provenance, files=files,
         guidance_input=m.guidance_input,
-        guidance_max=top)
+        guidance_max=trained.cfg.train.guidance_range[1] if m.guidance_input else None)
