@@ -28,14 +28,14 @@ import { loadavg, tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { parseArgs } from 'node:util';
-import type { Page } from 'playwright-core';
+import type { Page, Worker } from 'playwright-core';
 import { launch, type Browser } from '../tests/browser/browser';
 import { serve } from '../tests/browser/server';
 import type { DenoiserBatch } from '../web/src/core/generate';
 import { clipFrames, parseMeta } from '../web/src/core/meta';
 import { GaussianRNG } from '../web/src/core/rng';
 import { sessionModel, type OrtLike } from '../web/src/worker/ort-model';
-import { DENOISE_MEASURE, SESSIONS_MARK, type FromWorker, type SessionsMark } from '../web/src/worker/protocol';
+import { DENOISE_MEASURE, JOB_DONE_MARK, JOB_RECEIVED_MARK, JOB_STARTED_MARK, SESSIONS_MARK, type FromWorker, type SessionsMark } from '../web/src/worker/protocol';
 
 const REPO = fileURLToPath(new URL('..', import.meta.url));
 const PYTHON = `${REPO}.venv/bin/python`;
@@ -54,6 +54,10 @@ interface Click {
   /** click -> the worker's "started" message, and -> its first step message (the first x0 preview) */
   clickToStartedMs: number;
   clickToFirstPreviewMs: number;
+  /** the same click split by the worker's marks (protocol.ts), on one clock: click -> the worker has
+   * the message; its message -> "started" posted (tokenize); "started" posted -> the page has it;
+   * "done" posted -> the page says Done (the finished clip drawn) */
+  split: { toWorkerMs: number; tokenizeMs: number; startedBackMs: number; doneBackMs: number };
   textMs: number;
   denoiseMs: number[];
   tokens: number;
@@ -154,6 +158,18 @@ async function clickGenerate(page: Page): Promise<{ clickAt: number; doneAt: num
   }));
 }
 
+/** A job's worker marks (JOB_*_MARK) as page-clock times. */
+async function jobMarks(page: Page, worker: Worker, id: number): Promise<{ received: number; started: number; done: number }> {
+  const pageOrigin = await page.evaluate(() => performance.timeOrigin);
+  const w = await worker.evaluate(([names, job]) => ({
+    origin: performance.timeOrigin,
+    at: (names as readonly string[]).map((n) => (performance.getEntriesByName(n) as PerformanceMark[]).filter((e) => e.detail === job).at(-1)?.startTime ?? NaN),
+  }), [[JOB_RECEIVED_MARK, JOB_STARTED_MARK, JOB_DONE_MARK], id] as const);
+  const [received, started, done] = w.at.map((t) => t + w.origin - pageOrigin);
+  if (![received, started, done].every(Number.isFinite)) throw new Error(`job ${id}: the worker set no ${JOB_RECEIVED_MARK}/${JOB_STARTED_MARK}/${JOB_DONE_MARK} marks`);
+  return { received, started, done };
+}
+
 async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'name' | 'nodeMs' | 'nodeThreads' | 'loadBefore' | 'loadAfter'>> {
   const page = await browser.context.newPage();
   const errors: string[] = [];
@@ -181,7 +197,9 @@ async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'n
     const done = (await messages(page, 'done')).at(-1)!;
     const firstStep = (await messages(page, 'step')).find((m) => m.id === done.id && m.i === 0)!;
     if (done.stepMs.length !== denoiseMs.length) throw new Error(`${label}: ${done.stepMs.length} steps but ${denoiseMs.length} denoiser measures`);
-    clicks.push({ label, sampler, steps: done.stepMs.length, clickToMotionMs: doneAt - clickAt, clickToStartedMs: started.at - clickAt, clickToFirstPreviewMs: firstStep.at - clickAt,
+    const marks = await jobMarks(page, worker, done.id);
+    const split = { toWorkerMs: marks.received - clickAt, tokenizeMs: marks.started - marks.received, startedBackMs: started.at - marks.started, doneBackMs: doneAt - marks.done };
+    clicks.push({ label, sampler, steps: done.stepMs.length, clickToMotionMs: doneAt - clickAt, clickToStartedMs: started.at - clickAt, clickToFirstPreviewMs: firstStep.at - clickAt, split,
       textMs: done.textMs, denoiseMs, tokens: started.kept, frames: done.frames });
   }
   const coi = await page.evaluate(() => self.crossOriginIsolated);
@@ -240,6 +258,7 @@ function report(results: Result[]): void {
     for (const c of r.clicks) {
       console.log(`  ${c.label.padEnd(18)} ${c.steps} steps, ${c.frames} frames, ${c.tokens} tokens: click->motion ${f0(c.clickToMotionMs)} ms, click->worker started ${f0(c.clickToStartedMs)} ms, click->first preview ${f0(c.clickToFirstPreviewMs)} ms, ` +
         `text ${f0(c.textMs)} ms, denoiser median ${f0(median(c.denoiseMs))} ms (min ${f0(Math.min(...c.denoiseMs))}, max ${f0(Math.max(...c.denoiseMs))})`);
+      console.log(`  ${''.padEnd(18)} click->worker has it ${f0(c.split.toWorkerMs)} ms, tokenize ${f0(c.split.tokenizeMs)} ms, "started" back to the page ${f0(c.split.startedBackMs)} ms, "done" posted->page Done ${f0(c.split.doneBackMs)} ms`);
     }
     console.log(`  onnxruntime-node   ${NODE_CALLS} calls after ${NODE_WARMUP} warm-up: median ${f0(median(r.nodeMs))} ms (min ${f0(Math.min(...r.nodeMs))}, max ${f0(Math.max(...r.nodeMs))}), ${r.nodeThreads} intra-op threads`);
   }

@@ -24,7 +24,7 @@ import { samplerTimesteps } from '../core/samplers';
 import { tokenize } from '../core/text';
 import { LoadError, fetchChecked, modelFile, modelSource, openModelCache } from './model-files';
 import { sessionModel } from './ort-model';
-import { DENOISE_MEASURE, SESSIONS_MARK, type BackendName, type FromWorker, type EditSpec, type LoadFailure, type LoadStages, type SessionsMark, type ToWorker } from './protocol';
+import { DENOISE_MEASURE, JOB_DONE_MARK, JOB_RECEIVED_MARK, JOB_STARTED_MARK, SESSIONS_MARK, type BackendName, type FromWorker, type EditSpec, type LoadFailure, type LoadStages, type SessionsMark, type ToWorker } from './protocol';
 
 type Ort = typeof OrtTypes;
 
@@ -241,6 +241,7 @@ async function runJob(id: number, prompt: string, request: { sampler: GenerateRe
   const started = (k: number, f: number) => post({ type: 'started', id, numTokens: tokens.numTokens, kept: tokens.ids.length, truncated: tokens.truncated,
     frames: f, timesteps, window: windows > 1 ? { k, of: windows } : undefined });
   started(0, frames);
+  performance.mark(JOB_STARTED_MARK, { detail: id });
   let lastStep = performance.now();
   const attempt = async () => {
     let k = 0;
@@ -270,6 +271,7 @@ async function runJob(id: number, prompt: string, request: { sampler: GenerateRe
       loaded = { ...loaded, ...(await createSessions(loaded.meta, 'wasm')) };
       result = await attempt();
     }
+    performance.mark(JOB_DONE_MARK, { detail: id });
     post({ type: 'done', id, joints: result.joints, frames: result.frames, x2d: result.x2d, backend: loaded.backend, textMs: result.textMs,
       stepMs: result.stepMs, totalMs: performance.now() - t0, ...result.extra }, [result.joints.buffer, result.x2d.buffer]);
   } catch (e) {
@@ -323,6 +325,7 @@ async function runEditJob(m: Extract<ToWorker, { type: 'edit' }>): Promise<void>
 
 self.onmessage = (ev: MessageEvent<ToWorker>) => {
   const m = ev.data;
+  if (m.type === 'generate' || m.type === 'edit') performance.mark(JOB_RECEIVED_MARK, { detail: m.id });
   switch (m.type) {
     case 'load':
       load(m.baseUrl, m.backend).catch((e: unknown) => {

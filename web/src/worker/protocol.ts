@@ -50,6 +50,11 @@ export type FromWorker =
 /** User Timing entries in the worker (scripts/bench_browser.ts reads them) */
 export const SESSIONS_MARK = 'tricmotion:sessions';      // detail: SessionsMark
 export const DENOISE_MEASURE = 'tricmotion:denoise';     // one per denoiser call of the current generation
+/** worker marks of a job (detail: the job id): its message arrived; its "started" message was posted;
+ * scripts/bench_browser.ts puts them on the page's clock (performance.timeOrigin) to split click -> started. */
+export const JOB_RECEIVED_MARK = 'tricmotion:job-received';
+export const JOB_STARTED_MARK = 'tricmotion:job-started';
+export const JOB_DONE_MARK = 'tricmotion:job-done';   // its "done" message is about to be posted
 /** ms: the session creation's parts (importing onnxruntime's JS; the first session, which also
  * fetches and compiles onnxruntime's .wasm; the second) */
 export interface SessionsMark { backend: BackendName; wasmThreads: number; ms: { runtime: number; textEncoder: number; denoiser: number } }
