@@ -56,8 +56,10 @@ interface Click {
   clickToFirstPreviewMs: number;
   /** the same click split by the worker's marks (protocol.ts), on one clock: click -> the worker has
    * the message; its message -> "started" posted (tokenize); "started" posted -> the page has it;
-   * "done" posted -> the page says Done (the finished clip drawn) */
-  split: { toWorkerMs: number; tokenizeMs: number; startedBackMs: number; doneBackMs: number };
+   * "done" posted -> the page has it; the page's handling of it until #status says Done (the clip shown) */
+  split: { toWorkerMs: number; tokenizeMs: number; startedBackMs: number; doneBackMs: number; doneHandlerMs: number };
+  /** the page main thread's long tasks between the click and Done: how many, their sum and the longest */
+  longTasks: { count: number; ms: number; maxMs: number };
   textMs: number;
   denoiseMs: number[];
   tokens: number;
@@ -119,10 +121,15 @@ function exportModel(checkpoint: string, out: string): string {
   return out;
 }
 
-/** Before any page script: record the generator worker's messages (without their arrays) with their arrival time. */
+/** Before any page script: record the generator worker's messages (without their arrays) with their
+ * arrival time, and the page main thread's long tasks (> 50 ms: what holds those messages back). */
 function recordWorkerMessages(): void {
   const log: Array<Record<string, unknown>> = [];
   (window as unknown as { benchMessages: typeof log }).benchMessages = log;
+  const longTasks: Array<{ start: number; ms: number }> = [];
+  (window as unknown as { benchLongTasks: typeof longTasks }).benchLongTasks = longTasks;
+  new PerformanceObserver((list) => { for (const e of list.getEntries()) longTasks.push({ start: e.startTime, ms: e.duration }); })
+    .observe({ type: 'longtask', buffered: true });
   const Base = window.Worker;
   window.Worker = class extends Base {
     constructor(url: string | URL, options?: WorkerOptions) {
@@ -198,8 +205,11 @@ async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'n
     const firstStep = (await messages(page, 'step')).find((m) => m.id === done.id && m.i === 0)!;
     if (done.stepMs.length !== denoiseMs.length) throw new Error(`${label}: ${done.stepMs.length} steps but ${denoiseMs.length} denoiser measures`);
     const marks = await jobMarks(page, worker, done.id);
-    const split = { toWorkerMs: marks.received - clickAt, tokenizeMs: marks.started - marks.received, startedBackMs: started.at - marks.started, doneBackMs: doneAt - marks.done };
-    clicks.push({ label, sampler, steps: done.stepMs.length, clickToMotionMs: doneAt - clickAt, clickToStartedMs: started.at - clickAt, clickToFirstPreviewMs: firstStep.at - clickAt, split,
+    const split = { toWorkerMs: marks.received - clickAt, tokenizeMs: marks.started - marks.received, startedBackMs: started.at - marks.started, doneBackMs: done.at - marks.done, doneHandlerMs: doneAt - done.at };
+    const tasks = (await page.evaluate(() => (window as unknown as { benchLongTasks: Array<{ start: number; ms: number }> }).benchLongTasks))
+      .filter((t) => t.start + t.ms > clickAt && t.start < doneAt);
+    const longTasks = { count: tasks.length, ms: tasks.reduce((a, t) => a + t.ms, 0), maxMs: Math.max(0, ...tasks.map((t) => t.ms)) };
+    clicks.push({ label, sampler, steps: done.stepMs.length, clickToMotionMs: doneAt - clickAt, clickToStartedMs: started.at - clickAt, clickToFirstPreviewMs: firstStep.at - clickAt, split, longTasks,
       textMs: done.textMs, denoiseMs, tokens: started.kept, frames: done.frames });
   }
   const coi = await page.evaluate(() => self.crossOriginIsolated);
@@ -258,7 +268,8 @@ function report(results: Result[]): void {
     for (const c of r.clicks) {
       console.log(`  ${c.label.padEnd(18)} ${c.steps} steps, ${c.frames} frames, ${c.tokens} tokens: click->motion ${f0(c.clickToMotionMs)} ms, click->worker started ${f0(c.clickToStartedMs)} ms, click->first preview ${f0(c.clickToFirstPreviewMs)} ms, ` +
         `text ${f0(c.textMs)} ms, denoiser median ${f0(median(c.denoiseMs))} ms (min ${f0(Math.min(...c.denoiseMs))}, max ${f0(Math.max(...c.denoiseMs))})`);
-      console.log(`  ${''.padEnd(18)} click->worker has it ${f0(c.split.toWorkerMs)} ms, tokenize ${f0(c.split.tokenizeMs)} ms, "started" back to the page ${f0(c.split.startedBackMs)} ms, "done" posted->page Done ${f0(c.split.doneBackMs)} ms`);
+      console.log(`  ${''.padEnd(18)} click->worker has it ${f0(c.split.toWorkerMs)} ms, tokenize ${f0(c.split.tokenizeMs)} ms, "started" back to the page ${f0(c.split.startedBackMs)} ms, "done" back to the page ${f0(c.split.doneBackMs)} ms, page: done -> Done ${f0(c.split.doneHandlerMs)} ms; ` +
+        `page main thread: ${c.longTasks.count} long tasks, ${f0(c.longTasks.ms)} ms in all, longest ${f0(c.longTasks.maxMs)} ms`);
     }
     console.log(`  onnxruntime-node   ${NODE_CALLS} calls after ${NODE_WARMUP} warm-up: median ${f0(median(r.nodeMs))} ms (min ${f0(Math.min(...r.nodeMs))}, max ${f0(Math.max(...r.nodeMs))}), ${r.nodeThreads} intra-op threads`);
   }

@@ -26,9 +26,11 @@ export class MotionViewer {
       this.skeleton = new SkeletonView(clip.skeleton);
       this.stage.scene.add(this.skeleton.group);
     }
-    if (this.trail) { this.stage.scene.remove(this.trail.group); this.trail.dispose(); }
-    this.trail = new RootTrail(clip.joints, clip.frames, clip.skeleton.parents.length);
-    this.stage.scene.add(this.trail.group);
+    if (this.trail) this.trail.setPath(clip.joints, clip.frames, clip.skeleton.parents.length);
+    else {
+      this.trail = new RootTrail(clip.joints, clip.frames, clip.skeleton.parents.length);
+      this.stage.scene.add(this.trail.group);
+    }
     this.clip = clip;
     if (!keepTime) {
       this.playback = { ...this.playback, position: 0 };

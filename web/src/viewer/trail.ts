@@ -8,6 +8,18 @@ export class RootTrail {
   private readonly marker: THREE.Mesh;
 
   constructor(positions: Float32Array, frames: number, joints: number) {
+    this.whole = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0x3a4a66, transparent: true, opacity: 0.7 }));
+    this.past = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0x7fb2ff }));
+    this.marker = new THREE.Mesh(new THREE.RingGeometry(0.05, 0.075, 32), new THREE.MeshBasicMaterial({ color: 0x7fb2ff, side: THREE.DoubleSide }));
+    this.marker.rotation.x = -Math.PI / 2;
+    this.group.add(this.whole, this.past, this.marker);
+    this.setPath(positions, frames, joints);
+  }
+
+  /** A new path (the next denoising step's clip): new line geometry, the same objects and materials.
+   * A material made and disposed per step would make three.js compile its shader program again each
+   * time, which is most of the page's main thread on a software renderer (scripts/bench_browser.ts). */
+  setPath(positions: Float32Array, frames: number, joints: number): void {
     const pts = new Float32Array(frames * 3);
     for (let t = 0; t < frames; t++) {
       pts[3 * t] = positions[t * joints * 3];
@@ -15,12 +27,10 @@ export class RootTrail {
       pts[3 * t + 2] = positions[t * joints * 3 + 2];
     }
     const attribute = new THREE.BufferAttribute(pts, 3);
-    const line = () => new THREE.BufferGeometry().setAttribute('position', attribute);
-    this.whole = new THREE.Line(line(), new THREE.LineBasicMaterial({ color: 0x3a4a66, transparent: true, opacity: 0.7 }));
-    this.past = new THREE.Line(line(), new THREE.LineBasicMaterial({ color: 0x7fb2ff }));
-    this.marker = new THREE.Mesh(new THREE.RingGeometry(0.05, 0.075, 32), new THREE.MeshBasicMaterial({ color: 0x7fb2ff, side: THREE.DoubleSide }));
-    this.marker.rotation.x = -Math.PI / 2;
-    this.group.add(this.whole, this.past, this.marker);
+    for (const line of [this.whole, this.past]) {
+      line.geometry.dispose();
+      line.geometry = new THREE.BufferGeometry().setAttribute('position', attribute);
+    }
   }
 
   setFrame(frame: number): void {
