@@ -160,9 +160,10 @@ describe('page with the example motion', () => {
   });
 });
 
-/** Generate with the page's controls; resolves with what the app holds afterwards. */
-async function generateOn(page: Page, timeout = 120_000) {
-  await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+/** Generate with the page's controls; resolves with what the app holds afterwards. `loadTimeout`:
+ * how long the model may take to load (WebGPU on SwiftShader takes about a minute on a 2-core AMD EPYC). */
+async function generateOn(page: Page, timeout = 120_000, loadTimeout = 60_000) {
+  await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: loadTimeout });
   await page.click('#generate');
   await page.waitForFunction(() => (window as any).tricmotion.job === null && /^Done/.test(document.getElementById('status')!.textContent!), null, { timeout });
   return page.evaluate(() => {
@@ -611,7 +612,7 @@ describe('the shipped model (public/models)', () => {
       const wasm = await generateOn(p1, 280_000);
       await p1.close();
       const { page: p2 } = await openPage(`${hash}&backend=webgpu`, undefined, gpu);
-      const webgpu = await generateOn(p2, 280_000);
+      const webgpu = await generateOn(p2, 280_000, 240_000);
       const notices = await p2.locator('#notices li').allTextContents();
       await p2.close();
       expect(webgpu.backend, `WebGPU did not run: ${notices.join(' | ')}`).toBe('webgpu');
