@@ -24,7 +24,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from .quaternion import qbetween, qinv, qmul, qrot, quat_to_cont6d
 from .skeleton import (FACE_JOINTS, FOOT_LEFT, FOOT_RIGHT, KINEMATIC_CHAIN, MIRROR_PERM, NUM_JOINTS,
@@ -275,6 +274,9 @@ def root_yaw(pos: np.ndarray) -> np.ndarray:
     r_hip, l_hip, r_shoulder, l_shoulder = FACE_JOINTS
     across = _unit((pos[:, l_hip] - pos[:, r_hip]) + (pos[:, r_shoulder] - pos[:, l_shoulder]),
                    "hip/shoulder axis")
+    # imported here: scipy.ndimage takes about 0.5 s to import, and sampling (features -> joints) never
+    # needs it, only making features from joints does (README, "tricmotion sample" timing)
+    from scipy.ndimage import gaussian_filter1d
     forward = gaussian_filter1d(_forward(across), FACING_SMOOTH_SIGMA, axis=0, mode="nearest")
     yaw = _yaw_to_face_z(forward)                                                  # (T, 4)
     yaw[0] = (1.0, 0.0, 0.0, 0.0)

@@ -274,8 +274,9 @@ def test_sample_module_imports_without_torch():
 
 
 def test_onnx_pipeline_runs_without_torch(model_dir):
-    """The default path of `tricmotion sample` (ONNX files -> joints) never imports torch."""
-    code = ("import sys; sys.modules['torch'] = None\n"
+    """The default path of `tricmotion sample` (ONNX files -> joints) never imports torch, nor
+    scipy.ndimage (half a second of the command's start)."""
+    code = ("import sys; sys.modules['torch'] = None; sys.modules['scipy.ndimage'] = None\n"
             "from tricmotion.pipeline import generate\n"
             "from tricmotion.runtime.onnx_model import OnnxModel\n"
             f"m = OnnxModel({str(model_dir)!r})\n"

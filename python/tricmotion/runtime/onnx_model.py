@@ -15,6 +15,10 @@ def _session(path: Path, inputs: Sequence[str], outputs: Sequence[str], threads:
 
     options = ort.SessionOptions()
     options.intra_op_num_threads = threads
+    # the export saves the denoiser already through the basic level (export/onnx_files.pre_optimise);
+    # the extended fusions cost 0.1 s of session creation per command and saved nothing per call
+    # (2026-12-21: sessions 376-405 ms against 496-614, a 4 s DPM-10 clip 232-295 ms either way)
+    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_BASIC
     # as the page does (web/src/worker/generator.worker.ts): keep the "w8" text encoder's
     # DequantizeLinear + fp32 MatMul instead of fusing to MatMulNBits, which computes differently
     options.add_session_config_entry("session.disable_quant_qdq", "1")
