@@ -71,6 +71,10 @@ class TrainConfig:
     # = 5 (their error weighs 25x); our Std (data/build.py) does not, so 1 trains as before, 25 as
     # on HumanML3D's normalisation (docs/design.md, "Diffusion and training")
     root_weight: float = 1.0
+    # which noise levels a step trains on: t = floor(T * u ** timestep_power), u ~ U(0, 1); 1 draws them
+    # alike (as before), below 1 favours the noisiest steps (0.5: half the draws in the top 30%), where
+    # the rare labels' jumps and hops are lost (scripts/denoise_probe.py, README "The model")
+    timestep_power: float = 1.0
     fcf_weights: tuple[float, ...] | None = None  # None: w_j = j / (1 + ... + J), {.1,.2,.3,.4} for J=4
     perceptual_encoder: str | None = None         # path of a frozen motion encoder; None: no L_p
     precision: str = "bf16"         # "fp32", "bf16" (autocast) or "bf16-pure" (train/precision.py)
@@ -94,6 +98,9 @@ class TrainConfig:
             _finite(self, name)
         if self.root_weight <= 0:
             raise ValueError(f"TrainConfig.root_weight must be > 0, got {self.root_weight}")
+        if isinstance(self.timestep_power, bool) or not isinstance(self.timestep_power, (int, float)) \
+                or not 0.0 < self.timestep_power <= 4.0:
+            raise ValueError(f"TrainConfig.timestep_power must be a number in (0, 4], got {self.timestep_power!r}")
         if self.lr <= 0:
             raise ValueError(f"TrainConfig.lr must be > 0, got {self.lr}")
         if self.threads > LIMITS["threads"]["max"]:

@@ -18,7 +18,7 @@ from tricmotion.motion import features_from_2d, features_to_2d
 from tricmotion.paths import FIXTURES, REPO_ROOT
 from tricmotion import checkpoint as ckpt
 from tricmotion.train.losses import (diffusion_losses, drop_text, fcf_layer_weights, freeze, masked_mse,
-                                     perceptual_loss)
+                                     perceptual_loss, sample_timesteps)
 from tricmotion.train.sampler import batch_indices
 from tricmotion.train.text_cache import load_or_build
 
@@ -119,6 +119,19 @@ def test_root_weight_counts_the_root_and_contact_features_that_many_times():
         assert masked_mse(pred, target, mask).item() == pytest.approx(1 / (T * 263))
 
 
+def test_sample_timesteps_power_one_keeps_the_old_draws_and_below_one_favours_noisy_steps():
+    torch.manual_seed(3)
+    old = torch.randint(0, 50, (64,))
+    torch.manual_seed(3)
+    assert torch.equal(sample_timesteps(64, 50), old)          # every run before timestep_power
+    torch.manual_seed(3)
+    t = sample_timesteps(40_000, 50, 0.5)
+    assert t.dtype == torch.int64 and int(t.min()) == 0 and int(t.max()) == 49
+    share = float((t >= 35).float().mean())                    # P(u^0.5 >= 0.7) = 0.51; uniform: 0.30
+    assert abs(share - 0.51) < 0.01, share
+    assert float((sample_timesteps(40_000, 50, 2.0) >= 35).float().mean()) < 0.2   # above 1: fewer
+
+
 def test_drop_text_replaces_whole_samples_by_the_null_text():
     from tricmotion.text import TextEncoder
     null = TextEncoder.null(1, 1)
@@ -207,6 +220,9 @@ def test_config_errors_name_the_problem(tmp_path):
         TrainConfig(batch_size=0)
     with pytest.raises(ValueError, match="root_weight"):
         TrainConfig(root_weight=0.0)
+    for bad in (0.0, -1.0, 5.0, True, "0.5"):
+        with pytest.raises(ValueError, match="timestep_power"):
+            TrainConfig(timestep_power=bad)
     with pytest.raises(ValueError, match="split"):
         DataConfig(split="dev")
     (tmp_path / "bad.json").write_text("{not json")

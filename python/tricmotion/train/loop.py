@@ -165,7 +165,7 @@ class TrainStep:
         self.loss_args = dict(lambda_fcf=tc.lambda_fcf, fcf_weights=fcf_layer_weights(cfg.model.n_blocks, tc.fcf_weights),
                               lambda_p=tc.lambda_p, encoder=encoder, lambda_bone=tc.lambda_bone,
                               lambda_foot=tc.lambda_foot, lambda_vel=tc.lambda_vel, norm=norm,
-                              root_weight=tc.root_weight)
+                              root_weight=tc.root_weight, timestep_power=tc.timestep_power)
         self.device_type = next(model.parameters()).device.type
 
     def __call__(self, batch: dict, step: int) -> dict[str, float]:

@@ -172,20 +172,29 @@ def drop_text(words: torch.Tensor, word_mask: torch.Tensor, sentence: torch.Tens
     return words, word_mask, sentence
 
 
+def sample_timesteps(B: int, n_steps: int, power: float = 1.0, device=None) -> torch.Tensor:
+    """(B,) int64 diffusion steps for a training batch: U{0..n_steps-1} at power 1 (the draws of every
+    earlier run), floor(n_steps * u ** power) with u ~ U(0, 1) otherwise (power < 1: more noisy steps)."""
+    if power == 1.0:
+        return torch.randint(0, n_steps, (B,), device=device)
+    u = torch.rand(B, device=device)
+    return (n_steps * u.pow(power)).long().clamp_(0, n_steps - 1)
+
+
 def diffusion_losses(model: Callable, batch: dict, schedule: dict, *, lambda_fcf: float,
                      fcf_weights: list[float], lambda_p: float = 0.0,
                      encoder: MotionEncoder | None = None, lambda_bone: float = 0.0, lambda_foot: float = 0.0,
                      lambda_vel: float = 0.0, norm: tuple[torch.Tensor, torch.Tensor] | None = None,
-                     root_weight: float = 1.0) -> dict[str, torch.Tensor]:
+                     root_weight: float = 1.0, timestep_power: float = 1.0) -> dict[str, torch.Tensor]:
     """One training step's loss terms. batch: x0 (B,T,22,12), frame_mask (B,T), words, word_mask,
     sentence (already CFG-dropped). Draws t ~ U{0..T-1} and the noise from torch's global RNG.
     norm: the data's (mean, std) (263,), which L_bone, L_foot and L_vel need. root_weight: the root's
-    and contacts' weight in L_simple and L_fcf (masked_mse).
+    and contacts' weight in L_simple and L_fcf (masked_mse). timestep_power: t = floor(T u^p) (sample_timesteps).
 
     Returns {"loss", "simple", "fcf", "fcf_1".."fcf_J", "p", "bone", "foot", "vel"}; "loss" carries the gradient."""
     x0, frame_mask = batch["x0"], batch["frame_mask"]
     n_steps = len(schedule["alpha_bar"])
-    t = torch.randint(0, n_steps, (x0.shape[0],), device=x0.device)                     # (B,)
+    t = sample_timesteps(x0.shape[0], n_steps, timestep_power, x0.device)               # (B,)
     noise = torch.randn_like(x0)
     x_t = q_sample(x0, t, noise, schedule) * frame_mask[:, :, None, None]
     out = model(x_t, t, batch["words"], batch["word_mask"], batch["sentence"], frame_mask)
