@@ -14,7 +14,7 @@ import { fileURLToPath } from 'node:url';
 
 const { values, positionals } = parseArgs({ allowPositionals: true, options: { threads: { type: 'string', default: '2' }, repeats: { type: 'string', default: '4' }, fixed: { type: 'string' } } });
 const fixed = values.fixed ? Object.fromEntries(values.fixed.split(',').map((kv) => { const [k, v] = kv.split('='); if (!k || !(Number(v) > 0)) throw new Error(`--fixed ${values.fixed}: want NAME=N,...`); return [k, Number(v)]; })) : undefined;
-if (!positionals.length) throw new Error('usage: node scripts/bench_session_create.mjs FILE.onnx [...] [--threads 2] [--repeats 4]');
+if (!positionals.length) throw new Error('usage: node scripts/bench_session_create.mjs FILE.onnx [...] [--threads 2] [--repeats 4] [--fixed B=1,T=196,L=16]');
 const dist = new URL('../node_modules/onnxruntime-web/dist/', import.meta.url);
 const ort = await import(new URL('ort.wasm.min.mjs', dist).href);
 ort.env.wasm.wasmPaths = fileURLToPath(dist);

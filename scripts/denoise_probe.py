@@ -33,6 +33,14 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=2)
     args = p.parse_args()
+    try:
+        timesteps = [int(v) for v in args.timesteps.split(",")]
+    except ValueError:
+        p.error(f"--timesteps {args.timesteps!r}: want diffusion steps as integers, e.g. 5,20,40")
+    if args.max_clips < 1:
+        p.error("--max-clips must be at least 1")
+    if not args.checkpoint.is_file():
+        p.error(f"checkpoint {args.checkpoint} does not exist")
 
     import torch
 
@@ -53,6 +61,9 @@ def main() -> None:
     trained = load_trained(args.checkpoint)
     check_guidance(trained, args.guidance)
     cfg = trained.cfg
+    bad = [t for t in timesteps if not 0 <= t < cfg.diffusion.steps]
+    if bad:
+        raise SystemExit(f"--timesteps {bad}: this model's diffusion steps are 0..{cfg.diffusion.steps - 1}")
     data = load_split(paths.dataset_root(cfg.data.root), args.split)
     clips = [c for c in data.clips if c.action == args.label][:args.max_clips]
     if not clips:
@@ -82,7 +93,7 @@ def main() -> None:
     rows = [("GT", *judged(x0_2d.numpy()))]
     gen = torch.Generator().manual_seed(args.seed)
     noise = torch.randn(x0_2d.shape, generator=gen)
-    for t in [int(v) for v in args.timesteps.split(",")]:
+    for t in timesteps:
         tt = torch.full((len(clips),), t, dtype=torch.long)
         x_t = (q_sample(x0_2d, tt, noise, schedule) * torch.from_numpy(frame_mask)[:, :, None, None]).numpy()
         est = model_fn(x_t.astype(np.float64), tt.numpy())["x0"]
