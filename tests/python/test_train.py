@@ -395,6 +395,45 @@ def test_init_may_add_a_head_context_and_nothing_else(env, tmp_path):
         init_weights(TriCMotion(wider.model), None, source, wider, version)
 
 
+def test_init_may_add_blocks_on_top_which_start_as_the_identity(env, tmp_path):
+    """train.init into a deeper model (n_blocks + 2): the saved blocks load, the new ones pass their
+    input through, so the grown model's x0 is the saved model's; the new blocks still learn; a
+    shallower model is refused."""
+    from tricmotion.model import TriCMotion
+    from tricmotion.train.loop import EMA, init_weights, train
+    cfg = tiny_config(env["data"], steps=2, batch_size=4, checkpoint_every=2)
+    train(cfg, tmp_path / "run", progress=False)
+    source = ckpt.latest_checkpoint(tmp_path / "run")
+    state = ckpt.load_checkpoint(source)
+    n = cfg.model.n_blocks
+    deeper = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, n_blocks=n + 2))
+    model = TriCMotion(deeper.model)
+    ema = EMA(model, 0.9)
+    assert init_weights(model, ema, source, deeper, state["data_version"]) == 2
+    for name, value in state["model"].items():
+        assert torch.equal(model.state_dict()[name], value), name
+    top, added = model.blocks[n - 1].state_dict(), model.blocks[n + 1].state_dict()
+    assert torch.equal(added["ccmd." + next(k for k in top if k.startswith("ccmd.")).split("ccmd.", 1)[1]],
+                       top[next(k for k in top if k.startswith("ccmd."))])    # a copy of the top block
+    original = TriCMotion(cfg.model)
+    original.load_state_dict(state["model"])
+    torch.manual_seed(0)
+    B, T = 2, 2 * cfg.model.s * 2
+    inputs = (torch.randn(B, T, 22, 12), torch.tensor([3, 40]), torch.randn(B, 5, cfg.model.text_dim),
+              torch.ones(B, 5, dtype=torch.bool), torch.randn(B, cfg.model.text_dim), torch.ones(B, T, dtype=torch.bool))
+    with torch.no_grad():
+        a, b = original.eval()(*inputs)["x0"], model.eval()(*inputs)["x0"]
+    torch.testing.assert_close(b, a, rtol=1e-5, atol=1e-6)
+    model.train()
+    loss = model(*inputs)["x0"].square().mean()
+    loss.backward()
+    top = model.blocks[n]
+    assert top.fusion.out.weight.grad.abs().sum() > 0 and top.tij.attn.to_out.weight.grad.abs().sum() > 0
+    shallower = dataclasses.replace(cfg, model=dataclasses.replace(cfg.model, n_blocks=n - 1))
+    with pytest.raises(ValueError, match="model config differs"):
+        init_weights(TriCMotion(shallower.model), None, source, shallower, state["data_version"])
+
+
 def test_resume_with_more_steps_moves_the_end_of_the_lr_schedule(env, tmp_path):
     """--steps on resume: the cosine ends at the new total (LambdaLR's saved state must not keep the old one)."""
     from tricmotion.train.loop import WarmupSchedule, train

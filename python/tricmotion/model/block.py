@@ -47,6 +47,18 @@ class TriCBlock(nn.Module):
         # (k, 3) one-hot rows placing the k enabled domains' weights into the 3-domain alpha
         self.register_buffer("to_domains", torch.eye(3)[[DOMAINS.index(d) for d in on]], persistent=False)
 
+    @torch.no_grad()
+    def init_identity(self) -> None:
+        """Make this block the identity on its input (a block added to a trained model, which then
+        starts as that model): the fusion's output map passes X through and drops the fused features,
+        and TIJ's cross-attention adds zero. Both maps still get gradients, so the block learns."""
+        out, D = self.fusion.out, self.fusion.out.out_features
+        out.weight.zero_()
+        out.weight[:, :D] = torch.eye(D)
+        out.bias.zero_()
+        self.tij.attn.to_out.weight.zero_()
+        self.tij.attn.to_out.bias.zero_()
+
     def forward(self, x: Tensor, cond: Conditioning) -> tuple[Tensor, Tensor, Tensor | None]:
         """x (B, M, R, D) -> X' (B, M, R, D), alpha (B, M, R, 3), fcf (B, T, M, 12) or None"""
         feats = {}

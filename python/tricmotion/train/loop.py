@@ -275,6 +275,10 @@ def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cf
     if unexpected or any(not k.startswith(tuple(grown)) for k in missing):
         raise ValueError(f"train.init {path}: weights do not fit this model (missing {missing[:3]}, "
                          f"unexpected {unexpected[:3]})")
+    top = saved.model.n_blocks - 1
+    for block in model.blocks[top + 1:]:    # blocks added on top: a copy of the top block, made the identity
+        block.load_state_dict(model.blocks[top].state_dict())
+        block.init_identity()
     if ema is not None:
         ema.load_state_dict(model.state_dict())
     return int(state.get("step", 0))
@@ -282,6 +286,9 @@ def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cf
 
 # Model parts train.init may add to a checkpoint's model: the config field that adds each, and the
 # prefix of its weights. Each starts as a no-op (zero last layer), so the loaded model is unchanged.
+# More blocks (n_blocks above the checkpoint's) go on top of its blocks, each a copy of its top block
+# made the identity (TriCBlock.init_identity), so that their training-only CCMD heads start as a
+# trained one: growing the model by depth, docs/design.md "Growing by depth".
 GROWABLE = {"head_context": "head.neighbours.",     # the output head's view of neighbouring rows
             "guidance_input": "guidance_embed."}    # a guidance-distilled student's w input
 
@@ -289,9 +296,10 @@ GROWABLE = {"head_context": "head.neighbours.",     # the output head's view of 
 def _grown(saved, model) -> list[str] | None:
     """The weight prefixes `model` adds to `saved` ([] when equal), None when they differ otherwise."""
     added = [f for f in GROWABLE if not getattr(saved, f) and getattr(model, f)]
-    if replace(saved, **{f: getattr(model, f) for f in added}) != model:
+    deeper = max(saved.n_blocks, model.n_blocks)
+    if replace(saved, n_blocks=deeper, **{f: getattr(model, f) for f in added}) != model:
         return None
-    return [GROWABLE[f] for f in added]
+    return [GROWABLE[f] for f in added] + [f"blocks.{k}." for k in range(saved.n_blocks, model.n_blocks)]
 
 
 def train(cfg: RunConfig, run_dir: str | Path, resume: bool | str | Path = False, progress: bool = True,
