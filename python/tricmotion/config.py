@@ -76,6 +76,10 @@ class TrainConfig:
     # the rare labels' jumps and hops are lost (scripts/denoise_probe.py, README "The model")
     timestep_power: float = 1.0
     fcf_weights: tuple[float, ...] | None = None  # None: w_j = j / (1 + ... + J), {.1,.2,.3,.4} for J=4
+    # one LR multiplier per block (None: all 1): blocks that train.init added start at zero in their
+    # output maps, which AdamW at a fine-tune's LR grows by at most lr per step (docs/design.md,
+    # "Growing by depth"); the rest of the model (embeddings, head) keeps train.lr
+    block_lr_scale: tuple[float, ...] | None = None
     perceptual_encoder: str | None = None         # path of a frozen motion encoder; None: no L_p
     precision: str = "bf16"         # "fp32", "bf16" (autocast) or "bf16-pure" (train/precision.py)
     compile: bool = False           # torch.compile the denoiser
@@ -121,6 +125,12 @@ class TrainConfig:
             if not w or not all(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 for v in w):
                 raise ValueError(f"TrainConfig.fcf_weights must be non-negative numbers, got {self.fcf_weights!r}")
             object.__setattr__(self, "fcf_weights", tuple(float(v) for v in w))
+        if self.block_lr_scale is not None:
+            w = tuple(self.block_lr_scale)
+            if not w or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+                                for v in w):
+                raise ValueError(f"TrainConfig.block_lr_scale must be positive numbers, got {self.block_lr_scale!r}")
+            object.__setattr__(self, "block_lr_scale", tuple(float(v) for v in w))
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"TrainConfig.lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
         if self.precision not in PRECISIONS:
@@ -150,6 +160,7 @@ class TrainConfig:
         d = asdict(self)
         d["betas"] = list(self.betas)
         d["fcf_weights"] = None if self.fcf_weights is None else list(self.fcf_weights)
+        d["block_lr_scale"] = None if self.block_lr_scale is None else list(self.block_lr_scale)
         d["guidance_range"] = list(self.guidance_range)
         return d
 

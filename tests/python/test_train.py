@@ -434,6 +434,30 @@ def test_init_may_add_blocks_on_top_which_start_as_the_identity(env, tmp_path):
         init_weights(TriCMotion(shallower.model), None, source, shallower, state["data_version"])
 
 
+def test_block_lr_scale_gives_each_block_its_own_lr_under_the_schedule():
+    """train.block_lr_scale: block j's parameters step at lr x scale_j, everything else at lr, and the
+    LR schedule scales every group alike; a list of the wrong length is refused."""
+    from tricmotion.config import RunConfig
+    from tricmotion.model import TriCMotion
+    from tricmotion.train.loop import WarmupSchedule, make_optimizer
+    cfg = RunConfig.load(CONFIGS / "tiny.json")
+    model = TriCMotion(cfg.model)
+    n = cfg.model.n_blocks
+    tc = dataclasses.replace(cfg.train, lr=1e-3, block_lr_scale=(1.0,) * (n - 1) + (10.0,))
+    opt = make_optimizer(model, tc)
+    assert [g["lr"] for g in opt.param_groups] == pytest.approx([1e-3] * n + [1e-2])
+    assert sum(len(g["params"]) for g in opt.param_groups) == len(list(model.parameters()))
+    assert {id(p) for p in opt.param_groups[-1]["params"]} == {id(p) for p in model.blocks[-1].parameters()}
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, WarmupSchedule(2, 10, "cosine", 0.1))
+    opt.step()
+    sched.step()
+    assert opt.param_groups[-1]["lr"] == pytest.approx(10 * opt.param_groups[0]["lr"])
+    with pytest.raises(ValueError, match="block_lr_scale has 1 values"):
+        make_optimizer(model, dataclasses.replace(cfg.train, block_lr_scale=(1.0,)))
+    with pytest.raises(ValueError, match="block_lr_scale"):
+        TrainConfig(block_lr_scale=(1.0, 0.0))
+
+
 def test_resume_with_more_steps_moves_the_end_of_the_lr_schedule(env, tmp_path):
     """--steps on resume: the cosine ends at the new total (LambdaLR's saved state must not keep the old one)."""
     from tricmotion.train.loop import WarmupSchedule, train

@@ -116,9 +116,19 @@ def forward_module(model: torch.nn.Module, tc: TrainConfig) -> tuple[WorkingCopy
 
 
 def make_optimizer(model: torch.nn.Module, tc: TrainConfig) -> torch.optim.Optimizer:
-    """AdamW; the fused kernel (one pass over all parameters) on CPU and CUDA."""
-    return torch.optim.AdamW(model.parameters(), lr=tc.lr, betas=tc.betas, weight_decay=tc.weight_decay,
-                             fused=True)
+    """AdamW; the fused kernel (one pass over all parameters) on CPU and CUDA. With
+    train.block_lr_scale, block j's parameters form their own group at lr x scale_j (group 0 holds
+    the rest at train.lr; the LR schedule multiplies every group alike)."""
+    scales = tc.block_lr_scale
+    if scales is None:
+        groups = [{"params": list(model.parameters())}]
+    else:
+        if len(scales) != len(model.blocks):
+            raise ValueError(f"train.block_lr_scale has {len(scales)} values but the model has {len(model.blocks)} blocks")
+        in_blocks = {id(p) for p in model.blocks.parameters()}
+        groups = [{"params": [p for p in model.parameters() if id(p) not in in_blocks]}]
+        groups += [{"params": list(b.parameters()), "lr": tc.lr * k} for b, k in zip(model.blocks, scales)]
+    return torch.optim.AdamW(groups, lr=tc.lr, betas=tc.betas, weight_decay=tc.weight_decay, fused=True)
 
 
 class EMA:
