@@ -297,8 +297,8 @@ def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cf
 # Model parts train.init may add to a checkpoint's model: the config field that adds each, and the
 # prefix of its weights. Each starts as a no-op (zero last layer), so the loaded model is unchanged.
 # More blocks (n_blocks above the checkpoint's) go on top of its blocks, each a copy of its top block
-# made the identity (TriCBlock.init_identity), so that their training-only CCMD heads start as a
-# trained one: growing the model by depth, docs/design.md "Growing by depth".
+# (trained weights, at a trained scale) made the identity (TriCBlock.init_identity): growing the
+# model by depth, docs/design.md "Growing by depth" (and why a grown config sets train.fcf_weights).
 GROWABLE = {"head_context": "head.neighbours.",     # the output head's view of neighbouring rows
             "guidance_input": "guidance_embed."}    # a guidance-distilled student's w input
 
