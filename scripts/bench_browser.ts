@@ -13,7 +13,9 @@
  *
  * Per model, in one fresh page: the worker's load time (meta.json, tokenizer, both ONNX sessions) and
  * the page's (open -> model ready); then three clicks on Generate for a 9.8 s clip (T = 196, B = 2):
- * DPM-Solver++ 10 steps twice (the first click is cold), DDPM 50 steps once. Click -> motion is the
+ * DPM-Solver++ 10 steps twice (the first click is cold), DDPM 50 steps once; then a second visit (a
+ * new page in the same profile: the models from Cache Storage, the bundles and the .wasm from the
+ * HTTP cache) and its load. Click -> motion is the
  * click to the moment the page shows the finished clip ("Done" in #status). Text encode ms comes from
  * the worker's `done` message, denoiser ms per call from its User Timing measures (protocol.ts). Then
  * onnxruntime-node runs the same denoiser.onnx through the same adapter (web/src/worker/ort-model.ts)
@@ -35,7 +37,7 @@ import type { DenoiserBatch } from '../web/src/core/generate';
 import { clipFrames, parseMeta } from '../web/src/core/meta';
 import { GaussianRNG } from '../web/src/core/rng';
 import { sessionModel, type OrtLike } from '../web/src/worker/ort-model';
-import { DENOISE_MEASURE, JOB_DONE_MARK, JOB_RECEIVED_MARK, JOB_STARTED_MARK, SESSIONS_MARK, type FromWorker, type SessionsMark } from '../web/src/worker/protocol';
+import { DENOISE_MEASURE, JOB_DONE_MARK, JOB_RECEIVED_MARK, JOB_STARTED_MARK, SESSIONS_MARK, type FromWorker, type LoadStages, type SessionsMark } from '../web/src/worker/protocol';
 
 const REPO = fileURLToPath(new URL('..', import.meta.url));
 const PYTHON = `${REPO}.venv/bin/python`;
@@ -66,19 +68,30 @@ interface Click {
   frames: number;
 }
 
+/** The second visit's load (benchRevisit). */
+interface Revisit {
+  workerLoadMs: number;
+  stages: LoadStages;
+  sessionMs: Record<string, number>;
+  pageLoadMs: number;
+  /** both model files came from Cache Storage */
+  cached: boolean;
+}
+
 interface Result {
   name: string;
   model: string;
   params: string;
   workerLoadMs: number;
   /** where the worker's load went (protocol.ts LoadStages) */
-  stages: Record<string, number>;
+  stages: LoadStages;
   /** the sessions stage's parts (protocol.ts SessionsMark.ms) */
   sessionMs: Record<string, number>;
   pageLoadMs: number;
   wasmThreads: number;
   crossOriginIsolated: boolean;
   clicks: Click[];
+  revisit: Revisit;
   nodeMs: number[];
   nodeThreads: number;
   loadBefore: string;
@@ -177,7 +190,9 @@ async function jobMarks(page: Page, worker: Worker, id: number): Promise<{ recei
   return { received, started, done };
 }
 
-async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'name' | 'nodeMs' | 'nodeThreads' | 'loadBefore' | 'loadAfter'>> {
+/** The page opened and its model loaded: the worker's load (its `loaded` message and SESSIONS_MARK)
+ * and the page's, open -> model ready. */
+async function openPage(browser: Browser, url: string) {
   const page = await browser.context.newPage();
   const errors: string[] = [];
   page.on('pageerror', (e) => errors.push(String(e)));
@@ -194,9 +209,24 @@ async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'n
   if (!worker) throw new Error(`no generator worker among ${page.workers().map((w) => w.url()).join(', ')}`);
   const sessions = await worker.evaluate((name) => (performance.getEntriesByName(name).at(-1) as PerformanceMark | undefined)?.detail, SESSIONS_MARK) as SessionsMark | undefined;
   if (!sessions) throw new Error(`the worker set no ${SESSIONS_MARK} mark`);
+  return { page, worker, errors, loaded, sessions, pageLoadMs };
+}
+
+/** A second visit in the same browser profile after the first page closed: the models come from
+ * Cache Storage, the bundles and onnxruntime's .wasm from the HTTP cache (the server marks /assets/
+ * immutable, as a static host does), V8's code cache may hold the compiled wasm. */
+async function benchRevisit(browser: Browser, url: string): Promise<Revisit> {
+  const { page, errors, loaded, sessions, pageLoadMs } = await openPage(browser, url);
+  if (errors.length) throw new Error(`page errors on the second visit: ${errors.join(' | ')}`);
+  await page.close();
+  return { workerLoadMs: loaded.loadMs, stages: loaded.stages, sessionMs: sessions.ms, pageLoadMs, cached: loaded.cached };
+}
+
+async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'name' | 'nodeMs' | 'nodeThreads' | 'loadBefore' | 'loadAfter' | 'revisit'>> {
+  const { page, worker, errors, loaded, sessions, pageLoadMs } = await openPage(browser, url);
 
   const clicks: Click[] = [];
-  for (const [label, sampler, steps] of [['dpm-10 first click', 'dpm', 10], ['dpm-10', 'dpm', 10], ['ddpm-50', 'ddpm', 50]] as const) {
+  for (const [label, sampler] of [['dpm-10 first click', 'dpm'], ['dpm-10', 'dpm'], ['ddpm-50', 'ddpm']] as const) {   // DPM at the URL's 10 steps; DDPM runs all 50
     await page.selectOption('#sampler', sampler);
     const { clickAt, doneAt } = await clickGenerate(page);
     const denoiseMs = await worker.evaluate((name) => performance.getEntriesByName(name).map((e) => e.duration), DENOISE_MEASURE);
@@ -252,10 +282,10 @@ async function benchNode(dir: string, tokens: number, threads: number): Promise<
 const f0 = (x: number) => x.toFixed(0);
 
 function report(results: Result[]): void {
-  const head = ['config', 'load ms (worker / page)', 'text encode ms', 'denoiser ms/step (T=196; B=2, distilled B=1)', 'click->motion dpm-10 (9.8 s)', 'click->motion ddpm-50 (9.8 s)', 'onnxruntime-node ms/step (same model, same T)'];
+  const head = ['config', 'load ms (worker / page)', 'second visit load ms (worker / page)', 'text encode ms', 'denoiser ms/step (T=196; B=2, distilled B=1)', 'click->motion dpm-10 (9.8 s)', 'click->motion ddpm-50 (9.8 s)', 'onnxruntime-node ms/step (same model, same T)'];
   const rows = results.map((r) => {
     const [cold, dpm, ddpm] = r.clicks;
-    return [`${r.name} (${r.params})`, `${f0(r.workerLoadMs)} / ${f0(r.pageLoadMs)}`, f0(median(r.clicks.map((c) => c.textMs))),
+    return [`${r.name} (${r.params})`, `${f0(r.workerLoadMs)} / ${f0(r.pageLoadMs)}`, `${f0(r.revisit.workerLoadMs)} / ${f0(r.revisit.pageLoadMs)}`, f0(median(r.clicks.map((c) => c.textMs))),
       f0(median([...dpm.denoiseMs, ...ddpm.denoiseMs])), `${f0(dpm.clickToMotionMs)} (first click ${f0(cold.clickToMotionMs)})`,
       f0(ddpm.clickToMotionMs), `${f0(median(r.nodeMs))} (${r.nodeThreads} threads)`];
   });
@@ -265,6 +295,8 @@ function report(results: Result[]): void {
   for (const r of results) {
     console.log(`${r.name}: model "${r.model}"; WASM threads ${r.wasmThreads} (crossOriginIsolated ${r.crossOriginIsolated}); load average (1, 5, 15 min) ${r.loadBefore} before, ${r.loadAfter} after`);
     console.log(`  load, worker       ${Object.entries(r.stages).map(([k, v]) => `${k} ${f0(v)} ms`).join(', ')} (total ${f0(r.workerLoadMs)} ms); sessions: ${Object.entries(r.sessionMs).map(([k, v]) => `${k} ${f0(v)} ms`).join(', ')}`);
+    const v = r.revisit;
+    console.log(`  second visit       ${Object.entries(v.stages).map(([k, x]) => `${k} ${f0(x)} ms`).join(', ')} (total ${f0(v.workerLoadMs)} ms); sessions: ${Object.entries(v.sessionMs).map(([k, x]) => `${k} ${f0(x)} ms`).join(', ')}; models ${v.cached ? 'from Cache Storage' : 'downloaded again'}`);
     for (const c of r.clicks) {
       console.log(`  ${c.label.padEnd(18)} ${c.steps} steps, ${c.frames} frames, ${c.tokens} tokens: click->motion ${f0(c.clickToMotionMs)} ms, click->worker started ${f0(c.clickToStartedMs)} ms, click->first preview ${f0(c.clickToFirstPreviewMs)} ms, ` +
         `text ${f0(c.textMs)} ms, denoiser median ${f0(median(c.denoiseMs))} ms (min ${f0(Math.min(...c.denoiseMs))}, max ${f0(Math.max(...c.denoiseMs))})`);
@@ -293,13 +325,14 @@ async function main(): Promise<void> {
     const results: Result[] = [];
     try {
       for (const [name, dir] of models) {
-        const server = await serve(dist, { '/models/': [dir] });
+        const server = await serve(dist, { '/models/': [dir] }, { cacheAssets: true });
         const loadBefore = load();
         try {
           console.log(`benchmarking ${name} (${dir}) ...`);
           const page = await benchPage(browser, server.url);
+          const revisit = await benchRevisit(browser, server.url);
           const nodeMs = await benchNode(dir, page.clicks[0].tokens, page.wasmThreads);
-          results.push({ name, ...page, nodeMs, nodeThreads: page.wasmThreads, loadBefore, loadAfter: load() });
+          results.push({ name, ...page, revisit, nodeMs, nodeThreads: page.wasmThreads, loadBefore, loadAfter: load() });
         } finally {
           await server.close();
         }

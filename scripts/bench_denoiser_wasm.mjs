@@ -1,10 +1,12 @@
 // Denoiser call time of ONNX files on onnxruntime-web's WASM build (run in Node: the page's kernels
 // without the page) next to onnxruntime-node, at the page's shapes (B = 2, T = 196, L = 8; B = 1 and the
 // scale 2 for a guidance-distilled denoiser, one with a `guidance` input, as the page runs it):
-//     node scripts/bench_denoiser_wasm.mjs public/models/denoiser.onnx [other.onnx ...] [--threads 2] [--calls 20] [--static] [--no-spin]
+//     node scripts/bench_denoiser_wasm.mjs public/models/denoiser.onnx [other.onnx ...] [--threads 2] [--calls 20] [--static] [--no-spin] [--inter-op N]
 // --static adds a row per file with the session's free dimensions fixed to these shapes
 // (freeDimensionOverrides: B, T, L), so onnxruntime can fold the graph's Shape/Gather/Concat chains.
 // --no-spin: the intra-op threads sleep between work instead of spinning (session.intra_op.allow_spinning 0).
+// --inter-op N: both runtimes run independent nodes side by side on N inter-op threads
+// (executionMode 'parallel'; the three branches of a block are independent).
 // A benchmark, not a test: run it on an idle machine; it prints the median and min per call and the
 // largest difference of x0 from the first file's (parity of a quantised or rewritten graph).
 import * as ortNode from 'onnxruntime-node';
@@ -13,7 +15,7 @@ import { readFileSync } from 'node:fs';
 import { loadavg } from 'node:os';
 import { fileURLToPath } from 'node:url';
 
-const { values, positionals } = parseArgs({ allowPositionals: true, options: { threads: { type: 'string', default: '2' }, calls: { type: 'string', default: '20' }, static: { type: 'boolean', default: false }, 'no-spin': { type: 'boolean', default: false } } });
+const { values, positionals } = parseArgs({ allowPositionals: true, options: { threads: { type: 'string', default: '2' }, calls: { type: 'string', default: '20' }, static: { type: 'boolean', default: false }, 'no-spin': { type: 'boolean', default: false }, 'inter-op': { type: 'string' } } });
 const threads = Number(values.threads), calls = Number(values.calls);
 // the WASM-only build, loaded from its files (the bundle would fetch its .wasm over http)
 const dist = new URL('../node_modules/onnxruntime-web/dist/', import.meta.url);
@@ -50,14 +52,15 @@ async function time(ort, session) {
   ms.sort((a, b) => a - b);
   return { median: ms[ms.length >> 1], min: ms[0], x0 };
 }
-console.log(`load ${loadavg().map((v) => v.toFixed(2)).join(' ')}; ${threads} threads${values['no-spin'] ? ', no spinning' : ''}, ${calls} calls, T=${T} L=${L}`);
+console.log(`load ${loadavg().map((v) => v.toFixed(2)).join(' ')}; ${threads} threads${values['no-spin'] ? ', no spinning' : ''}${values['inter-op'] ? `, parallel execution on ${values['inter-op']} inter-op threads` : ''}, ${calls} calls, T=${T} L=${L}`);
 let reference;
 for (const file of positionals) {
   const bytes = readFileSync(file);
   const B = batchOf(await ortNode.InferenceSession.create(bytes));
   for (const fixed of values.static ? [false, true] : [false]) {
     const extra = { ...(fixed ? { freeDimensionOverrides: { B, T, L } } : {}),
-      ...(values['no-spin'] ? { extra: { session: { intra_op: { allow_spinning: '0' } } } } : {}) };
+      ...(values['no-spin'] ? { extra: { session: { intra_op: { allow_spinning: '0' } } } } : {}),
+      ...(values['inter-op'] ? { executionMode: 'parallel', interOpNumThreads: Number(values['inter-op']) } : {}) };
     const web = await time(ortWeb, await ortWeb.InferenceSession.create(bytes, { executionProviders: ['wasm'], graphOptimizationLevel: 'all', ...extra }));
     const node = await time(ortNode, await ortNode.InferenceSession.create(bytes, { intraOpNumThreads: threads, graphOptimizationLevel: 'all', ...extra }));
     reference ??= web.x0;

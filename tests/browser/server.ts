@@ -27,14 +27,18 @@ async function isFile(path: string): Promise<boolean> {
 
 /**
  * Serve `root`; `overlays` maps a URL prefix (e.g. "/models/") to folders searched in order before
- * root (the browser test puts a stand-in model there).
+ * root (the browser test puts a stand-in model there). Every response is `no-store` (a test's
+ * page.route must see every request) unless `cacheAssets`: then /assets/ (Vite's content-hashed
+ * files: the bundles and onnxruntime's .wasm) is `immutable`, as a static host serves them, so the
+ * benchmark's second visit finds them in the browser's HTTP cache (scripts/bench_browser.ts).
  */
-export async function serve(root: string, overlays: Record<string, string[]> = {}): Promise<StaticServer> {
+export async function serve(root: string, overlays: Record<string, string[]> = {}, { cacheAssets = false }: { cacheAssets?: boolean } = {}): Promise<StaticServer> {
   const requests: string[] = [];
   const server: Server = createServer(async (req, res) => {
     const path = normalize(decodeURIComponent((req.url ?? '/').split('?')[0])).replace(/^(\.\.[/\\])+/, '');
     requests.push(path);
-    const headers = { 'Cross-Origin-Opener-Policy': 'same-origin', 'Cross-Origin-Embedder-Policy': 'require-corp', 'Cache-Control': 'no-store' };
+    const cache = cacheAssets && path.startsWith('/assets/') ? 'public, max-age=31536000, immutable' : 'no-store';
+    const headers = { 'Cross-Origin-Opener-Policy': 'same-origin', 'Cross-Origin-Embedder-Policy': 'require-corp', 'Cache-Control': cache };
     const candidates: string[] = [];
     for (const [prefix, dirs] of Object.entries(overlays))
       if (path.startsWith(prefix)) for (const d of dirs) candidates.push(join(d, path.slice(prefix.length)));
