@@ -17,6 +17,8 @@ import { fileURLToPath } from 'node:url';
 
 const { values, positionals } = parseArgs({ allowPositionals: true, options: { threads: { type: 'string', default: '2' }, calls: { type: 'string', default: '20' }, static: { type: 'boolean', default: false }, 'no-spin': { type: 'boolean', default: false }, 'inter-op': { type: 'string' } } });
 const threads = Number(values.threads), calls = Number(values.calls);
+if (values['inter-op'] !== undefined && !(Number.isInteger(Number(values['inter-op'])) && Number(values['inter-op']) >= 1))
+  throw new Error(`--inter-op ${values['inter-op']}: want a whole number of threads, 1 or more`);
 // the WASM-only build, loaded from its files (the bundle would fetch its .wasm over http)
 const dist = new URL('../node_modules/onnxruntime-web/dist/', import.meta.url);
 const ortWeb = await import(new URL('ort.wasm.min.mjs', dist).href);

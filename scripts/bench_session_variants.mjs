@@ -9,7 +9,7 @@
 // worker threads that start it and create one session each at once (the text encoder on one
 // thread, as a second page worker would); wall ms from start to both sessions up.
 import { parseArgs } from 'node:util';
-import { readFileSync } from 'node:fs';
+import { existsSync, readFileSync } from 'node:fs';
 import { loadavg } from 'node:os';
 import { fileURLToPath } from 'node:url';
 import { Worker, isMainThread, parentPort, workerData } from 'node:worker_threads';
@@ -38,6 +38,8 @@ if (!isMainThread) {                       // one "parallel" worker: start onnxr
   const mode = positionals[0];
   if (mode !== 'options' && mode !== 'parallel') throw new Error('usage: node scripts/bench_session_variants.mjs options|parallel [--repeats N]');
   const repeats = Number(values.repeats ?? (mode === 'options' ? 5 : 3));
+  if (!Number.isInteger(repeats) || repeats < 1) throw new Error(`--repeats ${values.repeats}: want a whole number, 1 or more`);
+  for (const f of [DENOISER, TEXT]) if (!existsSync(f)) throw new Error(`${f}: no such file (the shipped model; run from a checkout with public/models)`);
   const row = (name, ms) => console.log(`${name.padEnd(34)} ${[...ms].sort((a, b) => a - b).map((x) => x.toFixed(0)).join(' ')} ms`);
   console.log(`onnxruntime-web WASM, load average ${loadavg().map((x) => x.toFixed(2)).join(', ')}`);
   if (mode === 'options') {

@@ -7,7 +7,7 @@
 // left out. A benchmark, not a test: run it on an idle machine.
 import * as ortNode from 'onnxruntime-node';
 import { execFileSync } from 'node:child_process';
-import { mkdtempSync, readdirSync, readFileSync, rmSync } from 'node:fs';
+import { existsSync, mkdtempSync, readdirSync, readFileSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -17,6 +17,9 @@ const { values, positionals } = parseArgs({ allowPositionals: true, options: {
   threads: { type: 'string', default: '1' }, calls: { type: 'string', default: '12' }, top: { type: 'string', default: '16' }, child: { type: 'boolean', default: false } } });
 const file = positionals[0] ?? fileURLToPath(new URL('../public/models/denoiser.onnx', import.meta.url));
 const threads = Number(values.threads), calls = Number(values.calls);
+for (const [name, v] of [['threads', threads], ['calls', calls], ['top', Number(values.top)]])
+  if (!Number.isInteger(v) || v < 1) { console.error(`--${name} ${values[name]}: want a whole number, 1 or more`); process.exit(2); }
+if (!existsSync(file)) { console.error(`${file}: no such file (want an exported denoiser.onnx)`); process.exit(2); }
 const T = 196, L = 8, J = 22, C = 384;
 
 function feeds(ort, inputNames) {
