@@ -6,8 +6,8 @@
 `calibrate` derives one kinematic check per action label from the built dataset's GT clips and
 writes it with the data version. `run` generates, for every label, each of its user-style prompts
 (evaluator/action_prompts.json) with --seeds seeds at the label's median GT length, puts the joints
-on the skeleton (fit_bones) with planted feet (plant_feet), as the page and the BVH show them, and
-applies the label's check (--no-plant-feet: before plant_feet). A
+on the skeleton (fit_bones) with planted and locked feet (motion.planted), as the page and the BVH show
+them, and applies the label's check (--no-plant-feet: before planting and locking). A
 prompt passes when at least 2 of 3 seeds pass (a majority of --seeds); a label passes when a
 majority of its prompts pass. Writes OUT.json (every sample's descriptors) and OUT.md (the table).
 """
@@ -99,7 +99,7 @@ def run_checks(args: argparse.Namespace) -> int:
 
     from tricmotion.data.dataset import load_split
     from tricmotion.evaluator import checks
-    from tricmotion.motion import features_to_joints, fit_bones, foot_contacts, plant_feet
+    from tricmotion.motion import features_to_joints, fit_bones, planted
     from tricmotion.text import TextEncoder
     from tricmotion.trained import check_guidance, load_trained
 
@@ -152,7 +152,7 @@ def run_checks(args: argparse.Namespace) -> int:
                 features = norm.denormalize(f)
                 joints = fit_bones(features_to_joints(features))
                 if not args.no_plant_feet:
-                    joints = plant_feet(joints, foot_contacts(features, joints))
+                    joints = planted(features, joints)
                 d = checks.describe(joints)
                 samples.append({"label": label, "prompt": prompt, "seed": seed, "passed": table[label].passes(d),
                                 "failures": table[label].failures(d), "descriptors": d})
@@ -246,7 +246,7 @@ def register(sub) -> None:
     r.add_argument("--data", help="the model's dataset (default: its config's folder, else cache/dataset)")
     r.add_argument("--batch", type=int, default=32)
     r.add_argument("--no-plant-feet", action="store_true",
-                   help="judge the joints before plant_feet (default: planted, as the page shows them)")
+                   help="judge the joints before plant_feet and lock_feet (default: planted, as the page shows them)")
     r.add_argument("--no-ema", action="store_true", help="the raw weights, not the EMA")
     r.add_argument("--threads", type=int, default=0)
     r.set_defaults(func=run_checks)

@@ -21,6 +21,7 @@ import numpy as np
 
 from tricmotion.files import check_output, write_atomic
 from tricmotion.limits import LIMITS, check_number
+from tricmotion.motion import LEGS
 from tricmotion.outputs import OUTPUT_KINDS, encode_output
 from tricmotion.pipeline import check_settings, joints_of
 from tricmotion.runtime import load_model
@@ -97,9 +98,11 @@ def run(args: argparse.Namespace) -> int:
                            anchor=not args.no_anchor, progress=True)
     took = time.perf_counter() - t0
     # the clip's own frames come back exactly without planting (its path is what it is); the result's
-    # feet are planted as a generation's are (docs/design.md, "Planted feet"), unless --no-plant-feet
+    # feet are planted and locked as a generation's are (docs/design.md, "Planted feet", "Locked feet"),
+    # unless --no-plant-feet; the legs of the frames the edit keeps stay as the clip has them
     theta, shift = edit.world_transform(joints_of(x2d, spec, plant=False), clip["joints"])
-    edited = joints_of(result["x2d"], spec, plant=not args.no_plant_feet).astype(np.float64)
+    legs_kept = mask[:len(result["x2d"]), LEG_ROWS, 0].all(axis=1)     # frames whose legs the edit keeps
+    edited = joints_of(result["x2d"], spec, plant=not args.no_plant_feet, keep=legs_kept).astype(np.float64)
     joints = (edit.turn_y(edited, theta) + shift).astype(np.float32)
     kept = edit_figures(joints, clip["joints"], mask)
     segments.append({**segment, "prompt": prompt, "seed": args.seed, "sampler": args.sampler, "steps": steps,
@@ -113,6 +116,9 @@ def run(args: argparse.Namespace) -> int:
           f"{b['degrees']:.1f} deg before re-anchoring, {a['metres']:.4f} m / {a['degrees']:.2f} deg after; {note}",
           file=sys.stderr)
     return 0
+
+
+LEG_ROWS = sorted({j for leg in LEGS for j in leg})                    # the legs' joints = their rows of the 2D layout
 
 
 def edit_figures(joints: np.ndarray, original: np.ndarray, mask: np.ndarray) -> float:

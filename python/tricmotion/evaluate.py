@@ -14,8 +14,8 @@ tricmotion.evaluator.protocol (20 repetitions, pools of 32 distinct groups, GT r
 OUT.json and OUT.md (the paper's table layout), with, next to the GT row, every action label counted
 once (per-label top-1, their macro mean, FID on a label-balanced draw) and the kinematic
 plausibility of the generated joints against the same test clips' (evaluator/kinematics.py): the
-joints as the model gives them, after fit_bones, and after plant_feet too (what the page, the BVH and
-the CLI show).
+joints as the model gives them, after fit_bones, after plant_feet, and after lock_feet too (what the
+page, the BVH and the CLI show).
 """
 from __future__ import annotations
 
@@ -39,11 +39,11 @@ def run_name(checkpoint: str | Path) -> str:
 
 def kinematics_rows(test, clips, gen: list[np.ndarray], lengths: list[int], name: str) -> dict[str, dict]:
     """Kinematic plausibility of GT (the same clips and lengths), the generated joints as recovered
-    from the features, those joints on the skeleton's bones (fit_bones), and then with planted feet
-    (plant_feet: what the page, the CLI and the BVH show)."""
+    from the features, those joints on the skeleton's bones (fit_bones), then with planted feet
+    (plant_feet), then with locked feet too (lock_feet: what the page, the CLI and the BVH show)."""
     from tricmotion.evaluator.checks import CHECKS_FILE, load_checks
     from tricmotion.evaluator.kinematics import plausibility
-    from tricmotion.motion import features_to_joints, fit_bones, foot_contacts, plant_feet
+    from tricmotion.motion import features_to_joints, fit_bones, foot_contacts, lock_feet, plant_feet
 
     checks = load_checks(CHECKS_FILE)[0] if CHECKS_FILE.is_file() else {}
     in_place = [checks[c.action].in_place if c.action in checks else False for c in clips]
@@ -51,9 +51,11 @@ def kinematics_rows(test, clips, gen: list[np.ndarray], lengths: list[int], name
     features = [test.denormalize(g) for g in gen]
     raw = [features_to_joints(f) for f in features]
     fitted = [fit_bones(j) for j in raw]
-    planted = [plant_feet(j, foot_contacts(f, j)) for f, j in zip(features, fitted)]
+    contacts = [foot_contacts(f, j) for f, j in zip(features, fitted)]
+    planted = [plant_feet(j, c) for j, c in zip(fitted, contacts)]
+    locked = [lock_feet(j, c) for j, c in zip(planted, contacts)]
     rows = {"GT": real, f"{name}, joints as predicted": raw, f"{name}, on the skeleton (fit_bones)": fitted,
-            f"{name}, planted feet (as shown)": planted}
+            f"{name}, planted feet": planted, f"{name}, planted and locked feet (as shown)": locked}
     return {k: {**plausibility(v, in_place), "clips": len(v)} for k, v in rows.items()}
 
 

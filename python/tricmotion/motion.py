@@ -33,6 +33,7 @@ FEATURE_DIM = 263
 TARGET_BONES_PATH = Path(__file__).with_name("t2m_target_bones.json")
 LEG_JOINTS = (5, 8)          # r_knee, r_ankle: their bones set the scale of the root path
 FACING_SMOOTH_SIGMA = 20.0   # frames, Gaussian smoothing of the per-frame facing direction
+CONTACT_STEP2 = 0.002        # m^2: HumanML3D's foot contact rule, a foot joint's squared step per frame
 
 # 263-vector slices
 ROOT = slice(0, 4)
@@ -198,6 +199,102 @@ def plant_feet(joints: np.ndarray, contacts: np.ndarray) -> np.ndarray:
     return out.astype(np.float32)
 
 
+LEGS = ((1, 4, 7, 10), (2, 5, 8, 11))   # (hip, knee, ankle, toe) of the left and the right leg
+# m: no swing of a toe peaks lower than this: the data's 10th percentile swing peak (toe, train
+# split, swings between two stances as lock_feet finds them; python scripts/measure_planting.py).
+SWING_CLEARANCE = 0.062
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) of every run of True in a (T,) bool array."""
+    edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.nonzero(edges == 1)[0].tolist(), np.nonzero(edges == -1)[0].tolist()))
+
+
+def two_bone_ik(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Knee and ankle (T, 3) that put the ankle at `target` with each frame's thigh and shin lengths
+    kept, the knee bending toward where it was (the pole); a target out of reach straightens the leg
+    toward it. hip, knee, ankle, target (T, 3) -> knee', ankle' (T, 3)."""
+    l1 = np.linalg.norm(knee - hip, axis=-1, keepdims=True)                        # (T, 1) thigh
+    l2 = np.linalg.norm(ankle - knee, axis=-1, keepdims=True)                      # (T, 1) shin
+    v = target - hip
+    d = np.linalg.norm(v, axis=-1, keepdims=True)
+    u = v / np.maximum(d, 1e-9)
+    d = np.clip(d, np.abs(l1 - l2) + 1e-6, l1 + l2 - 1e-6)
+    along = (l1 ** 2 - l2 ** 2 + d ** 2) / (2 * d)                                  # hip -> knee, along u
+    radius = np.sqrt(np.maximum(l1 ** 2 - along ** 2, 0.0))
+    pole = (knee - hip) - ((knee - hip) * u).sum(-1, keepdims=True) * u
+    pole /= np.maximum(np.linalg.norm(pole, axis=-1, keepdims=True), 1e-9)
+    return hip + along * u + radius * pole, hip + d * u
+
+
+def lock_feet(joints: np.ndarray, contacts: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
+    """A standing foot stays where it landed; a swinging foot clears the floor. Per leg:
+      1. stance: frames where the model marks the toe in contact (contacts, foot_contacts'), or where
+         the toe, no higher than PLANT_HEIGHTS, moved less than the data's own contact rule
+         (squared step < CONTACT_STEP2, as joints_to_features labels the data);
+      2. in each stance the toe stays where it was on the stance's first frame;
+      3. in each swing the toe's offset from the model's path goes linearly from where the last
+         stance left it to zero at the next landing, and a swing between two stances whose toe peaks
+         under SWING_CLEARANCE is raised to at least SWING_CLEARANCE x sin(pi x its phase);
+      4. no toe below the floor.
+    The foot moves rigidly with the toe; knee and ankle come from two_bone_ik at the hip, so every
+    bone keeps its length, the hips, body and arms stay. The model's walks slide their standing feet
+    (docs/design.md, "Locked feet"). A frame's result depends on its own swing or stance and the one
+    before, not on the rest of the clip. joints (T, 22, 3), contacts (T, 4) bool for FOOT_JOINTS ->
+    (T, 22, 3) float32. web/src/core/motion.ts lockFeet is the same function.
+    keep (T,) bool, for `tricmotion edit`: frames whose legs stay exactly as given (a clip's kept
+    frames, already locked when it was made); a stance running out of them holds the toe where the
+    last kept frame has it, and a swing that touches them is not lifted."""
+    joints = np.asarray(joints, np.float64)
+    contacts = np.asarray(contacts, bool)
+    if joints.ndim != 3 or joints.shape[1:] != (NUM_JOINTS, 3):
+        raise ValueError(f"joints must be (T, {NUM_JOINTS}, 3), got {joints.shape}")
+    if contacts.shape != (len(joints), len(FOOT_JOINTS)):
+        raise ValueError(f"contacts must be ({len(joints)}, {len(FOOT_JOINTS)}), got {contacts.shape}")
+    T = len(joints)
+    keep = np.zeros(T, bool) if keep is None else np.asarray(keep, bool)
+    if keep.shape != (T,):
+        raise ValueError(f"keep must be ({T},), got {keep.shape}")
+    out = joints.copy()
+    for side, (hip, knee, ankle, toe) in enumerate(LEGS):
+        xz, y = joints[:, toe][:, [0, 2]], joints[:, toe, 1]                      # (T, 2), (T,)
+        step2 = np.concatenate([[np.inf], ((joints[1:, toe] - joints[:-1, toe]) ** 2).sum(-1)])
+        stance = contacts[:, 2 * side + 1] | ((step2 < CONTACT_STEP2) & (y <= PLANT_HEIGHTS[2 * side + 1]))
+        delta = np.zeros((T, 2))                                                    # toe's XZ offset
+        lift = np.zeros(T)
+        runs = _runs(stance)
+        for s, e in runs:
+            kept = np.nonzero(keep[s:e])[0]
+            anchor = s + kept[-1] if len(kept) else s
+            delta[s:e] = xz[anchor] - xz[s:e]
+            delta[s:e][keep[s:e]] = 0.0
+        for k, (s, e) in enumerate(runs):                                           # the swing after run k
+            stop = runs[k + 1][0] if k + 1 < len(runs) else T
+            if stop == e:
+                continue
+            phase = (np.arange(e, stop) - e + 1) / (stop - e + 1)                  # (n,) in (0, 1)
+            delta[e:stop] = (1 - phase * phase * (3 - 2 * phase))[:, None] * delta[e - 1]   # smoothstep
+            if stop < T and y[e:stop].max() < SWING_CLEARANCE and not keep[e:stop].any():
+                lift[e:stop] = np.maximum(0.0, SWING_CLEARANCE * np.sin(np.pi * phase) - y[e:stop])
+        lift = np.maximum(lift, -y)
+        shift = np.stack([delta[:, 0], lift, delta[:, 1]], axis=-1)                # (T, 3)
+        shift[keep] = 0.0
+        out[:, knee], out[:, ankle] = two_bone_ik(joints[:, hip], joints[:, knee], joints[:, ankle],
+                                                  joints[:, ankle] + shift)
+        out[:, toe] = out[:, ankle] + (joints[:, toe] - joints[:, ankle])
+    out[keep] = joints[keep]
+    return out.astype(np.float32)
+
+
+def planted(features: np.ndarray, joints: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
+    """What the page, the CLI and the exports show: plant_feet, then lock_feet (keep: its frames whose
+    legs stay), on the contacts of foot_contacts. features (T, 263) denormalised, joints (T, 22, 3)
+    -> (T, 22, 3) float32."""
+    contacts = foot_contacts(features, joints)
+    return lock_feet(plant_feet(joints, contacts), contacts, keep)
+
+
 def features_to_joints_fk(features: np.ndarray) -> np.ndarray:
     """Joints by forward kinematics of the 6D rotation features on the skeleton's bones, the root
     from the root features (the other reading of a 263-vector; HumanML3D's recover_from_rot):
@@ -292,7 +389,7 @@ def root_turn(joints: np.ndarray) -> np.ndarray:
     return np.arcsin(np.clip(np.sign(step[:, 0] + 1e-300) * step[:, 2], -1.0, 1.0)).astype(np.float32)
 
 
-def joints_to_features(joints: np.ndarray, feet_threshold: float = 0.002) -> np.ndarray:
+def joints_to_features(joints: np.ndarray, feet_threshold: float = CONTACT_STEP2) -> np.ndarray:
     """HumanML3D's 263-dim features of a clip. Joints in metres, Y up, 20 fps.
 
     (T, 22, 3) -> (T-1, 263) float32. `feet_threshold` bounds the squared per-frame displacement

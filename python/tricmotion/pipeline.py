@@ -5,8 +5,8 @@
   -> diffusion.guided.sample_guided: x_T from GaussianRNG(seed), T = frames rounded up to a multiple
      of 2 s, each step one denoiser call on the batch [prompt, null text], x0 = u + g (c - u)
   -> the real frames -> features_from_2d -> * std + mean -> features_to_joints -> fit_bones (when
-     the model has skeleton offsets) -> plant_feet (unless plant=False; docs/design.md, "Planted
-     feet"): (F, 22, 3), metres, Y up, 20 fps.
+     the model has skeleton offsets) -> plant_feet and lock_feet (motion.planted, unless plant=False;
+     docs/design.md, "Planted feet", "Locked feet"): (F, 22, 3), metres, Y up, 20 fps.
 tests/golden/pipeline-*.json (python -m tricmotion.goldens pipeline) hold `generate`'s numbers;
 the TypeScript pipeline is tested against them: same seed and settings, the same motion as the page.
 
@@ -77,17 +77,18 @@ def sentence_of(words: np.ndarray) -> np.ndarray:
     return (pooled / max(np.linalg.norm(pooled), 1e-12)).astype(np.float32)[None]
 
 
-def joints_of(x2d: np.ndarray, spec: ModelSpec, plant: bool = True) -> np.ndarray:
+def joints_of(x2d: np.ndarray, spec: ModelSpec, plant: bool = True, keep: np.ndarray | None = None) -> np.ndarray:
     """The normalised 2D layout (F, 22, 12) -> joints (F, 22, 3) float32 on the model's bones, with
-    planted feet unless plant=False (as shown)."""
-    from tricmotion.motion import features_from_2d, features_to_joints, fit_bones, foot_contacts, plant_feet
+    planted and locked feet unless plant=False (as shown: motion.planted; keep (F,) bool: frames whose
+    legs lock_feet leaves as they are, an edit's kept frames)."""
+    from tricmotion.motion import features_from_2d, features_to_joints, fit_bones, planted
 
     features = features_from_2d(x2d) * spec.std + spec.mean
     joints = features_to_joints(features)
     if not np.isfinite(joints).all():
         raise RuntimeError("the model produced non-finite joint positions")
     joints = joints if spec.offsets is None else fit_bones(joints, spec.offsets)
-    return plant_feet(joints, foot_contacts(features, joints)) if plant else joints
+    return planted(features, joints, keep) if plant else joints
 
 
 def generate(model, ids: list[int], seconds: float, sampler: str, steps: int, guidance: float, seed: int,

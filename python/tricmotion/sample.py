@@ -114,8 +114,9 @@ def add_run_options(p) -> None:
     p.add_argument("--data",
                    help="with --checkpoint: the dataset it was trained on, for Mean/Std (default: its config's)")
     p.add_argument("--no-plant-feet", action="store_true",
-                   help="keep the root path as the model predicts it, sliding feet included (default: feet "
-                        "that stand do not slide; docs/design.md, \"Planted feet\")")
+                   help="the joints as the model predicts them, sliding feet included (default: a body on both "
+                        "feet does not glide, a standing foot stays where it landed, a swinging one clears the "
+                        "floor; docs/design.md, \"Planted feet\", \"Locked feet\")")
     p.add_argument("--threads", type=int, default=0,
                    help=f"intra-op threads, 0..{LIMITS['threads']['max']} (default 0: the runtime's choice; "
                         f"1 helps on a crowded CPU)")

@@ -212,7 +212,7 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     await page.close();
   });
 
-  it('plants the feet by default; the box redraws the clip unplanted (a whole-body shift in X and Z) and back', async () => {
+  it('plants and locks the feet by default; the box redraws the clip unplanted (a whole-body shift in X and Z but the legs below the hips, whose bones keep their lengths) and back', async () => {
     const { page, errors } = await openPage('#prompt=a%20person%20walks&duration=3&sampler=dpm&steps=8&seed=5&backend=wasm', standin);
     const planted = await generateOn(page);
     const shown = () => page.evaluate(() => Array.from((window as any).tricmotion.viewer.clip.joints as Float32Array));
@@ -220,12 +220,19 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     expect(await page.evaluate(() => location.hash)).toMatch(/[#&]plant=0(&|$)/);   // the link says so
     const free = await shown();
     expect(maxAbsDiff(free, planted.joints)).toBeGreaterThan(1e-3);   // the stand-in's feet do slide
-    for (let f = 0; f < planted.frames; f++)
+    const locked = new Set([4, 5, 7, 8, 10, 11]);                       // knees, ankles, toes: lockFeet's leg IK
+    const bone = (joints: ArrayLike<number>, f: number, p: number, q: number) =>
+      Math.hypot(...[0, 1, 2].map((a) => joints[(f * 22 + p) * 3 + a] - joints[(f * 22 + q) * 3 + a]));
+    for (let f = 0; f < planted.frames; f++) {
       for (let j = 0; j < 22; j++)
         for (let a = 0; a < 3; a++) {
+          if (locked.has(j)) continue;
           const shift = (k: number) => free[(f * 22 + k) * 3 + a] - planted.joints[(f * 22 + k) * 3 + a];
           expect(Math.abs(shift(j) - (a === 1 ? 0 : shift(0)))).toBeLessThan(1e-5);
         }
+      for (const [p, q] of [[1, 4], [4, 7], [7, 10], [2, 5], [5, 8], [8, 11]])
+        expect(Math.abs(bone(free, f, p, q) - bone(planted.joints, f, p, q))).toBeLessThan(1e-5);
+    }
     // the worker makes the same unplanted clip; the box back on gives the planted one again
     const again = await generateOn(page);
     expect(maxAbsDiff(again.joints, free)).toBeLessThan(1e-6);

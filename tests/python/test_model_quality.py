@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from tricmotion.evaluator import checks, kinematics, metrics
-from tricmotion.motion import (bone_lengths, features_to_joints, features_to_joints_fk, fit_bones, foot_contacts, plant_feet,
-                               target_bone_lengths)
+from tricmotion.motion import (LEGS, SWING_CLEARANCE, bone_lengths, features_to_joints, features_to_joints_fk, fit_bones,
+                               foot_contacts, lock_feet, plant_feet, planted, target_bone_lengths)
 from tricmotion.paths import FIXTURES
 from tricmotion import checkpoint as ckpt
 from tricmotion.train.sampler import batch_indices, label_shares, label_weights
@@ -215,6 +215,77 @@ def test_plant_feet_keeps_real_motion_nearly_as_it_is():
         path = np.linalg.norm(np.diff(joints[:, 0, [0, 2]], axis=0), axis=-1).sum()
         assert np.abs(planted - joints).max() < 0.25 * path, name.name
         assert kinematics.foot_skate(planted) <= kinematics.foot_skate(joints) + 1e-9
+
+
+# ---- locked feet ---------------------------------------------------------------------------------
+
+def _standing(frames: int) -> np.ndarray:
+    still = np.repeat(fit_bones(_gt_joints())[:1], frames, axis=0).astype(np.float64)
+    still[..., 1] -= still[..., 1].min()
+    return still
+
+
+def _leg_lengths(joints: np.ndarray) -> np.ndarray:
+    return np.stack([np.linalg.norm(joints[:, a] - joints[:, b], axis=-1)
+                     for hip, knee, ankle, toe in LEGS for a, b in ((hip, knee), (knee, ankle), (ankle, toe))], -1)
+
+
+def test_lock_feet_holds_a_standing_foot_where_it_landed_and_keeps_the_bones():
+    body = _standing(20)
+    sliding = body.copy()
+    sliding[:, [7, 10], 2] += 0.01 * np.arange(20)[:, None]       # the left foot slides 1 cm a frame, forward
+    contacts = np.zeros((20, 4), bool)
+    contacts[:, 1] = True                                          # the model marks the left toe down throughout
+    out = lock_feet(sliding, contacts).astype(np.float64)
+    assert np.abs(out[:, 10, [0, 2]] - sliding[0, 10, [0, 2]]).max() < 1e-5  # the toe stays where it landed
+    assert kinematics.foot_skate(out) == 0
+    assert np.allclose(_leg_lengths(out), _leg_lengths(sliding), atol=1e-5)   # thigh, shin and foot keep their lengths
+    others = [j for j in range(22) if j not in (4, 7, 10)]
+    assert np.allclose(out[:, others], sliding[:, others], atol=1e-6)       # hips, body, arms, the other leg stay
+    # nothing to lock (a still body): unchanged
+    assert np.allclose(lock_feet(body, np.ones((20, 4), bool)), body, atol=1e-5)
+    # an edit's kept frames (0-7) stay exactly; the stance running on holds the toe where frame 7 has it
+    keep = np.arange(20) < 8
+    edited = lock_feet(sliding, contacts, keep).astype(np.float64)
+    assert np.array_equal(edited[:8], sliding[:8].astype(np.float32).astype(np.float64))
+    assert np.abs(edited[8:, 10, [0, 2]] - sliding[7, 10, [0, 2]]).max() < 1e-5
+    with pytest.raises(ValueError, match="keep must be"):
+        lock_feet(body, np.ones((20, 4), bool), np.ones(19, bool))
+    with pytest.raises(ValueError, match="contacts must be"):
+        lock_feet(body, np.ones((20, 3), bool))
+
+
+def test_lock_feet_lifts_a_shuffling_swing_and_eases_the_foot_back_to_its_path():
+    body = _standing(30)
+    walk = body.copy()
+    walk[10:20, [7, 10], 2] += 0.05 * np.arange(1, 11)[:, None]    # frames 10-19: the left foot shuffles forward, low (5 cm a frame: no contact by the data rule)
+    walk[20:, [7, 10], 2] += 0.5
+    walk[:, [7, 10], 1] -= 0.01                                    # and its toe dips 1 cm under the floor
+    contacts = np.zeros((30, 4), bool)
+    contacts[:10, 1] = contacts[20:, 1] = True                     # down, a 10-frame swing, down again
+    out = lock_feet(walk, contacts).astype(np.float64)
+    toe = out[:, 10]
+    assert toe[:, 1].min() >= -1e-6                                # no toe under the floor
+    assert toe[14:16, 1].min() > 0.9 * SWING_CLEARANCE              # mid-swing clears the floor
+    assert np.abs(toe[20:, [0, 2]] - walk[20, 10, [0, 2]]).max() < 1e-5   # lands where the model put it, and stays
+    assert np.allclose(_leg_lengths(out), _leg_lengths(walk), atol=1e-5)
+
+
+def test_lock_feet_keeps_real_motion_nearly_as_it_is_and_is_local():
+    """GT clips' standing feet slide little, so locking moves them little (on the test split 1.6 mm
+    on average, docs/design.md); a frame's result depends
+    on its own stance or swing (and the one before), so a longer clip changes none of the frames
+    that lie a stance before its end."""
+    for name in sorted((HML / "new_joint_vecs").glob("*.npy")):
+        feats = np.load(name).astype(np.float64)
+        joints = fit_bones(features_to_joints(feats))
+        before = plant_feet(joints, foot_contacts(feats, joints))
+        after = planted(feats, joints)
+        moved = np.linalg.norm(after - before, axis=-1)        # these two clips' feet slide (GT skating 0.10, 0.15)
+        assert moved.mean() < 0.02 and moved.max() < 0.15, name.name
+        assert kinematics.foot_skate(after) <= kinematics.foot_skate(before) + 1e-9
+        short = planted(feats[:60], joints[:60])
+        assert np.allclose(short[:30], after[:30], atol=1e-5), name.name
 
 
 # ---- per-label metrics ---------------------------------------------------------------------------

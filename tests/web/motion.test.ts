@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { FOOT_JOINTS, PLANT_HEIGHTS, featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, fitBones, footContacts, layoutSlots, normalise, plantFeet, recoverJoints } from '../../web/src/core/motion';
+import { CONTACT_STEP2, FOOT_JOINTS, LEGS, PLANT_HEIGHTS, SWING_CLEARANCE, featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, fitBones, footContacts, layoutSlots, lockFeet, normalise, plantFeet, recoverJoints } from '../../web/src/core/motion';
 import { readJson } from './fixtures';
 
 const golden = readJson('golden/motion.json');
@@ -65,7 +65,40 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
         }
       }
     });
+
+    it(`${c.name}: locked feet (lock_feet) to 1e-5 relative; bone lengths and hips stay`, () => {
+      const contacts = Uint8Array.from(c.contacts);
+      const locked = lockFeet(Float32Array.from(c.planted), contacts, c.frames, J);
+      expect(relErr(locked, c.locked)).toBeLessThan(1e-5);
+      for (let f = 0; f < c.frames; f++)
+        for (const [hip, knee, ankle, toe] of LEGS) {
+          const o = f * J * 3;
+          const len = (a: ArrayLike<number>, p: number, q: number) => Math.hypot(a[o + 3 * p] - a[o + 3 * q], a[o + 3 * p + 1] - a[o + 3 * q + 1], a[o + 3 * p + 2] - a[o + 3 * q + 2]);
+          for (const [p, q] of [[hip, knee], [knee, ankle], [ankle, toe]]) expect(Math.abs(len(locked, p, q) - len(c.planted, p, q))).toBeLessThan(1e-5);
+          expect(locked[o + 3 * hip + 1]).toBe(Math.fround(c.planted[o + 3 * hip + 1]));
+        }
+    });
   }
+
+  it('locks a shuffling motion as Python does: low swings lifted, no toe under the floor', () => {
+    const s = golden.shuffle;
+    const locked = lockFeet(s.joints, s.contacts, s.frames, J);
+    expect(relErr(locked, s.locked)).toBeLessThan(1e-5);
+    let lifted = 0;
+    for (let f = 0; f < s.frames; f++)
+      for (const [, , , toe] of LEGS) {
+        const y = locked[(f * J + toe) * 3 + 1];
+        expect(y).toBeGreaterThanOrEqual(-1e-6);
+        if (y > Math.max(s.joints[(f * J + toe) * 3 + 1], 0) + 1e-3) lifted++;
+      }
+    expect(lifted).toBeGreaterThan(0);
+  });
+
+  it('locks with the same legs, clearance and contact rule as Python', () => {
+    expect(LEGS.map((l) => Array.from(l))).toEqual(golden.legs);
+    expect(SWING_CLEARANCE).toBe(golden.swing_clearance);
+    expect(CONTACT_STEP2).toBe(golden.contact_step2);
+  });
 
   it('plants the same foot joints at the same heights as Python', () => {
     expect(Array.from(FOOT_JOINTS)).toEqual(golden.foot_joints);
@@ -83,6 +116,7 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
 
   it('refuses wrong sizes', () => {
     expect(() => plantFeet(new Float32Array(2 * J * 3), new Uint8Array(4), 2, J)).toThrow(/plantFeet/);
+    expect(() => lockFeet(new Float32Array(2 * J * 3), new Uint8Array(4), 2, J)).toThrow(/lockFeet/);
     expect(() => footContacts(new Float64Array(263), new Float32Array(2 * J * 3), 1, J)).toThrow(/footContacts/);
     expect(() => featuresToJoints(new Float64Array(262), 1, J)).toThrow(/expected 1 x 263/);
     expect(() => featuresFrom2d(new Float64Array(22 * 12 + 1), 1, J)).toThrow(/expected 1 x 22 x 12/);

@@ -8,7 +8,7 @@ For fixed token ids, seed and settings, it runs tricmotion.pipeline.generate (th
 `tricmotion sample`) on the model's ONNX files with onnxruntime: text encoder -> sentence embedding
 (mean, L2) -> null text (zeros, mask at slot 0) -> x_T = GaussianRNG(seed).normal((1, T, 22, 12)) ->
 tricmotion.diffusion's sampler with guidance on a batch of 2 [prompt, null] -> the real frames ->
-features_from_2d -> * std + mean -> features_to_joints -> fit_bones -> plant_feet (pipeline.joints_of).
+features_from_2d -> * std + mean -> features_to_joints -> fit_bones -> plant_feet, lock_feet (pipeline.joints_of).
 Vitest runs the same through
 onnxruntime-node and compares (tests/web/pipeline.test.ts); tests/python/test_sample.py checks that
 the CLI's output equals this file's joints.

@@ -216,10 +216,118 @@ export function plantFeet(joints: ArrayLike<number>, contacts: ArrayLike<number>
   return out;
 }
 
+/** (hip, knee, ankle, toe) of the left and the right leg (motion.py LEGS). */
+export const LEGS = [[1, 4, 7, 10], [2, 5, 8, 11]] as const;
+/** m: no swing between two stances peaks lower (motion.py SWING_CLEARANCE, the data's 10th percentile). */
+export const SWING_CLEARANCE = 0.062;
+/** m^2: HumanML3D's foot contact rule, a foot joint's squared step per frame (motion.py CONTACT_STEP2). */
+export const CONTACT_STEP2 = 0.002;
+
+/** [start, stop) of every run of true in flags. */
+function runsOf(flags: ArrayLike<boolean>): [number, number][] {
+  const out: [number, number][] = [];
+  for (let t = 0; t < flags.length; t++) {
+    if (!flags[t]) continue;
+    const s = t;
+    while (t < flags.length && flags[t]) t++;
+    out.push([s, t]);
+  }
+  return out;
+}
+
+/**
+ * A standing foot stays where it landed; a swinging foot clears the floor (python/tricmotion/motion.py
+ * lock_feet, whose docstring has the rules; tests/golden/motion.json ties the two). Per leg: stance
+ * where the toe's contact is set or the toe, no higher than PLANT_HEIGHTS, stepped less than
+ * CONTACT_STEP2; the toe held at the stance's first position; in a swing its offset eases to zero by
+ * the next landing, and a low swing between two stances rises to SWING_CLEARANCE x sin(pi phase); no
+ * toe under the floor. Knee and ankle by two-bone IK from the hip, the knee toward where it was; bone
+ * lengths, hips, body and arms stay. joints (frames, J, 3), contacts (frames, 4) -> (frames, J, 3).
+ */
+export function lockFeet(joints: ArrayLike<number>, contacts: ArrayLike<number>, frames: number, J: number): Float32Array {
+  const K = FOOT_JOINTS.length;
+  if (joints.length !== frames * J * 3 || contacts.length !== frames * K) throw new Error(`lockFeet: ${joints.length} joint values and ${contacts.length} contacts for ${frames} frames`);
+  const out = Float32Array.from(joints);
+  const ik = new Float64Array(6);
+  const at = (f: number, j: number, c: number) => joints[(f * J + j) * 3 + c];
+  for (let side = 0; side < 2; side++) {
+    const [hip, knee, ankle, toe] = LEGS[side];
+    const k = 2 * side + 1;
+    const stance = new Array<boolean>(frames);
+    for (let f = 0; f < frames; f++) {
+      let step2 = Infinity;
+      if (f > 0) step2 = (at(f, toe, 0) - at(f - 1, toe, 0)) ** 2 + (at(f, toe, 1) - at(f - 1, toe, 1)) ** 2 + (at(f, toe, 2) - at(f - 1, toe, 2)) ** 2;
+      stance[f] = Boolean(contacts[f * K + k]) || (step2 < CONTACT_STEP2 && at(f, toe, 1) <= PLANT_HEIGHTS[k]);
+    }
+    const dx = new Float64Array(frames);
+    const dz = new Float64Array(frames);
+    const lift = new Float64Array(frames);
+    const runs = runsOf(stance);
+    for (const [s, e] of runs)
+      for (let f = s; f < e; f++) {
+        dx[f] = at(s, toe, 0) - at(f, toe, 0);
+        dz[f] = at(s, toe, 2) - at(f, toe, 2);
+      }
+    runs.forEach(([, e], r) => {
+      const stop = r + 1 < runs.length ? runs[r + 1][0] : frames;
+      if (stop === e) return;
+      let peak = -Infinity;
+      for (let f = e; f < stop; f++) peak = Math.max(peak, at(f, toe, 1));
+      for (let f = e; f < stop; f++) {
+        const phase = (f - e + 1) / (stop - e + 1);
+        const keep = 1 - phase * phase * (3 - 2 * phase);
+        dx[f] = keep * dx[e - 1];
+        dz[f] = keep * dz[e - 1];
+        if (stop < frames && peak < SWING_CLEARANCE) lift[f] = Math.max(0, SWING_CLEARANCE * Math.sin(Math.PI * phase) - at(f, toe, 1));
+      }
+    });
+    for (let f = 0; f < frames; f++) {
+      const o = f * J * 3;
+      twoBoneIk(joints, o + 3 * hip, o + 3 * knee, o + 3 * ankle, dx[f], Math.max(lift[f], -at(f, toe, 1)), dz[f], ik);
+      for (let c = 0; c < 3; c++) {
+        out[o + 3 * knee + c] = ik[c];
+        out[o + 3 * ankle + c] = ik[3 + c];
+        out[o + 3 * toe + c] = ik[3 + c] + joints[o + 3 * toe + c] - joints[o + 3 * ankle + c];
+      }
+    }
+  }
+  return out;
+}
+
+/**
+ * motion.py two_bone_ik for one frame: the hip, knee and ankle at offsets h, k, a of p; the ankle's
+ * target is the ankle moved by (dx, dy, dz). Writes knee' (out[0..2]) and ankle' (out[3..5]), thigh
+ * and shin kept, the knee bending toward where it was.
+ */
+function twoBoneIk(p: ArrayLike<number>, h: number, k: number, a: number, dx: number, dy: number, dz: number, out: Float64Array): void {
+  const hx = p[h], hy = p[h + 1], hz = p[h + 2];
+  const kx = p[k] - hx, ky = p[k + 1] - hy, kz = p[k + 2] - hz;                 // hip -> knee
+  const sx = p[a] - p[k], sy = p[a + 1] - p[k + 1], sz = p[a + 2] - p[k + 2];  // knee -> ankle
+  const l1 = Math.hypot(kx, ky, kz);
+  const l2 = Math.hypot(sx, sy, sz);
+  const vx = p[a] + dx - hx, vy = p[a + 1] + dy - hy, vz = p[a + 2] + dz - hz;
+  const dRaw = Math.hypot(vx, vy, vz);
+  const n = Math.max(dRaw, 1e-9);
+  const ux = vx / n, uy = vy / n, uz = vz / n;
+  const d = Math.min(Math.max(dRaw, Math.abs(l1 - l2) + 1e-6), l1 + l2 - 1e-6);
+  const along = (l1 * l1 - l2 * l2 + d * d) / (2 * d);
+  const radius = Math.sqrt(Math.max(l1 * l1 - along * along, 0));
+  const ku = kx * ux + ky * uy + kz * uz;
+  let px = kx - ku * ux, py = ky - ku * uy, pz = kz - ku * uz;
+  const pn = Math.max(Math.hypot(px, py, pz), 1e-9);
+  px /= pn; py /= pn; pz /= pn;
+  out[0] = hx + along * ux + radius * px;
+  out[1] = hy + along * uy + radius * py;
+  out[2] = hz + along * uz + radius * pz;
+  out[3] = hx + d * ux;
+  out[4] = hy + d * uy;
+  out[5] = hz + d * uz;
+}
+
 /**
  * The joints the page shows for the model's normalised 2D output (python/tricmotion/pipeline.py
  * joints_of): recovered from the features, on the skeleton's bones when offsets are given, and with
- * planted feet unless plant is false. x2d (frames, J, 12) -> (frames, J, 3).
+ * planted and locked feet (plantFeet, then lockFeet) unless plant is false. x2d (frames, J, 12) -> (frames, J, 3).
  */
 export function shownJoints(
   x2d: ArrayLike<number>, frames: number, J: number, mean: ArrayLike<number>, std: ArrayLike<number>,
@@ -229,5 +337,7 @@ export function shownJoints(
   const raw = featuresToJoints(features, frames, J);
   if (!raw.every(Number.isFinite)) throw new Error('the model produced non-finite joint positions');
   const joints = skeleton.offsets ? fitBones(raw, frames, skeleton.parents, skeleton.offsets) : raw;
-  return plant ? plantFeet(joints, footContacts(features, joints, frames, J), frames, J) : joints;
+  if (!plant) return joints;
+  const contacts = footContacts(features, joints, frames, J);
+  return lockFeet(plantFeet(joints, contacts, frames, J), contacts, frames, J);
 }
