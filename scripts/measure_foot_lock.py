@@ -19,25 +19,16 @@ from pathlib import Path
 import numpy as np
 
 from tricmotion.evaluator.kinematics import floating, foot_skate, penetration
-from tricmotion.motion import (LEGS, PLANT_HEIGHTS, CONTACT_STEP2, _runs, features_to_joints, fit_bones, foot_contacts,
-                               lock_feet, plant_feet)
+from tricmotion.motion import (LEGS, _runs, features_to_joints, fit_bones, foot_contacts, lock_feet, plant_feet,
+                               toe_stances)
 from tricmotion.paths import REPO_ROOT
-
-
-def stances(joints: np.ndarray, contacts: np.ndarray) -> np.ndarray:
-    """(T, 2) bool: lock_feet's stance of each toe."""
-    out = []
-    for side, (_, _, _, toe) in enumerate(LEGS):
-        step2 = np.concatenate([[np.inf], ((joints[1:, toe] - joints[:-1, toe]) ** 2).sum(-1)])
-        out.append(contacts[:, 2 * side + 1] | ((step2 < CONTACT_STEP2) & (joints[:, toe, 1] <= PLANT_HEIGHTS[2 * side + 1])))
-    return np.stack(out, -1)
 
 
 def swing_peaks(clips) -> np.ndarray:
     peaks = []
     for c in clips:
         joints = fit_bones(features_to_joints(c.features))
-        stance = stances(joints, foot_contacts(c.features, joints))
+        stance = toe_stances(joints, foot_contacts(c.features, joints))
         for side, (_, _, _, toe) in enumerate(LEGS):
             runs = _runs(stance[:, side])
             for (_, e), (s, _) in zip(runs[:-1], runs[1:]):
@@ -75,7 +66,7 @@ def picture(model, out: Path) -> None:
     contacts = foot_contacts(features, joints)
     before = plant_feet(joints, contacts)
     after = lock_feet(before, contacts)
-    stance = stances(before, contacts)[:, 0]
+    stance = toe_stances(before, contacts)[:, 0]
     t = np.arange(len(before)) / spec.fps
     fig, ax = plt.subplots(3, 1, figsize=(10, 9), gridspec_kw={"height_ratios": [1, 1, 1.4]})
     for a in ax[:2]:

@@ -228,11 +228,23 @@ def two_bone_ik(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, target: np
     return hip + along * u + radius * pole, hip + d * u
 
 
+def toe_stances(joints: np.ndarray, contacts: np.ndarray) -> np.ndarray:
+    """lock_feet's stances: (T, 2) bool per LEGS toe, where the model marks it in contact (contacts,
+    foot_contacts' (T, 4)) or it is no higher than PLANT_HEIGHTS and its squared step from the frame
+    before is under CONTACT_STEP2 (HumanML3D's contact rule). joints (T, 22, 3)."""
+    out = []
+    for side, (_, _, _, toe) in enumerate(LEGS):
+        step2 = np.concatenate([[np.inf], ((joints[1:, toe] - joints[:-1, toe]) ** 2).sum(-1)])
+        low = joints[:, toe, 1] <= PLANT_HEIGHTS[2 * side + 1]
+        out.append(contacts[:, 2 * side + 1] | ((step2 < CONTACT_STEP2) & low))
+    return np.stack(out, axis=-1)
+
+
 def lock_feet(joints: np.ndarray, contacts: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
     """A standing foot stays where it landed; a swinging foot clears the floor. Per leg:
-      1. stance: frames where the model marks the toe in contact (contacts, foot_contacts'), or where
-         the toe, no higher than PLANT_HEIGHTS, moved less than the data's own contact rule
-         (squared step < CONTACT_STEP2, as joints_to_features labels the data);
+      1. stance (toe_stances): frames where the model marks the toe in contact (contacts,
+         foot_contacts'), or where the toe, no higher than PLANT_HEIGHTS, moved less than the data's
+         own contact rule (squared step < CONTACT_STEP2, as joints_to_features labels the data);
       2. in each stance the toe stays where it was on the stance's first frame;
       3. in each swing the toe's offset from the model's path goes linearly from where the last
          stance left it to zero at the next landing, and a swing between two stances whose toe peaks
@@ -257,10 +269,10 @@ def lock_feet(joints: np.ndarray, contacts: np.ndarray, keep: np.ndarray | None 
     if keep.shape != (T,):
         raise ValueError(f"keep must be ({T},), got {keep.shape}")
     out = joints.copy()
+    stances = toe_stances(joints, contacts)                                         # (T, 2)
     for side, (hip, knee, ankle, toe) in enumerate(LEGS):
         xz, y = joints[:, toe][:, [0, 2]], joints[:, toe, 1]                      # (T, 2), (T,)
-        step2 = np.concatenate([[np.inf], ((joints[1:, toe] - joints[:-1, toe]) ** 2).sum(-1)])
-        stance = contacts[:, 2 * side + 1] | ((step2 < CONTACT_STEP2) & (y <= PLANT_HEIGHTS[2 * side + 1]))
+        stance = stances[:, side]
         delta = np.zeros((T, 2))                                                    # toe's XZ offset
         lift = np.zeros(T)
         runs = _runs(stance)
