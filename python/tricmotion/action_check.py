@@ -107,6 +107,8 @@ def run_checks(args: argparse.Namespace) -> int:
         raise FileNotFoundError(f"checkpoint {args.checkpoint} does not exist")
     if args.seeds < 1:
         raise ValueError("--seeds must be at least 1")
+    if args.first_seed < 0:
+        raise ValueError("--first-seed must be at least 0")
     from tricmotion.files import check_output
 
     check_number("--guidance", args.guidance, "guidance")
@@ -145,7 +147,7 @@ def run_checks(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     with torch.no_grad(), tqdm(total=len(jobs) * args.seeds, desc="action checks", unit="motion") as bar:
-        for seed in range(args.seeds):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             feats = generate(trained, text, [p for _, p in jobs], frames, seed, args.batch, guidance,
                              args.sampler, args.steps, bar)
             for (label, prompt), f in zip(jobs, feats):
@@ -159,6 +161,7 @@ def run_checks(args: argparse.Namespace) -> int:
     report = summarise(samples, table, args.seeds)
     report["meta"] = {"checkpoint": str(args.checkpoint), "prompts": args.prompts, "planted_feet": not args.no_plant_feet, "step": trained.step, "sampler": args.sampler,
                       "steps": args.steps, "guidance": guidance, "seeds": args.seeds,
+                      "first_seed": args.first_seed,
                       "weights": trained.weights,
                       "checks_data_version": version, "model_data_version": trained.data_version,
                       "sampling_seconds": round(time.time() - t0, 1)}
@@ -210,7 +213,8 @@ def markdown(report: dict, table: dict) -> str:
              f"{o['sample_pass_rate']:.0%} of all samples; in-place labels' median drift "
              f"{o['in_place_median_drift']:.2f} m ({o['in_place_labels']} labels). "
              f"{m['checkpoint']} (step {m['step']}, {m['weights']} weights), {m['sampler']}-{m['steps']}, "
-             f"guidance {m['guidance']:g}, {m['seeds']} seeds.", "",
+             f"guidance {m['guidance']:g}, {m['seeds']} seeds"
+             + (f" from {m['first_seed']}" if m.get("first_seed") else "") + ".", "",
              "| label | check (from GT) | prompts passed | samples passed | median drift (m) | most failed |",
              "|---|---|---|---|---|---|"]
     for label, v in report["labels"].items():
@@ -235,6 +239,9 @@ def register(sub) -> None:
                    help="a training checkpoint (default the committed checkpoints/demo/release.pt)")
     r.add_argument("--out", required=True, help="output path without suffix: writes OUT.json and OUT.md")
     r.add_argument("--seeds", type=int, default=3)
+    r.add_argument("--first-seed", type=int, default=0,
+                   help="seeds --first-seed .. --first-seed + --seeds - 1 (default 0: the reports' seeds 0, 1, 2); "
+                        "another triple shows how much the label count moves with the seeds alone")
     r.add_argument("--sampler", default="dpm", choices=("ddpm", "ddim", "dpm"))
     r.add_argument("--steps", type=int, default=10)
     r.add_argument("--guidance", type=float, default=LIMITS["guidance"]["default"],

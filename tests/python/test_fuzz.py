@@ -465,6 +465,8 @@ CHECKS: list[Case] = [
                                                  str(e["root"] / "c")], "error", "does not exist"),
     Case("checks-seeds-0", lambda e: ["checks", "run", "--checkpoint", str(e["ckpt"]), "--seeds", "0", "--out",
                                       str(e["root"] / "c")], "error", "--seeds must be at least 1"),
+    Case("checks-first-seed-negative", lambda e: ["checks", "run", "--checkpoint", str(e["ckpt"]), "--first-seed", "-1",
+                                                  "--out", str(e["root"] / "c")], "error", "--first-seed must be at least 0"),
     Case("checks-unknown-label", lambda e: ["checks", "run", "--checkpoint", str(e["ckpt"]), "--labels", "fly",
                                             "--out", str(e["root"] / "c")], "error", r"unknown labels \['fly'\]"),
     Case("checks-out-readonly", lambda e: ["checks", "run", "--checkpoint", str(e["ckpt"]), "--out",
