@@ -135,7 +135,7 @@ def main() -> None:
     planted_only, locked = [], []
     from tqdm import tqdm
     from tricmotion.motion import features_from_2d
-    for c in tqdm(test, desc="sampling", unit="clip"):
+    for c in tqdm(test, desc="sampling", unit="clip", mininterval=5):
         caption = c.captions[int(rng.integers(len(c.captions)))]
         seconds = max(min(c.length, model.spec.max_frames) / model.spec.fps, LIMITS["seconds"]["min"])   # the CLI's shortest
         gen = generate(model, model.tokenize(caption).ids, seconds, "dpm", 10, DEFAULTS["guidance"], 0, plant=False)
