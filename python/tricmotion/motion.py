@@ -201,7 +201,7 @@ def plant_feet(joints: np.ndarray, contacts: np.ndarray) -> np.ndarray:
 
 LEGS = ((1, 4, 7, 10), (2, 5, 8, 11))   # (hip, knee, ankle, toe) of the left and the right leg
 # m: no swing of a toe peaks lower than this: the data's 10th percentile swing peak (toe, train
-# split, swings between two stances as lock_feet finds them; python scripts/measure_planting.py).
+# split, swings between two stances as lock_feet finds them; python scripts/measure_foot_lock.py).
 SWING_CLEARANCE = 0.062
 
 
@@ -246,9 +246,10 @@ def lock_feet(joints: np.ndarray, contacts: np.ndarray, keep: np.ndarray | None 
          foot_contacts'), or where the toe, no higher than PLANT_HEIGHTS, moved less than the data's
          own contact rule (squared step < CONTACT_STEP2, as joints_to_features labels the data);
       2. in each stance the toe stays where it was on the stance's first frame;
-      3. in each swing the toe's offset from the model's path goes linearly from where the last
-         stance left it to zero at the next landing, and a swing between two stances whose toe peaks
-         under SWING_CLEARANCE is raised to at least SWING_CLEARANCE x sin(pi x its phase);
+      3. in each swing the toe's offset from the model's path eases (smoothstep) from where the last
+         stance left it to zero at the next landing (or the clip's end), and a swing between two
+         stances whose toe peaks under SWING_CLEARANCE is raised to at least SWING_CLEARANCE x
+         sin(pi x its phase); before the first stance the toe keeps the model's path;
       4. no toe below the floor.
     The foot moves rigidly with the toe; knee and ankle come from two_bone_ik at the hip, so every
     bone keeps its length, the hips, body and arms stay. The model's walks slide their standing feet
