@@ -173,6 +173,18 @@ def foot_contacts(features: np.ndarray, joints: np.ndarray) -> np.ndarray:
     return (features[:, CONTACT] > 0.5) & (heights <= np.asarray(PLANT_HEIGHTS))
 
 
+def _joints_and_contacts(joints, contacts) -> tuple[np.ndarray, np.ndarray]:
+    """plant_feet's and lock_feet's inputs as float64 (T, 22, 3) and bool (T, 4), or a ValueError
+    naming the wrong shape."""
+    joints = np.asarray(joints, np.float64)
+    contacts = np.asarray(contacts, bool)
+    if joints.ndim != 3 or joints.shape[1:] != (NUM_JOINTS, 3):
+        raise ValueError(f"joints must be (T, {NUM_JOINTS}, 3), got {joints.shape}")
+    if contacts.shape != (len(joints), len(FOOT_JOINTS)):
+        raise ValueError(f"contacts must be ({len(joints)}, {len(FOOT_JOINTS)}), got {contacts.shape}")
+    return joints, contacts
+
+
 def plant_feet(joints: np.ndarray, contacts: np.ndarray) -> np.ndarray:
     """A body standing on both feet does not glide: from frame t to t+1, where both feet have a joint
     in contact in both frames, the whole body moves (in X and Z) by minus the mean slide of those
@@ -180,12 +192,7 @@ def plant_feet(joints: np.ndarray, contacts: np.ndarray) -> np.ndarray:
     docs/design.md, "Planted feet"). Poses and bone lengths are unchanged; the correction adds up
     over the clip (frame 0 stays). joints (T, 22, 3), contacts (T, 4) bool for FOOT_JOINTS ->
     (T, 22, 3) float32. web/src/core/motion.ts plantFeet is the same function."""
-    joints = np.asarray(joints, np.float64)
-    contacts = np.asarray(contacts, bool)
-    if joints.ndim != 3 or joints.shape[1:] != (NUM_JOINTS, 3):
-        raise ValueError(f"joints must be (T, {NUM_JOINTS}, 3), got {joints.shape}")
-    if contacts.shape != (len(joints), len(FOOT_JOINTS)):
-        raise ValueError(f"contacts must be ({len(joints)}, {len(FOOT_JOINTS)}), got {contacts.shape}")
+    joints, contacts = _joints_and_contacts(joints, contacts)
     feet = joints[:, list(FOOT_JOINTS)][:, :, [0, 2]]                                 # (T, 4, 2)
     slide = np.diff(feet, axis=0)                                                      # (T-1, 4, 2)
     standing = contacts[1:] & contacts[:-1]                                            # (T-1, 4)
@@ -259,12 +266,7 @@ def lock_feet(joints: np.ndarray, contacts: np.ndarray, keep: np.ndarray | None 
     keep (T,) bool, for `tricmotion edit`: frames whose legs stay exactly as given (a clip's kept
     frames, already locked when it was made); a stance running out of them holds the toe where the
     last kept frame has it, and a swing that touches them is not lifted."""
-    joints = np.asarray(joints, np.float64)
-    contacts = np.asarray(contacts, bool)
-    if joints.ndim != 3 or joints.shape[1:] != (NUM_JOINTS, 3):
-        raise ValueError(f"joints must be (T, {NUM_JOINTS}, 3), got {joints.shape}")
-    if contacts.shape != (len(joints), len(FOOT_JOINTS)):
-        raise ValueError(f"contacts must be ({len(joints)}, {len(FOOT_JOINTS)}), got {contacts.shape}")
+    joints, contacts = _joints_and_contacts(joints, contacts)
     T = len(joints)
     keep = np.zeros(T, bool) if keep is None else np.asarray(keep, bool)
     if keep.shape != (T,):
