@@ -1,8 +1,10 @@
 import { describe, expect, it } from 'vitest';
-import { CONTACT_STEP2, FOOT_JOINTS, LEGS, PLANT_HEIGHTS, SWING_CLEARANCE, featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, fitBones, footContacts, layoutSlots, lockFeet, normalise, plantFeet, recoverJoints } from '../../web/src/core/motion';
+import { CONTACT_STEP2, FOOT_JOINTS, LEGS, PLANT_HEIGHTS, SWING_CLEARANCE, featureBlocks, featuresFrom2d, featuresTo2d, featuresToJoints, denormalise, fitBones, footContacts, layoutSlots, lockFeet, normalise, plantFeet, recoverJoints, shownJoints } from '../../web/src/core/motion';
+import { betweenMask, extended, keptLegFrames, partMask } from '../../web/src/core/edit';
 import { readJson } from './fixtures';
 
 const golden = readJson('golden/motion.json');
+const NAMES = readJson('fixtures/web/meta.json').skeleton.joint_names as string[];
 const J = 22;
 
 function relErr(a: ArrayLike<number>, b: ArrayLike<number>): number {
@@ -92,6 +94,58 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
         if (y > Math.max(s.joints[(f * J + toe) * 3 + 1], 0) + 1e-3) lifted++;
       }
     expect(lifted).toBeGreaterThan(0);
+  });
+
+  it('keeps the frames an edit keeps as Python does (lock_feet keep), and only those', () => {
+    const s = golden.shuffle;
+    const locked = lockFeet(s.joints, s.contacts, s.frames, J, s.keep);
+    expect(relErr(locked, s.locked_keep)).toBeLessThan(1e-5);
+    const per = J * 3;
+    for (let f = 0; f < s.frames; f++) {
+      const frame = Array.from(locked.subarray(f * per, (f + 1) * per));
+      if (s.keep[f]) expect(frame).toEqual(Array.from(Float32Array.from(s.joints.slice(f * per, (f + 1) * per))));
+    }
+    expect(relErr(locked, s.locked)).toBeGreaterThan(1e-3);   // keep changes what it does not keep too
+    expect(() => lockFeet(s.joints, s.contacts, s.frames, J, new Uint8Array(3))).toThrow(/keep has 3 frames/);
+  });
+
+  describe('an edit on the page keeps the feet it showed (shownJoints kept)', () => {
+    const c = golden.cases.find((k: { name: string }) => k.name === 'sliding');
+    const skeleton = { parents: golden.parents as number[], offsets: Array.from({ length: J }, (_, j) => golden.offsets.slice(3 * j, 3 * j + 3)) };
+    const x2d = featuresTo2d(normalise(c.features, golden.mean, golden.std), c.frames, J);
+    const per = J * 3;
+    const show = (x: Float64Array, frames: number, kept?: { joints: ArrayLike<number>; frames: ArrayLike<number> }) =>
+      shownJoints(x, frames, J, golden.mean, golden.std, skeleton, true, kept);
+    const frame = (a: ArrayLike<number>, f: number) => Array.from(a).slice(f * per, (f + 1) * per);
+    const legMoved = (a: ArrayLike<number>, b: ArrayLike<number>, frames: Iterable<number>) => {
+      let m = 0;
+      for (const f of frames) for (const leg of LEGS) for (const j of leg) for (let k = 0; k < 3; k++) m = Math.max(m, Math.abs(a[f * per + 3 * j + k] - b[f * per + 3 * j + k]));
+      return m;
+    };
+
+    it('extend: the first clip stays exactly as shown, its last swing included', () => {
+      const old = 25;   // ends in a swing: without kept its legs move up to 6.5 cm once the clip goes on
+      const before = show(x2d.subarray(0, old * J * 12), old);
+      const { mask } = extended(x2d.subarray(0, old * J * 12), old, c.frames - old, J);   // the "generated" frames: the fixture's own
+      const legs = keptLegFrames(mask, c.frames, J);
+      expect(Array.from(legs)).toEqual(Array.from({ length: c.frames }, (_, f) => (f < old ? 1 : 0)));
+      const after = show(x2d, c.frames, { joints: before, frames: legs });
+      for (let f = 0; f < old; f++) expect(frame(after, f)).toEqual(frame(before, f));
+      const range = Array.from({ length: old }, (_, f) => f);
+      expect(legMoved(show(x2d, c.frames), before, range)).toBeGreaterThan(1e-3);   // without kept they move
+    });
+
+    it('in-between and body part: the kept legs stay, the rest is the new motion locked', () => {
+      const before = show(x2d, c.frames);
+      const between = keptLegFrames(betweenMask(c.frames, 20, 35, J), c.frames, J);
+      const after = show(x2d, c.frames, { joints: before, frames: between });
+      expect(legMoved(after, before, Array.from({ length: c.frames }, (_, f) => f).filter((f) => between[f]))).toBeLessThan(1e-6);
+      const arms = partMask(c.frames, 'left_arm', NAMES);
+      expect(Array.from(keptLegFrames(arms, c.frames, J)).every((v) => v === 1)).toBe(true);
+      expect(Array.from(keptLegFrames(partMask(c.frames, 'legs', NAMES), c.frames, J)).every((v) => v === 0)).toBe(true);
+      expect(() => show(x2d, c.frames, { joints: before.subarray(0, 10 * per), frames: between })).toThrow(/joints shown before have 10 frames/);
+      expect(() => keptLegFrames(new Uint8Array(5), c.frames, J)).toThrow(/keptLegFrames/);
+    });
   });
 
   it('locks with the same legs, clearance and contact rule as Python', () => {

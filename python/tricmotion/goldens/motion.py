@@ -15,8 +15,9 @@ shape given next to them.
             "contacts": [F*4 0/1],          tricmotion.motion.foot_contacts(features, fitted), (F, 4)
             "planted": [F*22*3 floats],     tricmotion.motion.plant_feet(fitted, contacts), (F, 22, 3) float32
             "locked": [F*22*3 floats]}],    tricmotion.motion.lock_feet(planted, contacts), (F, 22, 3) float32
- "shuffle": {"frames": F, "joints": [...], "contacts": [...], "locked": [...]}   lock_feet on a
-                                            motion whose swings stay low (the lift and the floor)
+ "shuffle": {"frames": F, "joints": [...], "contacts": [...], "locked": [...],   lock_feet on a
+             "keep": [F 0/1], "locked_keep": [...]}   motion whose swings stay low (the lift and the
+                                            floor); and with keep (an edit's kept frames: SHUFFLE_KEEP)
  "mean": [263 floats], "std": [263 floats]  HumanML3D's Mean/Std (tests/fixtures/humanml3d), to test
                                             (x - mean) / std and back
  "parents": [22 ints], "offsets": [22*3 floats]   the t2m skeleton's rest offsets (as meta.json's skeleton)
@@ -29,7 +30,8 @@ steps, not a real motion: it exercises the yaw integration).
 "sliding": the first SLIDING = 60 frames of the fixture with 0.02 std * N(0, 1) on the root velocity features
 (GaussianRNG(8)): a real motion whose feet slide, for plant_feet.
 "shuffle": the sliding case's planted joints with every toe and ankle lowered by 0.9 x the toe's height
-(and 1 cm more), so its swings stay under SWING_CLEARANCE and its toes dip under the floor.
+(and 1 cm more), so its swings stay under SWING_CLEARANCE and its toes dip under the floor; its
+"keep" marks frames [0, 25) and [40, 45) (an extension's kept start, an in-between's kept frames).
 """
 import sys
 import json
@@ -74,8 +76,12 @@ def shuffle_case(features: np.ndarray) -> dict:
         low[:, ankle, 1] -= drop
         low[:, toe, 1] -= drop
     low = low.astype(np.float32)
+    keep = np.zeros(len(low), bool)
+    keep[:25] = keep[40:45] = True
+    locked, locked_keep = lock_feet(low, contacts), lock_feet(low, contacts, keep)
+    assert np.abs(locked - locked_keep)[~keep].max() > 1e-3, "keep must change frames it does not keep"
     return {"frames": len(low), "joints": _floats(low), "contacts": [int(v) for v in contacts.ravel()],
-            "locked": _floats(lock_feet(low, contacts))}
+            "locked": _floats(locked), "keep": [int(v) for v in keep], "locked_keep": _floats(locked_keep)}
 
 
 def main(argv: list[str]) -> None:

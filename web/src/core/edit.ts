@@ -9,10 +9,25 @@ import BODY_PARTS from '../../../python/tricmotion/body_parts.json';
 import { LIMITS } from './settings';
 import { generate, type GenerateRequest, type GenerateResult, type Model } from './generate';
 import type { LoadedMeta } from './meta';
-import { CHANNELS_2D, denormalise, featureBlocks, featuresFrom2d, featuresTo2d, normalise } from './motion';
+import { CHANNELS_2D, LEGS, denormalise, featureBlocks, featuresFrom2d, featuresTo2d, normalise } from './motion';
 
 export const PARTS = BODY_PARTS.parts as Record<string, string[]>;
 export type PartName = keyof typeof BODY_PARTS.parts;
+
+/** Frames whose legs (every channel of LEGS' joints) an edit's mask (frames, J, 12) keeps -> (frames,) 0/1;
+ * the page's shownJoints keeps what it showed of them (python/tricmotion/edit_cli.py legs_kept). */
+export function keptLegFrames(mask: ArrayLike<number>, frames: number, J: number): Uint8Array {
+  if (mask.length !== frames * J * CHANNELS_2D) throw new Error(`keptLegFrames: a mask of ${mask.length} values for ${frames} frames`);
+  const out = new Uint8Array(frames);
+  for (let f = 0; f < frames; f++) {
+    let all = true;
+    for (const leg of LEGS)
+      for (const j of leg)
+        for (let c = 0; c < CHANNELS_2D; c++) all &&= Boolean(mask[(f * J + j) * CHANNELS_2D + c]);
+    out[f] = all ? 1 : 0;
+  }
+  return out;
+}
 
 /** Frames [start, stop) regenerated, the rest kept. -> (frames, J, 12) 0/1 */
 export function betweenMask(frames: number, start: number, stop: number, J: number): Uint8Array {

@@ -243,10 +243,15 @@ function runsOf(flags: ArrayLike<boolean>): [number, number][] {
  * the next landing, and a low swing between two stances rises to SWING_CLEARANCE x sin(pi phase); no
  * toe under the floor. Knee and ankle by two-bone IK from the hip, the knee toward where it was; bone
  * lengths, hips, body and arms stay. joints (frames, J, 3), contacts (frames, 4) -> (frames, J, 3).
+ * keep (frames,), for an edit: frames whose joints stay exactly as given (already locked when they
+ * were made); a stance running out of them holds the toe where the last kept frame has it, and a
+ * swing that touches them is not lifted.
  */
-export function lockFeet(joints: ArrayLike<number>, contacts: ArrayLike<number>, frames: number, J: number): Float32Array {
+export function lockFeet(joints: ArrayLike<number>, contacts: ArrayLike<number>, frames: number, J: number, keep?: ArrayLike<boolean | number>): Float32Array {
   const K = FOOT_JOINTS.length;
   if (joints.length !== frames * J * 3 || contacts.length !== frames * K) throw new Error(`lockFeet: ${joints.length} joint values and ${contacts.length} contacts for ${frames} frames`);
+  if (keep && keep.length !== frames) throw new Error(`lockFeet: keep has ${keep.length} frames, not ${frames}`);
+  const kept = (f: number) => Boolean(keep?.[f]);
   const out = Float32Array.from(joints);
   const ik = new Float64Array(6);
   const at = (f: number, j: number, c: number) => joints[(f * J + j) * 3 + c];
@@ -263,25 +268,34 @@ export function lockFeet(joints: ArrayLike<number>, contacts: ArrayLike<number>,
     const dz = new Float64Array(frames);
     const lift = new Float64Array(frames);
     const runs = runsOf(stance);
-    for (const [s, e] of runs)
+    for (const [s, e] of runs) {
+      let anchor = s;
+      for (let f = s; f < e; f++) if (kept(f)) anchor = f;
       for (let f = s; f < e; f++) {
-        dx[f] = at(s, toe, 0) - at(f, toe, 0);
-        dz[f] = at(s, toe, 2) - at(f, toe, 2);
+        if (kept(f)) continue;
+        dx[f] = at(anchor, toe, 0) - at(f, toe, 0);
+        dz[f] = at(anchor, toe, 2) - at(f, toe, 2);
       }
+    }
     runs.forEach(([, e], r) => {
       const stop = r + 1 < runs.length ? runs[r + 1][0] : frames;
       if (stop === e) return;
       let peak = -Infinity;
-      for (let f = e; f < stop; f++) peak = Math.max(peak, at(f, toe, 1));
+      let touchesKept = false;
+      for (let f = e; f < stop; f++) {
+        peak = Math.max(peak, at(f, toe, 1));
+        touchesKept ||= kept(f);
+      }
       for (let f = e; f < stop; f++) {
         const phase = (f - e + 1) / (stop - e + 1);
         const keep = 1 - phase * phase * (3 - 2 * phase);
         dx[f] = keep * dx[e - 1];
         dz[f] = keep * dz[e - 1];
-        if (stop < frames && peak < SWING_CLEARANCE) lift[f] = Math.max(0, SWING_CLEARANCE * Math.sin(Math.PI * phase) - at(f, toe, 1));
+        if (stop < frames && peak < SWING_CLEARANCE && !touchesKept) lift[f] = Math.max(0, SWING_CLEARANCE * Math.sin(Math.PI * phase) - at(f, toe, 1));
       }
     });
     for (let f = 0; f < frames; f++) {
+      if (kept(f)) continue;                                  // the frame stays as given
       const o = f * J * 3;
       twoBoneIk(joints, o + 3 * hip, o + 3 * knee, o + 3 * ankle, dx[f], Math.max(lift[f], -at(f, toe, 1)), dz[f], ik);
       for (let c = 0; c < 3; c++) {
@@ -328,10 +342,15 @@ function twoBoneIk(p: ArrayLike<number>, h: number, k: number, a: number, dx: nu
  * The joints the page shows for the model's normalised 2D output (python/tricmotion/pipeline.py
  * joints_of): recovered from the features, on the skeleton's bones when offsets are given, and with
  * planted and locked feet (plantFeet, then lockFeet) unless plant is false. x2d (frames, J, 12) -> (frames, J, 3).
+ * kept, for an edit of a clip the page showed: `joints` what was shown before (at least as many frames
+ * as `frames` marks), `frames` (frames,) those whose legs the edit keeps (keptLegFrames). Their legs are
+ * the ones shown before, moved with the root, and lockFeet leaves them (its keep), so an edit does
+ * not move the feet of what it keeps, and the new frames' stances start from where those feet stand.
  */
 export function shownJoints(
   x2d: ArrayLike<number>, frames: number, J: number, mean: ArrayLike<number>, std: ArrayLike<number>,
   skeleton: { parents: readonly number[]; offsets?: readonly (readonly number[])[] | null }, plant = true,
+  kept?: { joints: ArrayLike<number>; frames: ArrayLike<boolean | number> },
 ): Float32Array {
   const features = denormalise(featuresFrom2d(x2d, frames, J), mean, std);
   const raw = featuresToJoints(features, frames, J);
@@ -339,5 +358,16 @@ export function shownJoints(
   const joints = skeleton.offsets ? fitBones(raw, frames, skeleton.parents, skeleton.offsets) : raw;
   if (!plant) return joints;
   const contacts = footContacts(features, joints, frames, J);
-  return lockFeet(plantFeet(joints, contacts, frames, J), contacts, frames, J);
+  const planted = plantFeet(joints, contacts, frames, J);
+  if (!kept) return lockFeet(planted, contacts, frames, J);
+  if (kept.frames.length !== frames) throw new Error(`shownJoints: ${kept.frames.length} kept flags for ${frames} frames`);
+  for (let f = 0; f < frames; f++) {
+    if (!kept.frames[f]) continue;
+    const o = f * J * 3;
+    if (o + J * 3 > kept.joints.length) throw new Error(`shownJoints: frame ${f} is kept but the joints shown before have ${kept.joints.length / (J * 3)} frames`);
+    for (const leg of LEGS)
+      for (const j of leg)
+        for (let c = 0; c < 3; c++) planted[o + 3 * j + c] = kept.joints[o + 3 * j + c] - kept.joints[o + c] + planted[o + c];
+  }
+  return lockFeet(planted, contacts, frames, J, kept.frames);
 }

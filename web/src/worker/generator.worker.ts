@@ -14,7 +14,7 @@
 /// <reference lib="webworker" />
 import { Tokenizer } from '@huggingface/tokenizers';
 import type * as OrtTypes from 'onnxruntime-web';
-import { betweenMask, editWindows, extended, partMask, runEdit } from '../core/edit';
+import { betweenMask, editWindows, extended, keptLegFrames, partMask, runEdit } from '../core/edit';
 import { generate, type GenerateRequest, type Model } from '../core/generate';
 import { CHANNELS_2D, shownJoints } from '../core/motion';
 import { DEFAULT_SETTINGS, LIMITS } from '../core/settings';
@@ -318,7 +318,10 @@ async function runEditJob(m: Extract<ToWorker, { type: 'edit' }>): Promise<void>
     textMs = r.last.timings.textMs;
     const { mean, std } = meta.meta.normalisation;
     const skeleton = { parents: meta.skeleton.parents, offsets: meta.meta.skeleton.offsets };
-    const joints = shownJoints(r.x2d, frames, meta.joints, mean, std, skeleton, m.request.plantFeet ?? true);
+    const plant = m.request.plantFeet ?? true;
+    // the legs the edit keeps stay as the page showed them (core/motion.ts shownJoints, kept)
+    const kept = plant ? { joints: m.base.joints, frames: keptLegFrames(mask, frames, meta.joints) } : undefined;
+    const joints = shownJoints(r.x2d, frames, meta.joints, mean, std, skeleton, plant, kept);
     return { joints, frames, x2d: r.x2d, textMs, stepMs, extra: { windows: r.windows, offset: { before: r.offsetBefore, after: r.offsetAfter } } };
   });
 }

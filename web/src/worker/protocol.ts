@@ -10,7 +10,7 @@ export type ToWorker =
   | { type: 'load'; baseUrl: string; backend: 'auto' | BackendName }
   | { type: 'generate'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids'> }
   /** an edit of `base` (the shown motion or chain, normalised 2D layout (frames, J, 12)) by core/edit.ts runEdit */
-  | { type: 'edit'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids' | 'duration' | 'known' | 'knownMask'>; edit: EditSpec; base: { x2d: Float64Array; frames: number } }
+  | { type: 'edit'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids' | 'duration' | 'known' | 'knownMask'>; edit: EditSpec; base: { x2d: Float64Array; frames: number; joints: Float32Array } }
   | { type: 'cancel'; id: number }
   | TestHook;
 
