@@ -343,6 +343,10 @@ describe('edits with the stand-in model', () => {
     expect(e1.errors).toEqual([]);
     expect(e1.frames).toBe(140);
     expect(keptDiff(e1.joints, base.joints, 60)).toBeLessThan(1e-4);
+    // the Plant feet box off and on again shows the same chain (its planted joints: the kept feet stay kept)
+    await page.uncheck('#plant-feet');
+    await page.check('#plant-feet');
+    expect(maxAbsDiff(await page.evaluate(() => Array.from((window as any).tricmotion.viewer.clip.joints as Float32Array)), e1.joints)).toBe(0);
     await page.fill('#prompt', 'a person sits down');
     await page.fill('#extend-seconds', '7.8');
     const e2 = await editOn(page, '#edit-extend');

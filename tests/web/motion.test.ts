@@ -135,15 +135,42 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
       expect(legMoved(show(x2d, c.frames), before, range)).toBeGreaterThan(1e-3);   // without kept they move
     });
 
-    it('in-between and body part: the kept legs stay, the rest is the new motion locked', () => {
+    it('in-between: the kept legs stay on their root, moved with it; the rest is the new motion', () => {
       const before = show(x2d, c.frames);
       const between = keptLegFrames(betweenMask(c.frames, 20, 35, J), c.frames, J);
-      const after = show(x2d, c.frames, { joints: before, frames: between });
-      expect(legMoved(after, before, Array.from({ length: c.frames }, (_, f) => f).filter((f) => between[f]))).toBeLessThan(1e-6);
+      expect(Array.from(between).filter((v) => !v)).toHaveLength(15);
+      // the "regenerated" frames: the root's XZ velocity (features 1, 2) changed in 20-34, so the root
+      // of every frame after them lands elsewhere (no re-anchoring here)
+      const feats = Float64Array.from(c.features);
+      for (let f = 20; f < 35; f++) { feats[f * 263 + 1] += 0.01; feats[f * 263 + 2] -= 0.02; }
+      const x2dNew = featuresTo2d(normalise(feats, golden.mean, golden.std), c.frames, J);
+      const plain = show(x2dNew, c.frames);
+      const after = show(x2dNew, c.frames, { joints: before, frames: between });
+      const rel = (a: ArrayLike<number>, f: number, j: number, k: number) => a[f * per + 3 * j + k] - a[f * per + k];
+      let moved = 0;
+      for (let f = 0; f < c.frames; f++) {
+        for (let k = 0; k < 3; k++) moved = Math.max(moved, Math.abs(after[f * per + k] - before[f * per + k]));
+        for (let j = 0; j < J; j++) {
+          const leg = LEGS.some((l) => (l as readonly number[]).includes(j));
+          for (let k = 0; k < 3; k++) {
+            if (between[f] && leg) expect(Math.abs(rel(after, f, j, k) - rel(before, f, j, k))).toBeLessThan(1e-5);   // kept legs, on the new root
+            if (!leg) expect(after[f * per + 3 * j + k]).toBe(plain[f * per + 3 * j + k]);                               // the body is the new motion's
+          }
+        }
+      }
+      expect(moved).toBeGreaterThan(0.05);   // the root did move: the legs went with it
+      const bone = (a: ArrayLike<number>, f: number, p: number, q: number) => Math.hypot(...[0, 1, 2].map((k) => a[f * per + 3 * p + k] - a[f * per + 3 * q + k]));
+      for (let f = 20; f < 35; f++)
+        for (const [hip, knee, ankle, toe] of LEGS)
+          for (const [p, q] of [[hip, knee], [knee, ankle], [ankle, toe]]) expect(Math.abs(bone(after, f, p, q) - bone(plain, f, p, q))).toBeLessThan(1e-5);
+    });
+
+    it('body part: every frame keeps its legs when the part has none of them', () => {
+      const before = show(x2d, c.frames);
       const arms = partMask(c.frames, 'left_arm', NAMES);
       expect(Array.from(keptLegFrames(arms, c.frames, J)).every((v) => v === 1)).toBe(true);
       expect(Array.from(keptLegFrames(partMask(c.frames, 'legs', NAMES), c.frames, J)).every((v) => v === 0)).toBe(true);
-      expect(() => show(x2d, c.frames, { joints: before.subarray(0, 10 * per), frames: between })).toThrow(/joints shown before have 10 frames/);
+      expect(() => show(x2d, c.frames, { joints: before.subarray(0, 10 * per), frames: keptLegFrames(arms, c.frames, J) })).toThrow(/joints shown before have 10 frames/);
       expect(() => keptLegFrames(new Uint8Array(5), c.frames, J)).toThrow(/keptLegFrames/);
     });
   });

@@ -288,9 +288,9 @@ export function lockFeet(joints: ArrayLike<number>, contacts: ArrayLike<number>,
       }
       for (let f = e; f < stop; f++) {
         const phase = (f - e + 1) / (stop - e + 1);
-        const keep = 1 - phase * phase * (3 - 2 * phase);
-        dx[f] = keep * dx[e - 1];
-        dz[f] = keep * dz[e - 1];
+        const ease = 1 - phase * phase * (3 - 2 * phase);
+        dx[f] = ease * dx[e - 1];
+        dz[f] = ease * dz[e - 1];
         if (stop < frames && peak < SWING_CLEARANCE && !touchesKept) lift[f] = Math.max(0, SWING_CLEARANCE * Math.sin(Math.PI * phase) - at(f, toe, 1));
       }
     });

@@ -40,8 +40,9 @@ export class App {
   /** the running generation or edit, if any: the settings at the click, the segment it adds to the chain */
   job: { id: number; prompt: string; settings: Settings; started: number; segment: Segment; window?: { k: number; of: number } } | null = null;
   /** the generated motion shown and how it was made: its normalised 2D layout (what an edit starts from) and segments */
-  /** what is shown: its x2d, the joints drawn (an edit keeps what it keeps of them) and how it was made */
-  chain: { x2d: Float64Array; frames: number; joints: Float32Array; segments: Segment[] } | null = null;
+  /** what is shown: its x2d, its joints with planted and locked feet (shown unless the Plant feet box is
+   * off; an edit keeps the legs it keeps of them) and how it was made */
+  chain: { x2d: Float64Array; frames: number; planted: Float32Array; segments: Segment[] } | null = null;
   /** a chain read from the link, not made yet (the "Remake" button runs it) */
   linkChain: Segment[] = [];
   /** segments still to run while a chain is remade */
@@ -257,7 +258,7 @@ export class App {
       : seg.kind === 'between' ? { kind: 'between', start: Math.round(seg.from * fps), stop: Math.round(seg.to * fps) }
         : { kind: 'part', part: seg.part };
     this.setStatus(`Editing (${seg.kind === 'between' ? 'in-between' : seg.kind === 'part' ? `regenerate ${seg.part.replace('_', ' ')}` : `extend by ${seg.seconds} s`})…`);
-    this.client.edit({ type: 'edit', id, prompt: seg.prompt, request: { ...gen.run, seed: seg.seed, plantFeet: s.plant }, edit, base: { x2d: chain.x2d, frames: chain.frames, joints: chain.joints } });
+    this.client.edit({ type: 'edit', id, prompt: seg.prompt, request: { ...gen.run, seed: seg.seed, plantFeet: s.plant }, edit, base: { x2d: chain.x2d, frames: chain.frames, planted: chain.planted } });
   }
 
   /** The chain line under the edit buttons and the remake button. */
@@ -295,15 +296,14 @@ export class App {
     this.progress.setAttribute('aria-valuenow', (100 * fraction).toFixed(0));
   }
 
-  /** The shown chain again from its x2d, with the feet planted or not as the box now says (the whole
-   * chain at once: the feet an edit kept are locked afresh with the rest, and later edits keep these). */
+  /** The shown chain with the feet planted or not as the box now says: its planted joints (those its
+   * edits kept), or the joints of its x2d unplanted. */
   private replant(): void {
     const clip = this.viewer.clip;
     if (!this.chain || this.model.state !== 'ready' || !clip || this.job) return;
     const { meta, skeleton } = this.model;
-    const joints = shownJoints(this.chain.x2d, this.chain.frames, skeleton.parents.length, meta.normalisation.mean,
-      meta.normalisation.std, { parents: skeleton.parents, offsets: meta.skeleton.offsets }, this.controls.plant.checked);
-    this.chain = { ...this.chain, joints };
+    const joints = this.controls.plant.checked ? this.chain.planted : shownJoints(this.chain.x2d, this.chain.frames, skeleton.parents.length,
+      meta.normalisation.mean, meta.normalisation.std, { parents: skeleton.parents, offsets: meta.skeleton.offsets }, false);
     this.showClip({ ...clip, joints }, true);
   }
 
@@ -373,10 +373,10 @@ export class App {
         const seg = this.job.segment;
         const s = this.job.settings; // the settings at the click (the form is locked while it runs)
         if (seg.kind === 'gen') {
-          this.chain = { x2d: m.x2d, frames: m.frames, joints: m.joints, segments: [seg] };
+          this.chain = { x2d: m.x2d, frames: m.frames, planted: m.planted, segments: [seg] };
           this.showClip(this.clipOf(m.joints, m.frames, `“${this.job.prompt}” · ${s.sampler.toUpperCase()} ${m.stepMs.length} steps · g ${s.guidance} · seed ${s.seed}`), true);
         } else if (this.chain) {
-          this.chain = { x2d: m.x2d, frames: m.frames, joints: m.joints, segments: [...this.chain.segments, seg] };
+          this.chain = { x2d: m.x2d, frames: m.frames, planted: m.planted, segments: [...this.chain.segments, seg] };
           const fps = (this.model as Extract<ModelState, { state: 'ready' }>).meta.fps;
           this.showClip(this.clipOf(m.joints, m.frames, `Chain of ${this.chain.segments.length} · ${(m.frames / fps).toFixed(1)} s · last: ${this.segmentLabel(seg)} · seed ${seg.seed}`), true);
         }

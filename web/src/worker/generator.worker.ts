@@ -225,7 +225,7 @@ async function warmUp(meta: LoadedMeta, tokenizer: Tokenizer, s: Pick<Loaded, 'o
 }
 
 type Hooks = Parameters<typeof generate>[3];
-interface JobResult { joints: Float32Array; frames: number; x2d: Float64Array; textMs: number; stepMs: number[]; extra?: Pick<Extract<FromWorker, { type: 'done' }>, 'windows' | 'offset'> }
+interface JobResult { joints: Float32Array; planted: Float32Array; frames: number; x2d: Float64Array; textMs: number; stepMs: number[]; extra?: Pick<Extract<FromWorker, { type: 'done' }>, 'windows' | 'offset'> }
 
 /** A generation or an edit: tokenize, run `work` (once more on WASM if WebGPU fails), post started/step/done/cancelled. */
 async function runJob(id: number, prompt: string, request: { sampler: GenerateRequest['sampler']; steps: number }, frames: number, windows: number,
@@ -272,8 +272,9 @@ async function runJob(id: number, prompt: string, request: { sampler: GenerateRe
       result = await attempt();
     }
     performance.mark(JOB_DONE_MARK, { detail: id });
-    post({ type: 'done', id, joints: result.joints, frames: result.frames, x2d: result.x2d, backend: loaded.backend, textMs: result.textMs,
-      stepMs: result.stepMs, totalMs: performance.now() - t0, ...result.extra }, [result.joints.buffer, result.x2d.buffer]);
+    const buffers = result.planted === result.joints ? [result.joints.buffer, result.x2d.buffer] : [result.joints.buffer, result.planted.buffer, result.x2d.buffer];
+    post({ type: 'done', id, joints: result.joints, planted: result.planted, frames: result.frames, x2d: result.x2d, backend: loaded.backend, textMs: result.textMs,
+      stepMs: result.stepMs, totalMs: performance.now() - t0, ...result.extra }, buffers);
   } catch (e) {
     if (e instanceof Cancelled) post({ type: 'cancelled', id });
     else throw e;
@@ -286,8 +287,15 @@ async function runGenerate(id: number, prompt: string, request: Extract<ToWorker
   if (!loaded) throw new Error('no model is loaded');
   await runJob(id, prompt, request, clipFrames(loaded.meta, request.duration).frames, 1, async (model, ids, hooks) => {
     const r = await generate(loaded!.meta, model, { ...request, ids }, hooks);
-    return { joints: r.joints, frames: r.frames, x2d: r.x2d, textMs: r.timings.textMs, stepMs: r.timings.stepMs };
+    const planted = (request.plantFeet ?? true) ? r.joints : shownOf(loaded!.meta, r.x2d, r.frames, true);
+    return { joints: r.joints, planted, frames: r.frames, x2d: r.x2d, textMs: r.timings.textMs, stepMs: r.timings.stepMs };
   });
+}
+
+/** The joints shown for a clip's x2d (core/motion.ts shownJoints on the loaded model's skeleton). */
+function shownOf(meta: LoadedMeta, x2d: Float64Array, frames: number, plant: boolean, kept?: Parameters<typeof shownJoints>[7]): Float32Array {
+  const { mean, std } = meta.meta.normalisation;
+  return shownJoints(x2d, frames, meta.joints, mean, std, { parents: meta.skeleton.parents, offsets: meta.meta.skeleton.offsets }, plant, kept);
 }
 
 /** The known-values layout and mask of an edit of `base` (core/edit.ts). */
@@ -316,13 +324,10 @@ async function runEditJob(m: Extract<ToWorker, { type: 'edit' }>): Promise<void>
     const r = await runEdit(meta, model, { ...m.request, ids }, x2d, mask, hooks);
     stepMs.push(...r.last.timings.stepMs);
     textMs = r.last.timings.textMs;
-    const { mean, std } = meta.meta.normalisation;
-    const skeleton = { parents: meta.skeleton.parents, offsets: meta.meta.skeleton.offsets };
-    const plant = m.request.plantFeet ?? true;
-    // the legs the edit keeps stay as the page showed them (core/motion.ts shownJoints, kept)
-    const kept = plant ? { joints: m.base.joints, frames: keptLegFrames(mask, frames, meta.joints) } : undefined;
-    const joints = shownJoints(r.x2d, frames, meta.joints, mean, std, skeleton, plant, kept);
-    return { joints, frames, x2d: r.x2d, textMs, stepMs, extra: { windows: r.windows, offset: { before: r.offsetBefore, after: r.offsetAfter } } };
+    // the legs the edit keeps stay as the chain has them, planted and locked (core/motion.ts shownJoints, kept)
+    const planted = shownOf(meta, r.x2d, frames, true, { joints: m.base.planted, frames: keptLegFrames(mask, frames, meta.joints) });
+    const joints = (m.request.plantFeet ?? true) ? planted : shownOf(meta, r.x2d, frames, false);
+    return { joints, planted, frames, x2d: r.x2d, textMs, stepMs, extra: { windows: r.windows, offset: { before: r.offsetBefore, after: r.offsetAfter } } };
   });
 }
 

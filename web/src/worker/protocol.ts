@@ -9,8 +9,9 @@ export type BackendName = 'webgpu' | 'wasm';
 export type ToWorker =
   | { type: 'load'; baseUrl: string; backend: 'auto' | BackendName }
   | { type: 'generate'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids'> }
-  /** an edit of `base` (the shown motion or chain, normalised 2D layout (frames, J, 12)) by core/edit.ts runEdit */
-  | { type: 'edit'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids' | 'duration' | 'known' | 'knownMask'>; edit: EditSpec; base: { x2d: Float64Array; frames: number; joints: Float32Array } }
+  /** an edit of `base` (the shown motion or chain: normalised 2D layout (frames, J, 12), and its planted
+   * and locked joints (frames, J, 3), whose legs the edit keeps where it keeps them) by core/edit.ts runEdit */
+  | { type: 'edit'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids' | 'duration' | 'known' | 'knownMask'>; edit: EditSpec; base: { x2d: Float64Array; frames: number; planted: Float32Array } }
   | { type: 'cancel'; id: number }
   | TestHook;
 
@@ -41,7 +42,8 @@ export type FromWorker =
   | { type: 'started'; id: number; numTokens: number; kept: number; truncated: boolean; frames: number; timesteps: number[]; window?: { k: number; of: number } }
   | { type: 'step'; id: number; i: number; total: number; t: number; joints: Float32Array; alpha: StepAlpha; ms: number }
   /** x2d: the motion's normalised 2D layout (frames, J, 12), what an edit of it starts from; windows: an edit's */
-  | { type: 'done'; id: number; joints: Float32Array; frames: number; x2d: Float64Array; backend: BackendName; textMs: number; stepMs: number[]; totalMs: number;
+  /** joints: as asked (plantFeet on or off); planted: with planted and locked feet either way (the chain keeps them) */
+  | { type: 'done'; id: number; joints: Float32Array; planted: Float32Array; frames: number; x2d: Float64Array; backend: BackendName; textMs: number; stepMs: number[]; totalMs: number;
       windows?: [number, number][]; offset?: { before: { metres: number; degrees: number }; after: { metres: number; degrees: number } } }
   | { type: 'cancelled'; id: number }
   | { type: 'backend-fallback'; from: BackendName; to: BackendName; reason: string }
