@@ -267,6 +267,23 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     const r = await generateOn(page);
     expect(r.frames).toBe(196);
     expect(r.sfusFilled).toBe(50);
+    // cancelled after its preview has shown a few steps: the clip from before is shown again, not the preview
+    const shown = () => page.evaluate(() => Array.from((window as any).tricmotion.viewer.clip.joints as Float32Array));
+    const before = await shown();
+    await page.fill('#seed', '9');
+    await page.evaluate(() => {
+      const app = (window as any).tricmotion;
+      const onWorker = app.onWorker.bind(app);
+      app.onWorker = (m: any) => {   // cancel once the preview has drawn the third step's estimate
+        onWorker(m);
+        if (m.type === 'step' && m.i === 2) { (window as any).previewTitle = app.viewer.clip.title; app.cancel(); }
+      };
+      app.generate();
+    });
+    await page.waitForFunction(() => document.getElementById('status')!.textContent === 'Cancelled.', null, { timeout: 60_000 });
+    expect(await page.evaluate(() => (window as any).previewTitle)).toMatch(/x0 estimate/);   // the preview was on screen
+    expect(maxAbsDiff(await shown(), before)).toBe(0);
+    expect(await page.evaluate(() => (window as any).tricmotion.viewer.clip.title)).not.toMatch(/x0 estimate/);
     await page.close();
   });
 

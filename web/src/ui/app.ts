@@ -38,7 +38,8 @@ export class App {
   readonly modelSettled: Promise<void>;
   private settle!: () => void;
   /** the running generation or edit, if any: the settings at the click, the segment it adds to the chain */
-  job: { id: number; prompt: string; settings: Settings; started: number; segment: Segment; window?: { k: number; of: number } } | null = null;
+  /** the running generation or edit; `before`: the clip shown at its click, shown again if it is cancelled or fails */
+  job: { id: number; prompt: string; settings: Settings; started: number; segment: Segment; before: Clip | null; window?: { k: number; of: number } } | null = null;
   /** the generated motion shown and how it was made: its normalised 2D layout (what an edit starts from) and segments */
   /** what is shown: its x2d, its joints with planted and locked feet (shown unless the Plant feet box is
    * off; an edit keeps the legs it keeps of them) and how it was made */
@@ -243,7 +244,7 @@ export class App {
     this.notices.clear('edit');
     const id = this.nextId++;
     this.sfus.clearJointColours();
-    this.job = { id, prompt: seg.prompt, settings: s, started: performance.now(), segment: seg };
+    this.job = { id, prompt: seg.prompt, settings: s, started: performance.now(), segment: seg, before: this.viewer.clip };
     this.controls.setBusy(true);
     this.setProgress(0);
     if (seg.kind === 'gen') {
@@ -400,7 +401,7 @@ export class App {
         if (this.job && m.id === this.job.id) {
           this.pending = [];
           this.setStatus('Cancelled.');
-          this.finishJob();
+          this.showBefore();
         }
         break;
       case 'backend-fallback':
@@ -413,10 +414,18 @@ export class App {
           this.pending = [];
           this.notices.show('error', `${this.job.segment.kind === 'gen' ? 'Generation' : 'Edit'} failed: ${m.message}`, 'run');
           this.setStatus('Generation failed.');
-          this.finishJob();
+          this.showBefore();
         }
         break;
     }
+  }
+
+  /** End the job and show again what was shown at its click (not its last x0 preview): the chain,
+   * which a cancelled or failed job leaves as it was. */
+  private showBefore(): void {
+    const before = this.job?.before;
+    this.finishJob();
+    if (before) this.showClip(before, true);
   }
 
   private onCrash(reason: string): void {
