@@ -132,7 +132,7 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
       const after = show(x2d, c.frames, { joints: before, frames: legs });
       for (let f = 0; f < old; f++) expect(frame(after, f)).toEqual(frame(before, f));
       const range = Array.from({ length: old }, (_, f) => f);
-      expect(legMoved(show(x2d, c.frames), before, range)).toBeGreaterThan(1e-3);   // without kept they move
+      expect(legMoved(show(x2d, c.frames), before, range)).toBeGreaterThan(0.06);   // without kept they move (6.5 cm)
     });
 
     it('in-between: the kept legs stay on their root, moved with it; the rest is the new motion', () => {

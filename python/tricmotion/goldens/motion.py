@@ -17,7 +17,7 @@ shape given next to them.
             "locked": [F*22*3 floats]}],    tricmotion.motion.lock_feet(planted, contacts), (F, 22, 3) float32
  "shuffle": {"frames": F, "joints": [...], "contacts": [...], "locked": [...],   lock_feet on a
              "keep": [F 0/1], "locked_keep": [...]}   motion whose swings stay low (the lift and the
-                                            floor); and with keep (an edit's kept frames: SHUFFLE_KEEP)
+                                            floor); and with keep (an edit's kept frames, below)
  "mean": [263 floats], "std": [263 floats]  HumanML3D's Mean/Std (tests/fixtures/humanml3d), to test
                                             (x - mean) / std and back
  "parents": [22 ints], "offsets": [22*3 floats]   the t2m skeleton's rest offsets (as meta.json's skeleton)

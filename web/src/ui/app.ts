@@ -37,12 +37,12 @@ export class App {
   /** resolves when the first model load has ended, ready or not (main.ts waits for it to register the service worker) */
   readonly modelSettled: Promise<void>;
   private settle!: () => void;
-  /** the running generation or edit, if any: the settings at the click, the segment it adds to the chain */
-  /** the running generation or edit; `before`: the clip shown at its click, shown again if it is cancelled or fails */
+  /** the running generation or edit, if any: the settings at the click, the segment it adds to the chain,
+   * and `before`, the clip shown at its click (shown again if it is cancelled or fails) */
   job: { id: number; prompt: string; settings: Settings; started: number; segment: Segment; before: Clip | null; window?: { k: number; of: number } } | null = null;
-  /** the generated motion shown and how it was made: its normalised 2D layout (what an edit starts from) and segments */
-  /** what is shown: its x2d, its joints with planted and locked feet (shown unless the Plant feet box is
-   * off; an edit keeps the legs it keeps of them) and how it was made */
+  /** the generated motion shown and how it was made: its normalised 2D layout (what an edit starts from),
+   * its joints with planted and locked feet (shown unless the Plant feet box is off; an edit keeps the
+   * legs it keeps of them) and its segments */
   chain: { x2d: Float64Array; frames: number; planted: Float32Array; segments: Segment[] } | null = null;
   /** a chain read from the link, not made yet (the "Remake" button runs it) */
   linkChain: Segment[] = [];

@@ -41,8 +41,8 @@ export type FromWorker =
    * an edit posts one per window (window k of windows, frames of that window) */
   | { type: 'started'; id: number; numTokens: number; kept: number; truncated: boolean; frames: number; timesteps: number[]; window?: { k: number; of: number } }
   | { type: 'step'; id: number; i: number; total: number; t: number; joints: Float32Array; alpha: StepAlpha; ms: number }
-  /** x2d: the motion's normalised 2D layout (frames, J, 12), what an edit of it starts from; windows: an edit's */
-  /** joints: as asked (plantFeet on or off); planted: with planted and locked feet either way (the chain keeps them) */
+  /** x2d: the motion's normalised 2D layout (frames, J, 12), what an edit of it starts from; joints: as asked
+   * (plantFeet on or off); planted: with planted and locked feet either way (the chain keeps them); windows: an edit's */
   | { type: 'done'; id: number; joints: Float32Array; planted: Float32Array; frames: number; x2d: Float64Array; backend: BackendName; textMs: number; stepMs: number[]; totalMs: number;
       windows?: [number, number][]; offset?: { before: { metres: number; degrees: number }; after: { metres: number; degrees: number } } }
   | { type: 'cancelled'; id: number }
