@@ -10,7 +10,7 @@
  *   the cache answers when the network does not.
  * - The build's files (hashed names: JS, CSS, the onnxruntime .wasm and .mjs): cache first; a new
  *   build has new names.
- * - The .onnx models: never answered here. The generator worker keeps them in a cache of its own,
+ * - The .onnx models and the motion bank (bank.json, bank.bin): never answered here. The generator worker keeps them in a cache of its own,
  *   keyed by their sha256 in meta.json (web/src/worker/model-files.ts); offline, that cache answers.
  *
  * Cached responses keep the headers the server sent, COOP/COEP included, so the page is still
@@ -65,7 +65,8 @@ self.addEventListener('fetch', (event) => {
   const req = event.request;
   if (req.method !== 'GET' || !req.url.startsWith(SCOPE) || req.headers.has('range')) return;
   const url = new URL(req.url);
-  if (url.pathname.endsWith('.onnx')) return;   // the generator worker's cache owns the models
+  // the generator worker's cache owns the models and the motion bank (keyed by their sha256)
+  if (url.pathname.endsWith('.onnx') || /\/bank\.(json|bin)$/.test(url.pathname)) return;
   // one copy per file: a query string (a link's ?x=1) does not make another
   url.search = '';
   url.hash = '';

@@ -77,8 +77,9 @@ def caption_prompts(root: Path, labels, per_label: int = 3) -> dict[str, list[st
 
 
 def generate(trained, text, prompts: list[str], frames: list[int], seed: int, batch: int, guidance: float,
-             sampler: str, steps: int, bar=None) -> list[np.ndarray]:
-    """Normalised (frames_i, 263) features per prompt, in batches of similar length."""
+             sampler: str, steps: int, bar=None, bank=None) -> list[np.ndarray]:
+    """Normalised (frames_i, 263) features per prompt, in batches of similar length; bank: a
+    retrieval.Bank guiding each sample (the clip chosen by `seed`, as the page's seed chooses it)."""
     from tricmotion.trained import sample_captions
 
     order = np.argsort(frames, kind="stable")
@@ -86,7 +87,7 @@ def generate(trained, text, prompts: list[str], frames: list[int], seed: int, ba
     for k in range(0, len(order), batch):
         idx = order[k:k + batch]
         feats = sample_captions(trained, text, [prompts[i] for i in idx], [frames[i] for i in idx], sampler, steps,
-                                guidance, seed * 100_003 + k)
+                                guidance, seed * 100_003 + k, bank=bank, seeds=[seed] * len(idx))
         for i, f in zip(idx, feats):
             out[i] = f
         if bar is not None:
@@ -138,9 +139,18 @@ def run_checks(args: argparse.Namespace) -> int:
     norm = load_split(root, "train")
     if args.prompts == "captions":
         prompts = caption_prompts(root, set(table))
+    bank = None
+    if args.retrieval:
+        from tricmotion.retrieval import load_bank
+
+        bank = load_bank(Path(args.retrieval))
     guidance = args.guidance
     jobs = [(label, p) for label in table for p in prompts[label]]
     frames = [min(int(round(table[label].seconds * 20)), cfg.model.max_frames) for label, _ in jobs]
+    from tricmotion.evaluator import novelty
+
+    train_ric = novelty.train_clips_by_label(norm, set(table))
+    gt_novelty = novelty.gt_novelty(load_split(root, "test"), train_ric)
     text = TextEncoder()
     t0 = time.time()
     samples = []
@@ -149,7 +159,7 @@ def run_checks(args: argparse.Namespace) -> int:
     with torch.no_grad(), tqdm(total=len(jobs) * args.seeds, desc="action checks", unit="motion") as bar:
         for seed in range(args.first_seed, args.first_seed + args.seeds):
             feats = generate(trained, text, [p for _, p in jobs], frames, seed, args.batch, guidance,
-                             args.sampler, args.steps, bar)
+                             args.sampler, args.steps, bar, bank)
             for (label, prompt), f in zip(jobs, feats):
                 features = norm.denormalize(f)
                 joints = fit_bones(features_to_joints(features))
@@ -157,11 +167,17 @@ def run_checks(args: argparse.Namespace) -> int:
                     joints = planted(features, joints)
                 d = checks.describe(joints)
                 samples.append({"label": label, "prompt": prompt, "seed": seed, "passed": table[label].passes(d),
-                                "failures": table[label].failures(d), "descriptors": d})
+                                "failures": table[label].failures(d), "descriptors": d,
+                                "novelty": novelty.nearest(novelty.ric(features), train_ric[label])})
     report = summarise(samples, table, args.seeds)
+    for label, v in report["labels"].items():
+        v["novelty"] = float(np.median([s["novelty"] for s in samples if s["label"] == label]))
+        v["gt_novelty"] = gt_novelty.get(label)
+    report["overall"]["novel_labels"] = sum(v["gt_novelty"] is None or v["novelty"] >= 0.5 * v["gt_novelty"]
+                                            for v in report["labels"].values())
     report["meta"] = {"checkpoint": str(args.checkpoint), "prompts": args.prompts, "planted_feet": not args.no_plant_feet, "step": trained.step, "sampler": args.sampler,
                       "steps": args.steps, "guidance": guidance, "seeds": args.seeds,
-                      "first_seed": args.first_seed,
+                      "first_seed": args.first_seed, "retrieval": args.retrieval,
                       "weights": trained.weights,
                       "checks_data_version": version, "model_data_version": trained.data_version,
                       "sampling_seconds": round(time.time() - t0, 1)}
@@ -215,15 +231,25 @@ def markdown(report: dict, table: dict) -> str:
              f"{m['checkpoint']} (step {m['step']}, {m['weights']} weights), {m['sampler']}-{m['steps']}, "
              f"guidance {m['guidance']:g}, {m['seeds']} seeds"
              + (f" from {m['first_seed']}" if m.get("first_seed") else "") + ".", "",
-             "| label | check (from GT) | prompts passed | samples passed | median drift (m) | most failed |",
-             "|---|---|---|---|---|---|"]
+             f"Novelty: the median distance (m, root-aligned joints) from a label's samples to its nearest training "
+             f"clip, and the same for its GT test clips; {o.get('novel_labels', '-')} of {o['labels']} labels at "
+             f"least half of GT's (evaluator/novelty.py).", "",
+             "| label | check (from GT) | prompts passed | samples passed | median drift (m) | most failed | novelty (m), samples / GT |",
+             "|---|---|---|---|---|---|---|"]
     for label, v in report["labels"].items():
         check = "; ".join(f"{n} {describe_interval(lo, hi)}" for n, (lo, hi) in table[label].intervals.items())
         worst = ", ".join(f"{k} {n}" for k, n in list(v["failing_descriptors"].items())[:2]) or "-"
         lines.append(f"| {label} {'✓' if v['passed'] else '✗'} | {check} | {v['prompts_passed']}/{v['prompts']} | "
                      f"{v['sample_pass_rate']:.0%} | {v['median_drift']:.2f}{' (in place)' if v['in_place'] else ''} "
-                     f"| {worst} |")
+                     f"| {worst} | {_novelty_cell(v)} |")
     return "\n".join(lines) + "\n"
+
+
+def _novelty_cell(v: dict) -> str:
+    if v.get("novelty") is None:
+        return "-"
+    gt = v.get("gt_novelty")
+    return f"{v['novelty']:.3f} / " + (f"{gt:.3f}" if gt is not None else "- (no test clip)")
 
 
 def register(sub) -> None:
@@ -255,5 +281,8 @@ def register(sub) -> None:
     r.add_argument("--no-plant-feet", action="store_true",
                    help="judge the joints before plant_feet and lock_feet (default: planted, as the page shows them)")
     r.add_argument("--no-ema", action="store_true", help="the raw weights, not the EMA")
+    r.add_argument("--retrieval", metavar="DIR",
+                   help="retrieval-augmented sampling with the motion bank in DIR (bank.json, bank.bin; "
+                        "an exported model folder has one)")
     r.add_argument("--threads", type=int, default=0)
     r.set_defaults(func=run_checks)

@@ -11,7 +11,10 @@ A bundle folder holds MODEL_FILES:
     tokenizer.json, tokenizer_config.json
     meta.json           FORMAT, model, fps, skeleton, diffusion, normalisation, text, onnx, files (the
                         sha256 and size of every other file, checked before a session is made),
-                        examples, provenance (what produced it)
+                        examples, provenance (what produced it), and retrieval when the bundle has
+                        a motion bank
+    bank.json, bank.bin the motion bank of retrieval-augmented sampling (tricmotion.retrieval; optional:
+                        meta.json's `retrieval` section names them, `files` holds their digests)
 The null text for classifier-free guidance (NULL_TEXT, "zeros-first-token"): zero word features and
 sentence, word mask true at slot 0 only (docs/design.md, "The null text").
 """
@@ -80,6 +83,7 @@ class ModelSpec:
     offsets: np.ndarray | None = None   # (22, 3) rest offsets, metres: the joints are put on these bones (fit_bones)
     guidance_input: bool = False        # guidance-distilled: one row per step, the scale as an input
     max_guidance: float | None = None   # a student's top scale (the range it learned); None: limits.json's
+    retrieval: bool = False             # the bundle has a motion bank (meta.json's retrieval section)
 
 
 # ---- building meta.json ----------------------------------------------------------------------------
@@ -267,4 +271,9 @@ def read_meta(path: Path) -> tuple[dict, ModelSpec]:
         _check_files(meta["files"])
     if meta["skeleton"].get("offsets") is not None:
         spec = replace(spec, offsets=_offsets(meta["skeleton"]["offsets"], NUM_JOINTS))
+    if "retrieval" in meta:
+        from tricmotion.retrieval import BANK_FILES
+
+        _field(meta, "retrieval.files", list, lambda v: v == list(BANK_FILES), json.dumps(list(BANK_FILES)))
+        spec = replace(spec, retrieval=True)
     return meta, spec

@@ -186,10 +186,12 @@ def normalised_2d(features: np.ndarray, spec) -> np.ndarray:
 
 
 def run_edit(model, ids: list[int], x2d: np.ndarray, known_mask: np.ndarray, sampler: str, steps: int,
-             guidance: float, seed: int, anchor: bool = True, callback=None, progress: bool = False) -> dict:
+             guidance: float, seed: int, anchor: bool = True, callback=None, progress: bool = False,
+             bank=None, prompt_side: int = 0) -> dict:
     """x2d (F, 22, 12) normalised (zeros where nothing is known), known_mask (F, 22, 12) -> {"x2d" the
     edited motion (F, 22, 12), "windows": [(start, stop)], "offset_before" / "offset_after": kept_offset
-    without and with reanchor, "alpha": the last window's S-Fus weights}. anchor=False skips reanchor."""
+    without and with reanchor, "alpha": the last window's S-Fus weights, "hit": its retrieval.Hit}.
+    anchor=False skips reanchor; bank, prompt_side: retrieval guidance of each window (pipeline.generate)."""
     from tricmotion.pipeline import generate
 
     spec = model.spec
@@ -204,12 +206,13 @@ def run_edit(model, ids: list[int], x2d: np.ndarray, known_mask: np.ndarray, sam
     windows = edit_windows(~known_mask.all(axis=(1, 2)), spec.max_frames, overlap)
     min_frames = math.ceil(LIMITS["seconds"]["min"] * spec.fps)
     out, done = x2d * known_mask, known_mask.copy()
-    alpha = None
+    alpha = hit = None
     for k, (start, stop) in enumerate(windows):
         start = max(0, min(start, stop - min_frames))                    # a window is at least 2 s long
         gen = generate(model, ids, (stop - start) / spec.fps, sampler, steps, guidance, window_seed(seed, k),
-                       callback=callback, progress=progress, known=out[start:stop], known_mask=done[start:stop])
-        out[start:stop], done[start:stop], alpha = gen.x2d, True, gen.alpha
+                       callback=callback, progress=progress, known=out[start:stop], known_mask=done[start:stop],
+                       bank=bank, prompt_side=prompt_side)
+        out[start:stop], done[start:stop], alpha, hit = gen.x2d, True, gen.alpha, gen.hit
     root_known = known_mask[:, 0, ROOT_VEL].all(-1)
     source, features = denormalised(x2d, spec), denormalised(out, spec)
     before = kept_offset(features, source, root_known)
@@ -218,7 +221,7 @@ def run_edit(model, ids: list[int], x2d: np.ndarray, known_mask: np.ndarray, sam
         fixed = normalised_2d(features, spec)
         out[~known_mask] = fixed[~known_mask]                            # kept values stay bit for bit
     after = kept_offset(denormalised(out, spec), source, root_known)
-    return {"x2d": out, "windows": windows, "offset_before": before, "offset_after": after, "alpha": alpha}
+    return {"x2d": out, "windows": windows, "offset_before": before, "offset_after": after, "alpha": alpha, "hit": hit}
 
 
 # ---- clips from files ------------------------------------------------------------------------------

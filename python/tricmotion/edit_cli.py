@@ -25,7 +25,9 @@ from tricmotion.motion import LEGS
 from tricmotion.outputs import OUTPUT_KINDS, encode_output
 from tricmotion.pipeline import check_settings, joints_of
 from tricmotion.runtime import load_model
-from tricmotion.sample import add_run_options, check_model_args, checked_prompt, gridded, steps_of, tokens_of
+from tricmotion.retrieval import side
+from tricmotion.sample import (add_run_options, check_model_args, checked_prompt, gridded, retrieval_bank,
+                               say_what_retrieval_found, steps_of, tokens_of)
 
 
 def parse_range(text: str) -> tuple[float, float]:
@@ -94,9 +96,11 @@ def run(args: argparse.Namespace) -> int:
     check_settings(spec, LIMITS["seconds"]["min"], args.sampler, steps, guidance, args.seed)
     tokens = tokens_of(model, prompt)
     t0 = time.perf_counter()
+    bank = retrieval_bank(args, model)
     result = edit.run_edit(model, tokens.ids, x, mask, args.sampler, steps, guidance, args.seed,
-                           anchor=not args.no_anchor, progress=True)
+                           anchor=not args.no_anchor, progress=True, bank=bank, prompt_side=side(prompt))
     took = time.perf_counter() - t0
+    say_what_retrieval_found(bank, result["hit"])
     # the clip's own frames come back exactly without planting (its path is what it is); the result's
     # feet are planted and locked as a generation's are (docs/design.md, "Planted feet", "Locked feet"),
     # unless --no-plant-feet; the legs of the frames the edit keeps stay as the clip has them

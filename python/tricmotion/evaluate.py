@@ -91,6 +91,11 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--limit must be at least {DIVERSITY_PAIRS} (Diversity's pairs)")
     for suffix in (".json", ".md"):
         check_output(Path(args.out).with_suffix(suffix))
+    bank = None
+    if args.retrieval:
+        from tricmotion.retrieval import load_bank
+
+        bank = load_bank(Path(args.retrieval))
     if args.threads:
         torch.set_num_threads(args.threads)
     trained = load_trained(args.checkpoint)
@@ -122,19 +127,21 @@ def run(args: argparse.Namespace) -> int:
     with tqdm(total=len(jobs) + len(mm_jobs), desc=f"sampling {args.sampler}-{args.steps}", unit="batch") as bar:
         for k, idx in enumerate(jobs):
             outs = sample_captions(trained, text, [captions[i] for i in idx], [lengths[i] for i in idx],
-                                   args.sampler, args.steps, args.guidance, args.seed * 100_003 + k)
+                                   args.sampler, args.steps, args.guidance, args.seed * 100_003 + k, bank=bank)
             for i, o in zip(idx, outs):
                 gen[i] = o
             bar.update(1)
         for k, idx in enumerate(mm_jobs):
             mm.append(sample_captions(trained, text, [captions[i] for i in idx], [lengths[i] for i in idx],
-                                      args.sampler, args.steps, args.guidance, args.seed * 100_003 + 50_000 + k))
+                                      args.sampler, args.steps, args.guidance, args.seed * 100_003 + 50_000 + k,
+                                      bank=bank))
             bar.update(1)
     sample_s = time.time() - t0
-    name = f"TriC {run_name(args.checkpoint)} ({args.sampler}-{args.steps}, g={args.guidance:g})"
+    name = f"TriC {run_name(args.checkpoint)} ({args.sampler}-{args.steps}, g={args.guidance:g}" + (
+        ", retrieval)" if bank is not None else ")")
     meta = {"checkpoint": str(args.checkpoint), "step": trained.step, "data_version": trained.data_version,
             "sampler": args.sampler, "steps": args.steps, "guidance": args.guidance, "seed": args.seed,
-            "evaluator": str(args.evaluator), "generations": len(clips),
+            "evaluator": str(args.evaluator), "generations": len(clips), "retrieval": args.retrieval,
             "multimodality": [len(mm_jobs), args.mm_repeats], "sampling_seconds": round(sample_s, 1)}
     t1 = time.time()
     result = evaluate_motions(Evaluator.from_checkpoint(args.evaluator), gen, lengths, captions,
@@ -168,5 +175,8 @@ def register(sub) -> None:
     p.add_argument("--mm-repeats", type=int, default=10, help="generations per MultiModality caption")
     p.add_argument("--limit", type=int, help="only N random test clips (a quick look; not comparable)")
     p.add_argument("--threads", type=int, default=0, help="torch threads (0: PyTorch's default)")
+    p.add_argument("--retrieval", metavar="DIR",
+                   help="retrieval-augmented sampling with the motion bank in DIR (bank.json, bank.bin; an "
+                        "exported model folder has one)")
     p.add_argument("--out", required=True, help="output path without suffix: writes OUT.json and OUT.md")
     p.set_defaults(func=run)

@@ -2,8 +2,11 @@
 
   prompt -> ids from tokenizer.json, truncated to text.max_tokens ([CLS] + first pieces + [SEP])
   -> text encoder: words (1, L, C) -> sentence = mean over L, L2-normalised (float64, then float32)
+  -> with a motion bank (retrieval.py): the nearest training caption, its action's clip chosen by the
+     seed, laid from the first generated frame (an edit's) as the reference of retrieval guidance
   -> diffusion.guided.sample_guided: x_T from GaussianRNG(seed), T = frames rounded up to a multiple
      of 2 s, each step one denoiser call on the batch [prompt, null text], x0 = u + g (c - u)
+     (pulled toward the reference by the bank's w[t])
   -> the real frames -> features_from_2d -> * std + mean -> features_to_joints -> fit_bones (when
      the model has skeleton offsets) -> plant_feet and lock_feet (motion.planted, unless plant=False;
      docs/design.md, "Planted feet", "Locked feet"): (F, 22, 3), metres, Y up, 20 fps.
@@ -25,6 +28,7 @@ from tricmotion.bundle import ModelSpec
 from tricmotion.diffusion import SAMPLERS, cosine_schedule
 from tricmotion.diffusion.guided import padded_length, sample_guided
 from tricmotion.limits import LIMITS, check_number
+from tricmotion.retrieval import Bank, Hit, reference, retrieve
 
 MIN_SECONDS, MAX_SECONDS = LIMITS["seconds"]["min"], LIMITS["seconds"]["max"]
 MAX_GUIDANCE, MAX_SEED = LIMITS["guidance"]["max"], LIMITS["seed"]["max"]
@@ -40,6 +44,7 @@ class Generation:
     x2d: np.ndarray              # (F, 22, 12) float64, the clean sample, normalised 2D layout
     alpha: np.ndarray            # (steps, K, R, 22, 3) float32: S-Fus weights of the prompt row per step
     timesteps: list[int]
+    hit: "Hit | None" = None     # what retrieval found (None without a bank)
 
 
 def clip_frames(spec: ModelSpec, seconds: float) -> tuple[int, int]:
@@ -94,11 +99,12 @@ def joints_of(x2d: np.ndarray, spec: ModelSpec, plant: bool = True, keep: np.nda
 def generate(model, ids: list[int], seconds: float, sampler: str, steps: int, guidance: float, seed: int,
              callback: Callable[[dict], None] | None = None, progress: bool = False,
              known: np.ndarray | None = None, known_mask: np.ndarray | None = None,
-             plant: bool = True) -> Generation:
+             plant: bool = True, bank: Bank | None = None, prompt_side: int = 0) -> Generation:
     """One prompt's token ids -> motion (see the module docstring). `model` is a runtime.Model;
     callback gets the sampler's dict (i, t, x, denoised (1, T, 22, 12), alpha) at every step.
     known, known_mask (F, 22, 12): an edit (tricmotion.edit), the masked part of `known` kept.
-    plant: plant the feet (joints_of)."""
+    plant: plant the feet (joints_of). bank: retrieval guidance (retrieval.py; prompt_side =
+    retrieval.side(prompt))."""
     spec = model.spec
     check_settings(spec, seconds, sampler, steps, guidance, seed)
     if not 2 <= len(ids) <= spec.max_tokens:
@@ -113,10 +119,17 @@ def generate(model, ids: list[int], seconds: float, sampler: str, steps: int, gu
         if callback is not None:
             callback(info)
 
-    out = sample_guided(model.denoise, words, np.ones(words.shape[:2], bool), sentence_of(words), [frames],
+    sentence = sentence_of(words)
+    hit, guide = None, None
+    if bank is not None:
+        at = 0 if known_mask is None else int(np.flatnonzero(~np.asarray(known_mask, bool).all(axis=(1, 2)))[0])
+        hit = retrieve(bank, sentence[0], prompt_side, seed, frames - at)
+        ref, ref_mask = reference(bank, hit, frames, T, at)
+        guide = (ref[None], ref_mask[None], bank.weights) if hit.clip is not None else None
+    out = sample_guided(model.denoise, words, np.ones(words.shape[:2], bool), sentence, [frames],
                         spec.frame_multiple, cosine_schedule(spec.chain), sampler, steps, guidance, seed,
                         n_joints=len(spec.parents), callback=on_step, progress=progress,
                         known=None if known is None else known[None], known_mask=None if known_mask is None else known_mask[None],
-                        guidance_input=spec.guidance_input)
+                        guidance_input=spec.guidance_input, reference=guide)
     x2d = out[0, :frames]
-    return Generation(joints_of(x2d, spec, plant), frames, T, x2d, np.stack(alphas), timesteps)
+    return Generation(joints_of(x2d, spec, plant), frames, T, x2d, np.stack(alphas), timesteps, hit)

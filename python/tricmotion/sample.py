@@ -19,6 +19,7 @@ from tricmotion.files import check_output, write_atomic
 from tricmotion.limits import LIMITS, check_number, on_grid
 from tricmotion.outputs import OUTPUT_KINDS, encode_output
 from tricmotion.pipeline import DEFAULTS, MAX_GUIDANCE, MAX_SECONDS, MAX_SEED, MIN_SECONDS, check_settings, generate
+from tricmotion.retrieval import side
 from tricmotion.runtime import load_model
 
 
@@ -42,15 +43,44 @@ def run(args: argparse.Namespace) -> int:
     check_settings(model.spec, seconds, args.sampler, steps, guidance, args.seed)
     tokens = tokens_of(model, prompt)
     t0 = time.perf_counter()
+    bank = retrieval_bank(args, model)
     gen = generate(model, tokens.ids, seconds, args.sampler, steps, guidance, args.seed, progress=True,
-                   plant=not args.no_plant_feet)
+                   plant=not args.no_plant_feet, bank=bank, prompt_side=side(prompt))
     took = time.perf_counter() - t0
+    say_what_retrieval_found(bank, gen.hit)
     data, note = encode_output(kind, gen.joints, model.spec, prompt)
     write_atomic(out, data)
     print(f"wrote {out}: {gen.frames} frames ({gen.frames / model.spec.fps:g} s at {model.spec.fps:g} fps), "
           f"{args.sampler}-{steps}, guidance {guidance:g}, seed {args.seed}, {model.spec.name}; "
           f"sampled in {took:.2f} s; {note}", file=sys.stderr)
     return 0
+
+
+def retrieval_bank(args: argparse.Namespace, model):
+    """The motion bank that guides the sample (retrieval.py): --retrieval DIR's, else the model's own
+    (an exported bundle's), none with --no-retrieval."""
+    if args.no_retrieval:
+        return None
+    if args.retrieval:
+        from tricmotion.retrieval import load_bank
+
+        return load_bank(args.retrieval)
+    return model.bank
+
+
+def say_what_retrieval_found(bank, hit) -> None:
+    """One line on stderr: the action whose clip guided the sample, or that the prompt is far from
+    everything the model was trained on (the nearest actions named)."""
+    if bank is None or hit is None:
+        return
+    nearest = "; ".join(f'"{bank.names[l]}"' for l in hit.nearest_labels)
+    if hit.similarity < bank.novelty_threshold:
+        print(f"note: this prompt is far from every action the model was trained on (similarity "
+              f"{hit.similarity:.2f} < {bank.novelty_threshold:.2f}); the nearest it knows: {nearest}. "
+              f"It still generated; expect a motion of those.", file=sys.stderr)
+    elif hit.clip is not None:
+        print(f"retrieval: guided by a training clip of \"{bank.names[hit.label]}\" (similarity "
+              f"{hit.similarity:.2f}; --no-retrieval to sample without)", file=sys.stderr)
 
 
 def checked_prompt(text: str) -> str:
@@ -117,6 +147,11 @@ def add_run_options(p) -> None:
                    help="the joints as the model predicts them, sliding feet included (default: a body on both "
                         "feet does not glide, a standing foot stays where it landed, a swinging one clears the "
                         "floor; docs/design.md, \"Planted feet\", \"Locked feet\")")
+    p.add_argument("--no-retrieval", action="store_true",
+                   help="sample from noise alone, without a training clip of the prompt's action guiding the "
+                        "noisiest steps (default: the model's motion bank guides them; README, \"Retrieval\")")
+    p.add_argument("--retrieval", metavar="DIR",
+                   help="the motion bank in DIR (bank.json, bank.bin) instead of the model's (needed with --checkpoint)")
     p.add_argument("--threads", type=int, default=0,
                    help=f"intra-op threads, 0..{LIMITS['threads']['max']} (default 0: the runtime's choice; "
                         f"1 helps on a crowded CPU)")

@@ -128,16 +128,23 @@ def torch_denoiser(model: torch.nn.Module):
 
 
 def sample_captions(trained: Trained, text, captions: list[str], lengths: list[int], sampler: str, steps: int,
-                    guidance: float, seed: int) -> list[np.ndarray]:
+                    guidance: float, seed: int, bank=None, seeds: list[int] | None = None) -> list[np.ndarray]:
     """One motion per caption through diffusion.guided.sample_guided -> normalised (length_i, 263)
-    features. text: a tricmotion.text.TextEncoder (batch-padded words and their mask)."""
+    features. text: a tricmotion.text.TextEncoder (batch-padded words and their mask). bank: a
+    retrieval.Bank: each caption's retrieved clip guides its sample (retrieval.retrieve with seeds[i],
+    the user's seed of row i; default seed + i, so that repeats of one caption differ)."""
     from tricmotion.diffusion import cosine_schedule
     from tricmotion.diffusion.guided import sample_guided
     from tricmotion.motion import features_from_2d
 
     words, word_mask, sentence = (a.numpy() for a in text.encode(captions))
+    reference = None
+    if bank is not None:
+        from tricmotion.retrieval import reference_batch
+
+        reference = reference_batch(bank, captions, sentence, seeds or [seed + i for i in range(len(captions))], lengths)
     x = sample_guided(torch_denoiser(trained.model), words, word_mask, sentence, lengths, 2 * trained.cfg.model.s,
                       cosine_schedule(trained.cfg.diffusion.steps), sampler, steps, guidance, seed,
-                      guidance_input=trained.cfg.model.guidance_input)
+                      guidance_input=trained.cfg.model.guidance_input, reference=reference)
     feats = features_from_2d(np.asarray(x, np.float32))                       # (B, T, 263), normalised
     return [feats[b, :n] for b, n in enumerate(lengths)]

@@ -11,7 +11,7 @@ PACKAGE = REPO_ROOT / "python" / "tricmotion"
 # layer -> modules (dotted, without "tricmotion."; a package name covers its submodules)
 LAYERS = {
     0: ["paths", "files", "limits", "rng", "quaternion", "skeleton", "checkpoint"],
-    1: ["motion", "data", "rotation_fit", "bvh_export", "glb_export"],
+    1: ["motion", "data", "rotation_fit", "bvh_export", "glb_export", "retrieval"],
     2: ["diffusion", "model", "config", "text", "bundle"],
     3: ["trained"],
     4: ["runtime", "pipeline", "outputs", "edit"],

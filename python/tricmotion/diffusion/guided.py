@@ -80,11 +80,15 @@ def sample_guided(denoise: Denoise, words: np.ndarray, word_mask: np.ndarray, se
                   lengths: list[int], frame_multiple: int, schedule: dict, sampler: str, steps: int,
                   guidance: float, seed: int, n_joints: int = 22, callback: Callable | None = None,
                   progress: bool = False, known: np.ndarray | None = None,
-                  known_mask: np.ndarray | None = None, guidance_input: bool = False) -> np.ndarray:
+                  known_mask: np.ndarray | None = None, guidance_input: bool = False,
+                  reference: tuple | None = None) -> np.ndarray:
     """One motion per prompt row -> the clean sample (B, T, J, 12) float64, normalised 2D layout,
     zero past each row's length. callback gets the sampler's dict at every step (see sampling.py).
     known (B, F, J, 12) normalised 2D values and known_mask (B, F, J, 12) bool, F <= T (zero-padded to
-    T here): an edit, the masked part kept (inpainting, sampling.py's noise order)."""
+    T here): an edit, the masked part kept (inpainting, sampling.py's noise order).
+    reference (ref, ref_mask, weights): retrieval guidance (tricmotion.retrieval), ref and ref_mask
+    (B, F <= T, J, 12), weights (chain,) w[t]: each step's x0 is pulled toward ref where ref_mask is 1,
+    before an edit's known part is put back. No extra noise is drawn."""
     if len(lengths) != words.shape[0]:
         raise ValueError(f"{len(lengths)} lengths for {words.shape[0]} prompts")
     T = padded_length(lengths, frame_multiple)
@@ -93,6 +97,12 @@ def sample_guided(denoise: Denoise, words: np.ndarray, word_mask: np.ndarray, se
     shape = (len(lengths), T, n_joints, 12)
     x = rng.normal(shape).astype(np.float64)                                       # x_T
     model_fn = guided_model_fn(denoise, words, word_mask, sentence, frame_mask, guidance, guidance_input)
+    if reference is not None:
+        from tricmotion.retrieval import retrieval_model_fn
+
+        ref, ref_mask, weights = reference
+        model_fn = retrieval_model_fn(model_fn, _padded(ref, shape, np.float64, "reference"),
+                                      _padded(ref_mask, shape, np.float64, "reference mask"), weights)
     inpaint = {} if known is None and known_mask is None else {
         "known": _padded(known, shape, np.float64, "known"), "known_mask": _padded(known_mask, shape, bool, "known_mask")}
     return SAMPLERS[sampler](model_fn, x, schedule, callback=callback, disable=not progress, noise_fn=rng.normal,

@@ -11,6 +11,7 @@ GOLDENS = {
     "motion": "tests/golden/motion.json: HumanML3D feature recovery (web/src/core/motion.ts)",
     "text": "tests/golden/text.json and the tokenizer fixture: token ids of the page's tokenizer",
     "pipeline": "tests/golden/pipeline-*.json: text -> motion end to end (stand-in or shipped model)",
+    "retrieval": "tests/golden/retrieval.json and two bank fixtures: retrieval's choice, reference and step (web/src/core/retrieval.ts)",
     "edit": "tests/golden/edit.json: the edits' masks, windows and root re-anchoring (web/src/core/edit.ts)",
     "bvh": "tests/golden/bvh.json: the BVH and GLB exports (rotation fit, continuous Euler) for web/src/core",
     "bundle": "tests/golden/bundle-spec.json: the model bundle's names (web/src/core/meta.ts)",

@@ -3,7 +3,8 @@
     OnnxModel        an exported bundle (public/models) on onnxruntime; no torch
     CheckpointModel  a training checkpoint on PyTorch (torch is imported only there)
 
-Each has `spec` (bundle.ModelSpec), `notes` (warnings for the user), `tokenize(prompt) -> Tokens`,
+Each has `spec` (bundle.ModelSpec), `notes` (warnings for the user), `bank` (its retrieval.Bank or
+None), `tokenize(prompt) -> Tokens`,
 `encode(ids) -> words (1, L, C) float32` and `denoise(inputs) -> (x0, alpha)`, one call of the
 bundle's denoiser (diffusion/guided.py).
 """
@@ -22,6 +23,7 @@ from tricmotion.runtime.tokens import Tokens
 class Model(Protocol):
     spec: ModelSpec
     notes: list[str]
+    bank: object | None
 
     def tokenize(self, prompt: str) -> Tokens: ...
 

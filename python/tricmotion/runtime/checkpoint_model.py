@@ -35,6 +35,7 @@ class CheckpointModel:
                               offsets=RAW_OFFSETS * target_bone_lengths()[:, None], guidance_input=m.guidance_input)
         self.trained = trained
         self.denoise = torch_denoiser(trained.model)
+        self.bank = None        # a checkpoint carries no motion bank: --retrieval DIR gives one
 
     def tokenize(self, prompt: str) -> Tokens:
         return truncate(self.tokenizer.encode(prompt).ids, self.spec.max_tokens)

@@ -38,7 +38,8 @@ def _session(path: Path, inputs: Sequence[str], outputs: Sequence[str], threads:
 class OnnxModel:
     """An exported model folder on onnxruntime. tokenizer.json is read on the first `tokenize`
     (token ids alone need only the ONNX files). Every file is checked against the sha256 that
-    meta.json lists before it is used (a bundle exported before that section existed gets a note)."""
+    meta.json lists before it is used (a bundle exported before that section existed gets a note).
+    `bank`: the bundle's motion bank (retrieval.Bank) when meta.json has a retrieval section, else None."""
 
     def __init__(self, model_dir: str | Path, threads: int = 0):
         model_dir = Path(model_dir)
@@ -65,6 +66,15 @@ class OnnxModel:
         self.denoiser = _session(model_dir / "denoiser.onnx", list(self.den_in.values()),
                                  list(self.den_out.values()), threads)
         self.dim = int(self.meta["text"]["dim"])
+        self.bank = None
+        if self.spec.retrieval:
+            from tricmotion.retrieval import BANK_FILES, load_bank
+
+            for name in BANK_FILES:
+                if not (model_dir / name).is_file():
+                    raise FileNotFoundError(f"the model in {model_dir} is incomplete: {name} missing (re-run tricmotion export)")
+                check_file(model_dir, name, self.meta)
+            self.bank = load_bank(model_dir)
 
     def tokenize(self, prompt: str) -> Tokens:
         if self.tokenizer is None:

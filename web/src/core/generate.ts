@@ -9,6 +9,7 @@
  */
 import { clipFrames, type LoadedMeta } from './meta';
 import { CHANNELS_2D, shownJoints } from './motion';
+import { reference, retrievalInfo, retrievalX0, retrieve, type MotionBank, type RetrievalInfo } from './retrieval';
 import { GaussianRNG } from './rng';
 import { guidedX0, sample, samplerTimesteps, type SamplerKind } from './samplers';
 import { motionAlpha, type StepAlpha } from './sfus';
@@ -54,6 +55,8 @@ export interface GenerateRequest {
   knownMask?: ArrayLike<number>;
   /** feet that stand do not slide (core/motion.ts plantFeet); default true */
   plantFeet?: boolean;
+  /** retrieval guidance (core/retrieval.ts): the bundle's motion bank and side(prompt) */
+  retrieval?: { bank: MotionBank; side: number };
 }
 
 export interface GenerateStep {
@@ -73,6 +76,8 @@ export interface GenerateResult {
   /** the clean sample, normalised 2D layout (frames, J, 12) */
   x2d: Float64Array;
   timings: { textMs: number; stepMs: number[] };
+  /** what retrieval found, when the request had a bank */
+  retrieval?: RetrievalInfo;
 }
 
 const now = () => (typeof performance !== 'undefined' ? performance.now() : Date.now());
@@ -101,7 +106,16 @@ export async function generate(
   const sentence = sentenceEmbedding(words, L, C);
   const frameMask1 = new Uint8Array(T).fill(1, 0, frames);
   const prompt = { T, L, words, sentence, frameMask: frameMask1, guidance: req.guidance };
-  const stepModel = meta.guidanceInput ? distilled(model, prompt) : guided(model, prompt);
+  let stepModel = meta.guidanceInput ? distilled(model, prompt) : guided(model, prompt);
+  let found: RetrievalInfo | undefined;
+  if (req.retrieval) {
+    // the reference starts at the first generated frame (an edit's), as python/tricmotion/pipeline.py
+    const at = req.knownMask ? firstOpenFrame(req.knownMask, frames, perFrame) : 0;
+    const { bank } = req.retrieval;
+    const hit = retrieve(bank, sentence, req.retrieval.side, req.seed, frames - at);
+    found = retrievalInfo(bank, hit);
+    if (hit.clip >= 0) stepModel = pulled(stepModel, reference(bank, hit, frames, T, at), bank.weights);
+  }
 
   const rng = new GaussianRNG(req.seed);
   const xT = rng.normal(T * perFrame);
@@ -141,7 +155,21 @@ export async function generate(
   });
   const x2d = x.slice(0, frames * perFrame);
   const joints = shown(x2d);
-  return { joints, frames, x2d, timings: { textMs, stepMs } };
+  return { joints, frames, x2d, timings: { textMs, stepMs }, retrieval: found };
+}
+
+/** The first frame with a value to generate (an edit's known mask, 1 = kept). */
+function firstOpenFrame(knownMask: ArrayLike<number>, frames: number, perFrame: number): number {
+  for (let f = 0; f < frames; f++) for (let c = 0; c < perFrame; c++) if (!knownMask[f * perFrame + c]) return f;
+  return 0;
+}
+
+/** The step model with its x0 pulled toward the retrieved clip by w[t] (core/retrieval.ts retrievalX0). */
+function pulled(step: StepModel, r: { ref: Float64Array; mask: Float64Array }, weights: Float64Array): StepModel {
+  return async (xt, t) => {
+    const out = await step(xt, t);
+    return weights[t] === 0 ? out : { ...out, x0: retrievalX0(out.x0, r.ref, r.mask, weights[t]) };
+  };
 }
 
 /** The prompt's inputs to one sampling run (T padded frames, L tokens, C = words.length / L). */

@@ -32,6 +32,7 @@
  */
 import { parseSkeleton, type Skeleton } from './clip';
 import { featureBlocks } from './motion';
+import { BANK_FILES } from './retrieval';
 import { cosineSchedule, type Schedule } from './schedule';
 import { LIMITS } from './settings';
 
@@ -106,6 +107,8 @@ export interface ModelMeta {
   examples?: string[];
   /** where the model came from: checkpoint, data version, training steps, licences, date */
   provenance: { checkpoint: string; data_version: string; train_steps: number; licences: string[]; created?: string; [k: string]: unknown };
+  /** the motion bank of retrieval-augmented sampling (core/retrieval.ts), when the bundle has one */
+  retrieval?: { files: string[]; about?: string };
 }
 
 /** A checked meta.json plus what the page derives from it. */
@@ -231,6 +234,10 @@ export function parseMeta(raw: unknown): LoadedMeta {
   str(prov.data_version, 'provenance.data_version');
   int(prov.train_steps, 'provenance.train_steps', 0);
   if (!Array.isArray(prov.licences) || !prov.licences.every((l) => typeof l === 'string')) throw new MetaError('provenance.licences', 'must be a list of strings');
+  if (m.retrieval !== undefined) {
+    const r = obj(m.retrieval, 'retrieval');
+    if (!Array.isArray(r.files) || r.files.join() !== BANK_FILES.join()) throw new MetaError('retrieval.files', `must be ${JSON.stringify(BANK_FILES)}`);
+  }
   const guidanceInput = (den.inputs as Record<string, unknown>)[GUIDANCE_INPUT] !== undefined;
   return { meta: m as unknown as ModelMeta, skeleton, schedule, joints: J, frameMultiple: 2 * s, guidanceInput };
 }

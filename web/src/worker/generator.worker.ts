@@ -20,11 +20,12 @@ import { CHANNELS_2D, shownJoints } from '../core/motion';
 import { DEFAULT_SETTINGS, LIMITS } from '../core/settings';
 import { canCheckDigests, type FileDigest } from '../core/integrity';
 import { clipFrames, parseMeta, type LoadedMeta } from '../core/meta';
+import { BANK_FILES, parseBank, side, type MotionBank } from '../core/retrieval';
 import { samplerTimesteps } from '../core/samplers';
 import { tokenize } from '../core/text';
 import { LoadError, fetchChecked, modelFile, modelSource, openModelCache } from './model-files';
 import { sessionModel } from './ort-model';
-import { DENOISE_MEASURE, JOB_DONE_MARK, JOB_RECEIVED_MARK, JOB_STARTED_MARK, SESSIONS_MARK, type BackendName, type FromWorker, type EditSpec, type LoadFailure, type LoadStages, type SessionsMark, type ToWorker } from './protocol';
+import { DENOISE_MEASURE, JOB_DONE_MARK, JOB_RECEIVED_MARK, JOB_STARTED_MARK, SESSIONS_MARK, type BackendName, type FromWorker, type EditSpec, type LoadFailure, type LoadStages, type Request, type SessionsMark, type ToWorker } from './protocol';
 
 type Ort = typeof OrtTypes;
 
@@ -54,6 +55,8 @@ interface Loaded {
   ort: Ort;
   denoiser: OrtTypes.InferenceSession;
   textEncoder: OrtTypes.InferenceSession;
+  /** the bundle's motion bank (retrieval), when meta.json names one */
+  bank?: MotionBank;
 }
 
 let loaded: Loaded | null = null;
@@ -143,7 +146,7 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
   const tMeta = performance.now();
   // the tokenizer and the two models come side by side (the models' download is what the user waits for)
   const tokenizerRead = Promise.all([fetchJson(baseUrl, 'tokenizer.json', files), fetchJson(baseUrl, 'tokenizer_config.json', files)]);
-  const modelsRead = loadModels(baseUrl, files);
+  const modelsRead = loadModels(baseUrl, files, meta.meta.retrieval !== undefined);
   modelsRead.catch(() => undefined);   // awaited below: an early failure is not unhandled meanwhile
   // a broken tokenizer is said at once; the downloads still running then end unheard (the page
   // takes no progress once the load has failed)
@@ -154,8 +157,16 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
   } catch (e) {
     throw new LoadError('corrupt', `tokenizer.json could not be read: ${message(e)}`);
   }
-  const { denoiser, textEncoder, cached } = await modelsRead;
+  const { denoiser, textEncoder, bank: bankBytes, cached } = await modelsRead;
   modelBytes = { denoiser, textEncoder };
+  let bank: MotionBank | undefined;
+  if (bankBytes) {
+    try {
+      bank = parseBank(JSON.parse(new TextDecoder().decode(bankBytes[0])), bankBytes[1]);
+    } catch (e) {
+      throw new LoadError('corrupt', `the motion bank could not be read: ${message(e)}`);
+    }
+  }
   const tFiles = performance.now();
 
   let fallback: string | undefined;
@@ -180,30 +191,33 @@ async function load(baseUrl: string, choice: 'auto' | BackendName): Promise<void
   const tSessions = performance.now();
   post({ type: 'loading', text: 'Warming up…' });
   await warmUp(meta, tokenizer, sessions);
-  loaded = { meta, tokenizer, ...sessions };
+  loaded = { meta, tokenizer, ...sessions, bank };
   const tEnd = performance.now();
   const stages: LoadStages = { meta: tMeta - t0, files: tFiles - tMeta, sessions: tSessions - tFiles, warmup: tEnd - tSessions };
-  post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: tEnd - t0, stages, fallback, unchecked, cached });
+  post({ type: 'loaded', backend: sessions.backend, meta: meta.meta, loadMs: tEnd - t0, stages, fallback, unchecked, cached, actions: bank?.names });
 }
 
 const DOWNLOADING = 'Downloading the models…';
 const FROM_CACHE = "Loading the models from this browser's cache…";
 
-/** Both ONNX files, from this browser's cache where it holds a checked copy, else downloaded (and
- * then kept there); a progress message per file as the bytes come. */
-async function loadModels(baseUrl: string, files?: Record<string, FileDigest>): Promise<{ denoiser: ArrayBuffer; textEncoder: ArrayBuffer; cached: boolean }> {
+/** Both ONNX files and, with `withBank`, the motion bank's two files, from this browser's cache where it
+ * holds a checked copy, else downloaded (and then kept there); a progress message per file as the bytes come. */
+async function loadModels(baseUrl: string, files: Record<string, FileDigest> | undefined, withBank: boolean):
+  Promise<{ denoiser: ArrayBuffer; textEncoder: ArrayBuffer; bank?: [ArrayBuffer, ArrayBuffer]; cached: boolean }> {
   // no digests, no cache: an unchecked copy could outlive a changed file under the same URL
   const store = files ? await openModelCache() : undefined;
-  const sources = await Promise.all(['denoiser.onnx', 'text_encoder.onnx'].map((f) => modelSource(store, baseUrl, f, files)));
+  const names = ['denoiser.onnx', 'text_encoder.onnx', ...(withBank ? BANK_FILES : [])];
+  const sources = await Promise.all(names.map((f) => modelSource(store, baseUrl, f, files)));
   const hits = sources.filter((s) => s.copy).map((s) => s.name);
   let status = hits.length === sources.length ? FROM_CACHE : hits.length ? `Downloading the models (${hits.join(', ')} from this browser's cache)…` : DOWNLOADING;
   post({ type: 'loading', text: status });
-  const [denoiser, textEncoder] = await Promise.all(sources.map((s) => modelFile(store, s, files, (p) => {
+  const [denoiser, textEncoder, ...bank] = await Promise.all(sources.map((s) => modelFile(store, s, files, (p) => {
     // a damaged cached copy is fetched again: the status says so, the notices do not
     if (!p.cached && status === FROM_CACHE) post({ type: 'loading', text: (status = DOWNLOADING) });
     post({ type: 'progress', ...p });
   })));
-  return { denoiser: denoiser.bytes, textEncoder: textEncoder.bytes, cached: denoiser.cached && textEncoder.cached };
+  return { denoiser: denoiser.bytes, textEncoder: textEncoder.bytes, bank: withBank ? [bank[0].bytes, bank[1].bytes] : undefined,
+    cached: denoiser.cached && textEncoder.cached && bank.every((b) => b.cached) };
 }
 
 /**
@@ -225,7 +239,13 @@ async function warmUp(meta: LoadedMeta, tokenizer: Tokenizer, s: Pick<Loaded, 'o
 }
 
 type Hooks = Parameters<typeof generate>[3];
-interface JobResult { joints: Float32Array; planted: Float32Array; frames: number; x2d: Float64Array; textMs: number; stepMs: number[]; extra?: Pick<Extract<FromWorker, { type: 'done' }>, 'windows' | 'offset'> }
+interface JobResult { joints: Float32Array; planted: Float32Array; frames: number; x2d: Float64Array; textMs: number; stepMs: number[]; extra?: Pick<Extract<FromWorker, { type: 'done' }>, 'windows' | 'offset' | 'retrieval'> }
+
+/** The core request of a page's request: the bank and the prompt's side when retrieval is on and the bundle has a bank. */
+function coreRequest<R extends { retrieval?: boolean }>(r: R, prompt: string): Omit<R, 'retrieval'> & Pick<GenerateRequest, 'retrieval'> {
+  const { retrieval, ...rest } = r;
+  return { ...rest, retrieval: (retrieval ?? true) && loaded?.bank ? { bank: loaded.bank, side: side(prompt) } : undefined };
+}
 
 /** A generation or an edit: tokenize, run `work` (once more on WASM if WebGPU fails), post started/step/done/cancelled. */
 async function runJob(id: number, prompt: string, request: { sampler: GenerateRequest['sampler']; steps: number }, frames: number, windows: number,
@@ -283,12 +303,12 @@ async function runJob(id: number, prompt: string, request: { sampler: GenerateRe
   }
 }
 
-async function runGenerate(id: number, prompt: string, request: Extract<ToWorker, { type: 'generate' }>['request']): Promise<void> {
+async function runGenerate(id: number, prompt: string, request: Request): Promise<void> {
   if (!loaded) throw new Error('no model is loaded');
   await runJob(id, prompt, request, clipFrames(loaded.meta, request.duration).frames, 1, async (model, ids, hooks) => {
-    const r = await generate(loaded!.meta, model, { ...request, ids }, hooks);
+    const r = await generate(loaded!.meta, model, { ...coreRequest(request, prompt), ids }, hooks);
     const planted = (request.plantFeet ?? true) ? r.joints : shownOf(loaded!.meta, r.x2d, r.frames, true);
-    return { joints: r.joints, planted, frames: r.frames, x2d: r.x2d, textMs: r.timings.textMs, stepMs: r.timings.stepMs };
+    return { joints: r.joints, planted, frames: r.frames, x2d: r.x2d, textMs: r.timings.textMs, stepMs: r.timings.stepMs, extra: { retrieval: r.retrieval } };
   });
 }
 
@@ -321,13 +341,14 @@ async function runEditJob(m: Extract<ToWorker, { type: 'edit' }>): Promise<void>
   await runJob(m.id, m.prompt, m.request, Math.min(first, frames), windows.length, async (model, ids, hooks) => {
     const stepMs: number[] = [];
     let textMs = 0;
-    const r = await runEdit(meta, model, { ...m.request, ids }, x2d, mask, hooks);
+    const r = await runEdit(meta, model, { ...coreRequest(m.request, m.prompt), ids }, x2d, mask, hooks);
     stepMs.push(...r.last.timings.stepMs);
     textMs = r.last.timings.textMs;
     // the legs the edit keeps stay as the chain has them, planted and locked (core/motion.ts shownJoints, kept)
     const planted = shownOf(meta, r.x2d, frames, true, { joints: m.base.planted, frames: keptLegFrames(mask, frames, meta.joints) });
     const joints = (m.request.plantFeet ?? true) ? planted : shownOf(meta, r.x2d, frames, false);
-    return { joints, planted, frames, x2d: r.x2d, textMs, stepMs, extra: { windows: r.windows, offset: { before: r.offsetBefore, after: r.offsetAfter } } };
+    return { joints, planted, frames, x2d: r.x2d, textMs, stepMs,
+      extra: { windows: r.windows, offset: { before: r.offsetBefore, after: r.offsetAfter }, retrieval: r.last.retrieval } };
   });
 }
 

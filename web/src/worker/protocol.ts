@@ -2,18 +2,23 @@
 import type { FileProgress } from '../core/download';
 import type { GenerateRequest } from '../core/generate';
 import type { ModelMeta } from '../core/meta';
+import type { RetrievalInfo } from '../core/retrieval';
 import type { StepAlpha } from '../core/sfus';
 
 export type BackendName = 'webgpu' | 'wasm';
 
 export type ToWorker =
   | { type: 'load'; baseUrl: string; backend: 'auto' | BackendName }
-  | { type: 'generate'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids'> }
+  | { type: 'generate'; id: number; prompt: string; request: Request }
   /** an edit of `base` (the shown motion or chain: normalised 2D layout (frames, J, 12), and its planted
    * and locked joints (frames, J, 3), whose legs the edit keeps where it keeps them) by core/edit.ts runEdit */
-  | { type: 'edit'; id: number; prompt: string; request: Omit<GenerateRequest, 'ids' | 'duration' | 'known' | 'knownMask'>; edit: EditSpec; base: { x2d: Float64Array; frames: number; planted: Float32Array } }
+  | { type: 'edit'; id: number; prompt: string; request: Omit<Request, 'duration'>; edit: EditSpec; base: { x2d: Float64Array; frames: number; planted: Float32Array } }
   | { type: 'cancel'; id: number }
   | TestHook;
+
+/** A generation's settings as the page sends them; retrieval: guide it with the bundle's motion bank
+ * when it has one (core/retrieval.ts; default true); the worker adds the bank and the prompt's side. */
+export type Request = Omit<GenerateRequest, 'ids' | 'known' | 'knownMask' | 'retrieval'> & { retrieval?: boolean };
 
 /** What an edit regenerates: frames [start, stop), a body part (body_parts.json) in every frame, or `frames` more frames. */
 export type EditSpec =
@@ -35,7 +40,9 @@ export type FromWorker =
   /** unchecked: why the files could not be checked against meta.json's sha256 (undefined: they were);
    * cached: both model files came from this browser's cache */
   /** stages: where loadMs went, in ms (LoadStages) */
-  | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; stages: LoadStages; fallback?: string; unchecked?: string; cached: boolean }
+  | { type: 'loaded'; backend: BackendName; meta: ModelMeta; loadMs: number; stages: LoadStages; fallback?: string; unchecked?: string; cached: boolean;
+      /** the actions the model was trained on, in words (the motion bank's), when the bundle has a bank */
+      actions?: string[] }
   | { type: 'load-error'; kind: LoadFailure; message: string }
   /** a generation began: its prompt's token count (before/after truncation), frames and timesteps;
    * an edit posts one per window (window k of windows, frames of that window) */
@@ -44,7 +51,9 @@ export type FromWorker =
   /** x2d: the motion's normalised 2D layout (frames, J, 12), what an edit of it starts from; joints: as asked
    * (plantFeet on or off); planted: with planted and locked feet either way (the chain keeps them); windows: an edit's */
   | { type: 'done'; id: number; joints: Float32Array; planted: Float32Array; frames: number; x2d: Float64Array; backend: BackendName; textMs: number; stepMs: number[]; totalMs: number;
-      windows?: [number, number][]; offset?: { before: { metres: number; degrees: number }; after: { metres: number; degrees: number } } }
+      windows?: [number, number][]; offset?: { before: { metres: number; degrees: number }; after: { metres: number; degrees: number } };
+      /** what retrieval found for the prompt (the last window's, for an edit), when the bundle has a bank */
+      retrieval?: RetrievalInfo }
   | { type: 'cancelled'; id: number }
   | { type: 'backend-fallback'; from: BackendName; to: BackendName; reason: string }
   | { type: 'error'; id: number; message: string };
