@@ -8,14 +8,22 @@ The temp file is `.NAME.tmp-PID` in the same folder (so the rename stays on one 
 flushed and fsynced, renamed over `path`, and the folder is fsynced so the rename itself survives a
 power cut. On any error the temp file is removed and `path` is left as it was. `stale_temps(folder)`
 lists temp files a killed writer left behind.
+
+    replace_folder(out, fill, OwnedFolder(...), flag="--out", inputs={"--data-dir": src})
+
+does the same for a whole folder that a command owns (the export's model folder, the data build's
+dataset): it refuses a folder the command did not make, and keeps the old one until the new is complete.
 """
 from __future__ import annotations
 
 import contextlib
+import fnmatch
 import os
+import shutil
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO, Iterator
+from typing import BinaryIO, Callable, Iterator, Mapping
 
 TEMP_MARK = ".tmp-"
 
@@ -95,3 +103,77 @@ def check_output(path: str | Path, folder: bool = False) -> Path:
     os.close(fd)
     os.unlink(tmp)
     return path
+
+
+@dataclass(frozen=True)
+class OwnedFolder:
+    """A folder that one command writes whole and may therefore replace: `marker` is a file only it
+    writes (last), `names` the patterns (fnmatch) of everything it writes at the top level."""
+    what: str                 # "model", "dataset": what the folder holds, for the messages
+    command: str              # "tricmotion export"
+    marker: str
+    names: tuple[str, ...]
+
+
+def check_replaceable(out: Path, owner: OwnedFolder, flag: str = "--out",
+                      inputs: Mapping[str, str | Path | None] | None = None) -> None:
+    """Refuse (ValueError) to replace `out` unless it is new, empty, or a folder `owner` made (its
+    marker and nothing it does not write); and unless it is none of `inputs` (flag -> a file or
+    folder the command reads) nor a folder that contains one."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{flag} {out} exists and is not a folder")
+    where = out.resolve()
+    for input_flag, path in (inputs or {}).items():
+        if path is None:
+            continue
+        source = Path(path).resolve()
+        if where == source or where in source.parents:
+            relation = "is" if where == source else "contains"
+            raise ValueError(f"{flag} {out} {relation} the {input_flag} {path}: {owner.command} replaces {flag} "
+                             f"whole and would delete what it reads; choose another {flag}")
+    names = sorted(p.name for p in out.iterdir()) if out.is_dir() else []
+    foreign = [n for n in names if not any(fnmatch.fnmatchcase(n, pattern) for pattern in owner.names)]
+    if foreign:
+        raise ValueError(f"{flag} {out} holds files that are not part of a {owner.what} ({foreign[:5]}); "
+                         f"{owner.command} replaces the whole folder: move them first")
+    if names and owner.marker not in names:
+        raise ValueError(f"{flag} {out} is not empty and has no {owner.marker}, so {owner.command} did not make "
+                         f"it; it replaces the whole folder: choose a new or empty folder")
+
+
+def _fsync_tree(folder: Path) -> None:
+    for root, _, files in os.walk(folder):
+        for name in files:
+            with open(os.path.join(root, name), "rb") as f:
+                os.fsync(f.fileno())
+        _fsync_dir(Path(root))
+
+
+def replace_folder(out: str | Path, fill: Callable[[Path], object], owner: OwnedFolder, flag: str = "--out",
+                   inputs: Mapping[str, str | Path | None] | None = None):
+    """fill(tmp) writes the new folder into a temp folder next to `out`, which then takes out's place
+    (two renames); returns what fill returns. `out` must pass check_replaceable first. On any failure
+    the temp folder is removed and `out` is left as it was."""
+    out = Path(out)
+    check_replaceable(out, owner, flag, inputs)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+    old = out.parent / f".{out.name}.old-{os.getpid()}"
+    try:
+        tmp.chmod(0o755)
+        result = fill(tmp)
+        _fsync_tree(tmp)
+        if out.exists():
+            os.replace(out, old)
+        try:
+            os.replace(tmp, out)
+        except OSError:
+            if old.exists():
+                os.replace(old, out)
+            raise
+        shutil.rmtree(old, ignore_errors=True)
+        _fsync_dir(out.parent)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return result

@@ -17,10 +17,16 @@ MOCAP = FIXTURES / "mocap"
 
 
 @pytest.fixture(scope="module")
-def built(tmp_path_factory):
+def data_dir(tmp_path_factory):
+    """The source archives, packed from the fixture clips."""
     data_dir = tmp_path_factory.mktemp("sources")
     for folder, source in (("bandai", "bandai"), ("hdm05", "hdm05"), ("cmu", "cmu")):
         pack_folder(MOCAP / folder, data_dir / sources.ARCHIVES[source])
+    return data_dir
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory, data_dir):
     out = tmp_path_factory.mktemp("built") / "dataset"
     report = build(BuildConfig(), data_dir, out, workers=1)
     return out, report
@@ -135,3 +141,66 @@ def test_same_data_reads_the_first_form_names_through_their_aliases():
     assert same_data(old, new) and same_data(new, old) and same_data(new, new)
     assert not same_data(old, "tricmotion-data-f1-in-000000000000")
     assert not same_data(None, None) and not same_data(new, None)
+
+
+# ---- what --out may be: the build replaces only a dataset it made --------------------------------
+
+def quick_build(data_dir, out, *extra):
+    return main(["data", "build", "--data-dir", str(data_dir), "--out", str(out), "--sources", "hdm05",
+                 "--limit", "2", "--no-sheet", "--workers", "1", *extra])
+
+
+def snapshot(folder):
+    """Every file under `folder` -> its bytes."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_build_refuses_a_folder_it_did_not_make(data_dir, tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("my own notes")
+    assert quick_build(data_dir, out) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("tricmotion data: error: --out ")
+    assert "not part of a dataset" in err and "notes.txt" in err
+    assert snapshot(out) == {"notes.txt": b"my own notes"}
+    # only layout names, but no build_info.json: not made by the build either
+    (out / "notes.txt").unlink()
+    (out / "train.txt").write_text("my split\n")
+    assert quick_build(data_dir, out) == 2
+    assert "has no build_info.json" in capsys.readouterr().err
+    assert snapshot(out) == {"train.txt": b"my split\n"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine"]      # no temp folder left beside it
+
+
+def test_build_refuses_its_source_folder_and_the_folders_around_it(data_dir, tmp_path, capsys):
+    archives = snapshot(data_dir)
+    assert quick_build(data_dir, data_dir) == 2
+    assert f"--out {data_dir} is the --data-dir {data_dir}" in capsys.readouterr().err
+    assert quick_build(data_dir, data_dir.parent) == 2
+    assert f"--out {data_dir.parent} contains the --data-dir {data_dir}" in capsys.readouterr().err
+    assert snapshot(data_dir) == archives
+
+
+def test_a_rebuild_keeps_the_old_dataset_until_the_new_one_is_complete(data_dir, tmp_path, monkeypatch, capsys):
+    from tricmotion.data import build as build_module
+
+    out = tmp_path / "dataset"
+    out.mkdir()                                   # an empty folder may be used
+    assert quick_build(data_dir, out) == 0
+    before = snapshot(out)
+    assert "build_info.json" in before
+
+    def broken(*args):
+        raise RuntimeError("disk full")
+    monkeypatch.setattr(build_module, "hml3d_mean_std", broken)    # fails after the clips were written
+    assert quick_build(data_dir, out, "--limit", "1") == 1
+    assert "disk full" in capsys.readouterr().err
+    assert snapshot(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dataset"]
+    monkeypatch.undo()
+    assert quick_build(data_dir, out, "--sources", "bandai") == 0     # its own dataset: replaced whole
+    labels = json.loads((out / "labels.json").read_text())
+    assert labels and {lab["source"] for lab in labels.values()} == {"bandai"}
+    assert sorted(p.stem for p in (out / "new_joint_vecs").iterdir()) == sorted(labels)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dataset"]

@@ -14,10 +14,9 @@ import torch
 from tricmotion import bundle, export
 from tricmotion import trained as trained_model
 from tricmotion.export import denoiser as export_denoiser
-from tricmotion.export import folder as export_folder
 from tricmotion.export import onnx_files, provenance
 from tricmotion.export import text_encoder as export_text
-from tricmotion.files import sha256_of
+from tricmotion.files import replace_folder, sha256_of
 from tricmotion import skeleton
 from tricmotion.config import RunConfig
 from tricmotion.diffusion import cosine_schedule
@@ -313,17 +312,36 @@ def test_failed_export_leaves_out_untouched(tmp_path, monkeypatch):
 
 def test_replace_folder_swaps_whole_folders_and_refuses_foreign_files(tmp_path):
     out = tmp_path / "models"
-    export_folder.replace_folder(out, lambda d: (d / "meta.json").write_text("1"))
+    replace_folder(out, lambda d: (d / "meta.json").write_text("1"), export.MODEL_FOLDER)
     assert [p.name for p in out.iterdir()] == ["meta.json"] and (out.stat().st_mode & 0o777) == 0o755
-    export_folder.replace_folder(out, lambda d: (d / "denoiser.onnx").write_text("2"))
+    replace_folder(out, lambda d: (d / "denoiser.onnx").write_text("2"), export.MODEL_FOLDER)
     assert [p.name for p in out.iterdir()] == ["denoiser.onnx"]           # the old model is gone entirely
     (out / "notes.txt").write_text("mine")
     with pytest.raises(ValueError, match="notes.txt"):
-        export_folder.replace_folder(out, lambda d: None)
+        replace_folder(out, lambda d: None, export.MODEL_FOLDER)
+    (out / "notes.txt").unlink()                  # model files only, but no meta.json: not an export's
+    with pytest.raises(ValueError, match="has no meta.json"):
+        replace_folder(out, lambda d: None, export.MODEL_FOLDER)
     (tmp_path / "file").write_text("x")
     with pytest.raises(ValueError, match="not a folder"):
-        export_folder.replace_folder(tmp_path / "file", lambda d: None)
+        replace_folder(tmp_path / "file", lambda d: None, export.MODEL_FOLDER)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "models"]
+    assert [p.name for p in out.iterdir()] == ["denoiser.onnx"]
+
+
+def test_export_refuses_an_out_that_holds_what_it_reads(tmp_path, capsys):
+    """--out replaced whole would delete the checkpoint or the dataset: refused before any work."""
+    data = G.write_dataset(tmp_path / "run" / "data")
+    checkpoint = G.untrained_checkpoint(tmp_path / "run", data)
+    (tmp_path / "run" / "meta.json").write_text("{}")   # even beside a meta.json
+    from tricmotion.cli import main
+
+    assert main(["export", "--checkpoint", str(checkpoint), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {tmp_path / 'run'} contains the --checkpoint {checkpoint}" in err
+    assert main(["export", "--checkpoint", str(checkpoint), "--out", str(data), "--data", str(data)]) == 2
+    assert f"--out {data} is the --data {data}" in capsys.readouterr().err
+    assert checkpoint.is_file() and (data / "Mean.npy").is_file()
 
 
 def test_cli_registers_export():

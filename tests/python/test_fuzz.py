@@ -440,6 +440,15 @@ def archive(name: str, damage: Callable[[bytes], bytes]):
     return setup
 
 
+def with_hdm05(*setups):
+    """The intact HDM05 archive in archives/, then `setups`."""
+    def setup(e):
+        archive("hdm05-cuts.tar.xz", lambda b: b)(e)
+        for more in setups:
+            more(e)
+    return setup
+
+
 DATA: list[Case] = [
     Case("data-dir-missing", build_cmd(data_dir="nowhere"), "error", "no source data at"),
     Case("data-dir-is-file", build_cmd(data_dir="keep.npy"), "error", "no source data at"),
@@ -455,6 +464,15 @@ DATA: list[Case] = [
     Case("data-out-readonly", build_cmd(out="/proc/tricmotion-fuzz"), "error", "not writable"),
     Case("data-sources-bogus", build_cmd("--sources", "amass"), "usage", "invalid choice: 'amass'"),
     Case("data-limit-text", build_cmd("--limit", "all"), "usage", "--limit: invalid int value"),
+    # --out replaced whole: only a dataset the build made (build_info.json, nothing else), never the sources
+    Case("data-out-foreign", build_cmd("--sources", "hdm05", out="mine"), "error", r"--out .*mine holds files "
+         r"that are not part of a dataset \(\['notes.txt'\]\)", setup=with_hdm05(write("mine/notes.txt", "mine"))),
+    Case("data-out-no-marker", build_cmd("--sources", "hdm05", out="mine"), "error",
+         r"--out .*mine is not empty and has no build_info.json", setup=with_hdm05(write("mine/train.txt", "a\n"))),
+    Case("data-out-is-data-dir", build_cmd("--sources", "hdm05", out="archives"), "error",
+         r"--out .*archives is the --data-dir", setup=with_hdm05()),
+    Case("data-out-contains-data-dir", lambda e: build_cmd("--sources", "hdm05", out=str(e["root"]))(e), "error",
+         r"--out .*env contains the --data-dir .*archives", setup=with_hdm05()),
 ]
 
 

@@ -6,6 +6,10 @@ features (uniform skeleton, floor, origin, facing +Z) -> captions from labels.
 Then the splits (committed files in python/tricmotion/data/splits/ are authoritative; clips not in
 them are assigned by the stable rule in splits.py and reported), Mean/Std on train, a report
 (summary, dropped clips and why) and a contact sheet PNG per source.
+
+The dataset is written into a new folder next to --out, which takes out's place once complete: the old
+dataset stays until then. --out must be new, empty or a dataset this command built (its build_info.json
+and nothing but the layout), and neither --data-dir nor a folder that contains it.
 """
 from __future__ import annotations
 
@@ -13,7 +17,6 @@ import argparse
 import hashlib
 import json
 import multiprocessing as mp
-import shutil
 import sys
 import time
 from collections import Counter, defaultdict
@@ -28,7 +31,7 @@ from tricmotion.data import captions as cap
 from tricmotion.data import sources, splits
 from tricmotion.data.qc import QCConfig, check_clip
 from tricmotion.data.version import inputs_version
-from tricmotion.files import check_output
+from tricmotion.files import OwnedFolder, check_output, replace_folder
 from tricmotion.limits import LIMITS
 from tricmotion.paths import REPO_ROOT, cache_dir, shared_dir
 from tricmotion.skeleton import FPS
@@ -36,6 +39,11 @@ from tricmotion.skeleton import FPS
 COMMITTED_SPLITS = REPO_ROOT / "python" / "tricmotion" / "data" / "splits"
 CAPTION_TEMPLATES = cap.TABLE_FILE
 BUILD_FORMAT = 1  # bump when the processing changes what a clip's features are
+# build_info.json, written last, marks a folder the build made; a dataset holds nothing else
+DATASET_FOLDER = OwnedFolder("dataset", "the data build", "build_info.json",
+                             ("new_joint_vecs", "new_joints", "texts", "Mean.npy", "Std.npy", "labels.json",
+                              "build_info.json", "dropped.csv", "LICENSES.md", "train.txt", "val.txt", "test.txt",
+                              "contact_sheet_*.png"))
 
 
 @dataclass
@@ -151,9 +159,13 @@ def build(cfg: BuildConfig, data_dir: Path, out_dir: Path, workers: int = 2, she
             "BandaiNamcoResearchInc/Bandai-Namco-Research-Motiondataset), HDM05 cuts, the CMU mocap "
             "subset; or pass --data-dir.")
     t0 = time.time()
-    tmp = out_dir.with_name(out_dir.name + ".partial")
-    if tmp.exists():
-        shutil.rmtree(tmp)
+    return replace_folder(out_dir, lambda tmp: _write(tmp, out_dir, cfg, data_dir, workers, sheet, t0),
+                          DATASET_FOLDER, inputs={"--data-dir": data_dir})
+
+
+def _write(tmp: Path, out_dir: Path, cfg: BuildConfig, data_dir: Path, workers: int, sheet: bool,
+           t0: float) -> dict:
+    """The whole dataset into the new folder `tmp`, which then takes out_dir's place; build_info.json last."""
     for sub in ("new_joint_vecs", "new_joints", "texts"):
         (tmp / sub).mkdir(parents=True)
 
@@ -215,24 +227,18 @@ def build(cfg: BuildConfig, data_dir: Path, out_dir: Path, workers: int = 2, she
     report["features_sha256"] = digest.hexdigest()[:12]
     report["config"] = asdict(cfg)
     report["data_dir"] = str(data_dir)
-    report["build_seconds"] = round(time.time() - t0, 1)
     report["licences"] = SOURCE_LICENCES
-    (tmp / "build_info.json").write_text(json.dumps(report, indent=1))
     with open(tmp / "dropped.csv", "w") as f:
         f.write("source,clip_id,stage,reason,member\n")
         for d in dropped:
             f.write(",".join([d["source"], d["clip_id"], d["stage"], '"' + d["reason"].replace('"', "'") + '"',
                               d["member"]]) + "\n")
     (tmp / "LICENSES.md").write_text(licence_text())
-    if out_dir.exists():
-        shutil.rmtree(out_dir)
-    tmp.rename(out_dir)
     if sheet:
         from tricmotion.data.contact_sheet import draw_contact_sheets
-        report["contact_sheets"] = [str(p) for p in draw_contact_sheets(out_dir)]
-        (out_dir / "build_info.json").write_text(json.dumps(report, indent=1))
+        report["contact_sheets"] = [str(out_dir / p.name) for p in draw_contact_sheets(tmp)]
     report["build_seconds"] = round(time.time() - t0, 1)
-    (out_dir / "build_info.json").write_text(json.dumps(report, indent=1))
+    (tmp / "build_info.json").write_text(json.dumps(report, indent=1))
     return report
 
 

@@ -14,7 +14,8 @@ the checkpoint's config (data.root; --data overrides it), whose data version mus
 The export checks itself before anything is written to --out: onnxruntime vs PyTorch on the denoiser
 (max abs diff <= 1e-4 for x0 and alpha, two B and two T) and the w8 text encoder against fp32
 PyTorch (token cosine). The files are written to a temporary folder next to --out, which then takes
-its place: a failed export leaves --out as it was.
+its place: a failed export leaves --out as it was. --out must be new, empty or a model folder (meta.json
+and nothing but the files above), and neither the checkpoint nor --data nor a folder around them.
 """
 from __future__ import annotations
 
@@ -25,13 +26,15 @@ import time
 from pathlib import Path
 
 from tricmotion.bundle import MODEL_FILES, file_digests
-from tricmotion.files import check_output
+from tricmotion.files import OwnedFolder, check_output, check_replaceable, replace_folder
 from tricmotion.export.denoiser import MAX_ABS_DIFF, denoiser_parity, export_denoiser, parity_inputs
-from tricmotion.export.folder import replace_folder
 from tricmotion.limits import check_number
 from tricmotion.export.provenance import example_prompts, load_training_data, make_meta
 from tricmotion.export.text_encoder import CHECK_PROMPTS, export_text_encoder
 from tricmotion.trained import load_trained
+
+# meta.json, written last, marks a folder the export made; a model folder holds nothing else
+MODEL_FOLDER = OwnedFolder("model", "the export", "meta.json", MODEL_FILES)
 
 
 def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = None,
@@ -41,6 +44,8 @@ def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = No
     checks, the file sizes and the wall time."""
     start = time.perf_counter()
     out = Path(out)
+    inputs = {"--checkpoint": checkpoint, "--data": data}
+    check_replaceable(out, MODEL_FOLDER, inputs=inputs)
     trained = load_trained(checkpoint)
     dataset = load_training_data(trained, data)
     examples = example_prompts(dataset)
@@ -60,7 +65,7 @@ def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = No
         (folder / "meta.json").write_text(json.dumps(meta, indent=1, allow_nan=False) + "\n")
         summary.update(name=meta["model"]["name"], checks=checks)
 
-    replace_folder(out, fill)
+    replace_folder(out, fill, MODEL_FOLDER, inputs=inputs)
     summary["sizes"] = {name: (out / name).stat().st_size for name in MODEL_FILES}
     summary["seconds"] = round(time.perf_counter() - start, 1)
     return summary
