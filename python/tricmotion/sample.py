@@ -53,13 +53,35 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+# Default_Ignorable_Code_Point characters that are not Cf (those are caught by their category):
+# combining grapheme joiner, Hangul fillers, Khmer inherent vowels, Mongolian variation selectors,
+# variation selectors, unassigned ignorables. web/src/core/text.ts has the same table.
+IGNORABLE_RANGES = ((0x034F, 0x034F), (0x115F, 0x1160), (0x17B4, 0x17B5), (0x180B, 0x180F), (0x3164, 0x3164),
+                    (0xFE00, 0xFE0F), (0xFFA0, 0xFFA0), (0xFFF0, 0xFFF8), (0xE0000, 0xE0FFF))
+
+
+def visible_chars(text: str) -> str:
+    """The characters of a prompt that show: NFKC-normalised, without whitespace, control and format
+    characters (zero-width spaces and joiners, BOM, bidi marks, soft hyphens) or other
+    default-ignorable ones. A prompt is empty when none is left (tests/golden/text.json ties this to
+    the page's visibleChars)."""
+    import unicodedata
+
+    def shown(ch: str) -> bool:
+        code = ord(ch)
+        return not (ch.isspace() or unicodedata.category(ch) in ("Cc", "Cf", "Zs", "Zl", "Zp")
+                    or any(a <= code <= b for a, b in IGNORABLE_RANGES))
+    return "".join(ch for ch in unicodedata.normalize("NFKC", text) if shown(ch))
+
+
 def checked_prompt(text: str) -> str:
-    """The prompt, stripped; a ValueError when it is not UTF-8, empty or too long."""
+    """The prompt, stripped; a ValueError when it is not UTF-8, empty (nothing visible_chars keeps) or
+    too long."""
     try:
         prompt = text.encode("utf-8").decode("utf-8").strip()
     except UnicodeError:
         raise ValueError("the prompt is not valid UTF-8 text") from None
-    if not prompt:
+    if not visible_chars(prompt):
         raise ValueError("the prompt is empty")
     if len(prompt) > LIMITS["prompt_chars"]["max"]:
         raise ValueError(f"the prompt has {len(prompt)} characters; at most {LIMITS['prompt_chars']['max']}")

@@ -173,6 +173,7 @@ def sample(*args, prompt="a person walks forward", out="out.npy", model=True):
 SAMPLE: list[Case] = [
     Case("sample-empty-prompt", sample(prompt=""), "error", "the prompt is empty"),
     Case("sample-blank-prompt", sample(prompt="  \t\n "), "error", "the prompt is empty"),
+    Case("sample-zero-width-prompt", sample(prompt="\u200b\u200b\u2060\ufeff"), "error", "the prompt is empty"),
     Case("sample-2001-chars", sample(prompt="w" * 2001), "error", "2001 characters; at most 2000"),
     Case("sample-invalid-utf8", sample(prompt="walk \udcff\udcfe"), "error", "not valid UTF-8"),
     Case("sample-emoji", sample(prompt="a person 🕺 dances 💃"), "handled", check=out_note("")),

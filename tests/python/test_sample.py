@@ -177,6 +177,8 @@ def test_write_is_atomic(model_dir, tmp_path, monkeypatch, capsys):
 BAD_SETTINGS = [
     ({"prompt": ""}, "the prompt is empty"),
     ({"prompt": "   "}, "the prompt is empty"),
+    ({"prompt": "\u200b\u200b\u200b"}, "the prompt is empty"),                 # zero-width spaces
+    ({"prompt": "\ufeff\u2060\u200d\u3164 \u00ad"}, "the prompt is empty"),   # BOM, joiners, a Hangul filler
     ({"prompt": "a" * 2001}, "the prompt has 2001 characters; at most 2000"),
     (("--seconds", 1.9), r"--seconds must be in 2\.\.9\.8"),
     (("--seconds", 9.9), r"--seconds must be in 2\.\.9\.8"),
@@ -203,6 +205,18 @@ def test_bad_settings(model_dir, tmp_path, capsys, bad, message):
     err = capsys.readouterr().err
     assert re.search(message, err), err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_visible_chars_is_the_golden_the_page_checks_too():
+    """tests/golden/text.json's `visible` is what Vitest holds web/src/core/text.ts visibleChars to."""
+    from tricmotion.goldens.text import PROMPTS
+    from tricmotion.sample import visible_chars
+
+    cases = json.loads((REPO_ROOT / "tests" / "golden" / "text.json").read_text())["cases"]
+    assert [c["prompt"] for c in cases] == PROMPTS
+    assert all(visible_chars(c["prompt"]) == c["visible"] for c in cases)
+    assert [c["prompt"] for c in cases if c["visible"] == ""] == ["", "   ", *PROMPTS[-5:-2]]
+    assert visible_chars("ａ ｐｅｒｓｏｎ") == "aperson"          # NFKC
 
 
 def test_unknown_sampler_and_output_kind(model_dir, tmp_path, capsys):

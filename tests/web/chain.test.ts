@@ -47,5 +47,7 @@ describe('the chain in the link', () => {
     expect(segmentProblem(chain[1], [])).toMatch(/needs a generated motion/);
     expect(segmentProblem({ kind: 'between', prompt: 'x', seed: 1, from: 0, to: 3 }, [gen])).toMatch(/whole clip/);
     expect(segmentProblem({ kind: 'extend', prompt: ' ', seed: 1, seconds: 2 }, [gen])).toMatch(/prompt is empty/);
+    expect(segmentProblem({ kind: 'extend', prompt: '\u200b\u200b\ufeff', seed: 1, seconds: 2 }, [gen])).toMatch(/prompt is empty/);
+    expect(segmentProblem({ kind: 'extend', prompt: 'a\u200bjump', seed: 1, seconds: 2 }, [gen])).toBeNull();
   });
 });

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { Tokenizer } from '@huggingface/tokenizers';
-import { nullText, sentenceEmbedding, tokenize } from '../../web/src/core/text';
+import { nullText, sentenceEmbedding, tokenize, visibleChars } from '../../web/src/core/text';
 import { readJson } from './fixtures';
 
 const golden = readJson('golden/text.json');
@@ -15,6 +15,17 @@ describe('prompt tokens against tests/golden/text.json (Python transformers)', (
       expect(t.truncated).toBe(c.num_tokens > golden.max_tokens);
     });
   }
+});
+
+describe('visible characters against tests/golden/text.json (Python sample.visible_chars)', () => {
+  for (const c of golden.cases) {
+    it(`${JSON.stringify(c.prompt.slice(0, 40))} shows ${JSON.stringify(c.visible.slice(0, 40))}`, () => {
+      expect(visibleChars(c.prompt)).toBe(c.visible);
+    });
+  }
+  it('holds prompts of only invisible characters', () => {
+    expect(golden.cases.filter((c: { visible: string }) => c.visible === '').length).toBe(5);
+  });
 });
 
 describe('sentence embedding and null text', () => {

@@ -13,6 +13,7 @@
  */
 import BODY_PARTS from '../../../python/tricmotion/body_parts.json';
 import { DEFAULT_LIMITS, LIMITS, MAX_PROMPT_CHARS, MAX_SEED, SAMPLERS, onGrid, type Limits, type SamplerName } from './settings';
+import { visibleChars } from './text';
 
 export const CHAIN_KEY = 'seg';
 export const PART_NAMES = Object.keys(BODY_PARTS.parts);
@@ -43,7 +44,7 @@ export function segmentProblem(seg: Segment, before: readonly Segment[]): string
   if (!before.length) return 'an edit needs a generated motion before it';
   if (before.length + 1 > MAX_SEGMENTS) return `the chain would have ${before.length + 1} segments (at most ${MAX_SEGMENTS})`;
   const length = chainSeconds(before);
-  if (seg.prompt.trim() === '') return 'the prompt is empty';
+  if (visibleChars(seg.prompt) === '') return 'the prompt is empty';
   switch (seg.kind) {
     case 'extend': {
       const { min, max } = LIMITS.extend_seconds;

@@ -5,6 +5,22 @@
  * at slot 0 only).
  */
 
+/**
+ * Default_Ignorable_Code_Point characters that are not Cf (those are caught by their category), as in
+ * python/tricmotion/sample.py IGNORABLE_RANGES: combining grapheme joiner, Hangul fillers, Khmer
+ * inherent vowels, Mongolian variation selectors, variation selectors, unassigned ignorables.
+ */
+const INVISIBLE = /[\s\p{Cc}\p{Cf}\p{Z}\u034F\u115F\u1160\u17B4\u17B5\u180B-\u180F\u3164\uFE00-\uFE0F\uFFA0\uFFF0-\uFFF8\u{E0000}-\u{E0FFF}]/gu;
+
+/**
+ * The characters of a prompt that show: NFKC-normalised, without whitespace, control and format
+ * characters (zero-width spaces and joiners, BOM, bidi marks, soft hyphens) or other default-ignorable
+ * ones. A prompt is empty when none is left (Python's visible_chars; tests/golden/text.json ties them).
+ */
+export function visibleChars(prompt: string): string {
+  return prompt.normalize('NFKC').replace(INVISIBLE, '');
+}
+
 /** The part of @huggingface/tokenizers' Tokenizer this module uses. */
 export interface TokenizerLike {
   encode(text: string): { ids: number[] };

@@ -7,6 +7,7 @@ import { DEFAULT_LIMITS, DEFAULT_SETTINGS, MAX_LINK_CHARS, clampSettings, parseS
 import { MotionViewer } from '../viewer/motion-viewer';
 import type { BackendName, EditSpec, FromWorker } from '../worker/protocol';
 import { LIMITS } from '../core/settings';
+import { visibleChars } from '../core/text';
 import { Controls } from './controls';
 import { DownloadView } from './download-view';
 import { Exports } from './exports';
@@ -224,7 +225,7 @@ export class App {
 
   /** The prompt and the model are there; else a message, and false. */
   private canRun(prompt: string): boolean {
-    if (prompt.trim() === '') {
+    if (visibleChars(prompt) === '') {
       this.notices.show('error', 'The prompt is empty: describe a motion, e.g. “a person walks forward”.', 'prompt');
       this.controls.prompt.focus();
       return false;

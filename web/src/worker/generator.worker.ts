@@ -21,7 +21,7 @@ import { DEFAULT_SETTINGS, LIMITS } from '../core/settings';
 import { canCheckDigests, type FileDigest } from '../core/integrity';
 import { clipFrames, parseMeta, type LoadedMeta } from '../core/meta';
 import { samplerTimesteps } from '../core/samplers';
-import { tokenize } from '../core/text';
+import { tokenize, visibleChars } from '../core/text';
 import { LoadError, fetchChecked, modelFile, modelSource, openModelCache } from './model-files';
 import { sessionModel } from './ort-model';
 import { DENOISE_MEASURE, JOB_DONE_MARK, JOB_RECEIVED_MARK, JOB_STARTED_MARK, SESSIONS_MARK, type BackendName, type FromWorker, type EditSpec, type LoadFailure, type LoadStages, type SessionsMark, type ToWorker } from './protocol';
@@ -231,7 +231,7 @@ interface JobResult { joints: Float32Array; planted: Float32Array; frames: numbe
 async function runJob(id: number, prompt: string, request: { sampler: GenerateRequest['sampler']; steps: number }, frames: number, windows: number,
   work: (model: Model, ids: number[], hooks: Hooks) => Promise<JobResult>): Promise<void> {
   if (!loaded) throw new Error('no model is loaded');
-  if (prompt.trim() === '') throw new Error('the prompt is empty');
+  if (visibleChars(prompt) === '') throw new Error('the prompt is empty');
   const job = { id, cancel: false };
   running = job;
   performance.clearMeasures(DENOISE_MEASURE);
