@@ -80,6 +80,7 @@ class ModelSpec:
     offsets: np.ndarray | None = None   # (22, 3) rest offsets, metres: the joints are put on these bones (fit_bones)
     guidance_input: bool = False        # guidance-distilled: one row per step, the scale as an input
     max_guidance: float | None = None   # a student's top scale (the range it learned); None: limits.json's
+    guidance_source: str = "meta.json diffusion.guidance_max"   # where max_guidance comes from, for messages
 
 
 # ---- building meta.json ----------------------------------------------------------------------------

@@ -66,8 +66,8 @@ def check_settings(spec: ModelSpec, seconds: float, sampler: str, steps: int, gu
     try:
         check_number("guidance", guidance, "guidance", max_value=top)
     except ValueError as e:
-        raise ValueError(f"{e}" + (f" (this model is a guidance-distilled student that learned scales up to "
-                                    f"{top:g}: meta.json diffusion.guidance_max)" if top is not None else "")) from None
+        raise ValueError(f"{e}" + (f" ({spec.name} is a guidance-distilled student that learned scales up to "
+                                    f"{top:g}: {spec.guidance_source})" if top is not None else "")) from None
     check_number("seed", seed, "seed", integer=True)
 
 

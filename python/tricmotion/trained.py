@@ -39,14 +39,19 @@ class Trained:
     weights: str      # "ema" or "model"
 
 
+def max_guidance(trained: Trained) -> float | None:
+    """The top scale of a guidance-distilled student (model.guidance_input): it learned the scales of
+    train.guidance_range only and extrapolates above them. None for a guided model (limits.json's).
+    What meta.json's diffusion.guidance_max and a checkpoint's ModelSpec.max_guidance say."""
+    return float(trained.cfg.train.guidance_range[1]) if trained.cfg.model.guidance_input else None
+
+
 def check_guidance(trained: Trained, guidance: float, flag: str = "--guidance") -> None:
-    """A guidance-distilled student (model.guidance_input) learned the scales of train.guidance_range
-    only; above them it extrapolates, so a scale past its top is refused by name."""
-    if trained.cfg.model.guidance_input:
-        top = trained.cfg.train.guidance_range[1]
-        if guidance > top:
-            raise ValueError(f"{flag} {guidance:g} is above the scales this student learned (train.guidance_range "
-                             f"up to {top:g}; {trained.path.name} is a guidance-distilled student)")
+    """A scale past a student's max_guidance is refused by name."""
+    top = max_guidance(trained)
+    if top is not None and guidance > top:
+        raise ValueError(f"{flag} {guidance:g} is above the scales this student learned (train.guidance_range "
+                         f"up to {top:g}; {trained.path.name} is a guidance-distilled student)")
 
 
 def load_trained(path: str | Path, ema: bool = True, device: str = "cpu") -> Trained:

@@ -2,6 +2,7 @@
 a student that takes the guidance scale as an input; what it starts as, what it learns, and how it
 is exported and sampled (one batch row per step)."""
 import json
+import re
 
 import numpy as np
 import pytest
@@ -161,6 +162,30 @@ def test_an_exported_student_samples_one_row_per_step(runs):
         (out / "meta.json").write_text(json.dumps(meta))
         with pytest.raises(ValueError, match="guidance_max"):
             load_model(out, None, threads=1)
+
+
+def test_sample_and_edit_on_a_student_checkpoint_refuse_scales_it_did_not_learn(runs, tmp_path, capsys):
+    """`sample --checkpoint` / `edit --checkpoint` hold a student to its train.guidance_range, as the
+    ONNX path holds it to meta.json's guidance_max: 5 on a student that learned 0-4 is exit 2."""
+    from tricmotion.cli import main
+
+    state = ckpt.load_checkpoint(runs["student"])
+    narrow_cfg = RunConfig.from_json(state["config"]).with_changes("train", guidance_range=(0.0, 4.0))
+    state = {k: v for k, v in state.items() if k not in ("format", "checksum")}
+    narrow = ckpt.save_checkpoint(tmp_path / "narrow", {**state, "config": narrow_cfg.to_json()}, keep=1)
+    common = ["--checkpoint", str(narrow), "--data", str(runs["data"]), "--steps", "2", "--seconds", "2"]
+    with private_cache(runs["base"] / "cache"):
+        assert main(["sample", "a person walks forward", *common, "--guidance", "4", "--out", str(tmp_path / "w.json")]) == 0
+        capsys.readouterr()
+        assert main(["sample", "a person walks forward", *common, "--guidance", "5", "--out", str(tmp_path / "x.json")]) == 2
+        err = capsys.readouterr().err
+        assert re.search(r"tricmotion sample: error: guidance must be in 0\.\.4, got 5\.0 \(checkpoint step_\d+\.pt is a "
+                         r"guidance-distilled student that learned scales up to 4: its config's train.guidance_range\)$",
+                         err.strip()), err
+        edit = ["edit", str(tmp_path / "w.json"), "a person jumps", "--between", "0.5:1.5", *common[:-2]]
+        assert main([*edit, "--guidance", "5", "--out", str(tmp_path / "e.json")]) == 2
+        assert "learned scales up to 4" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["narrow", "w.json"]
 
 
 def test_eval_and_checks_refuse_scales_above_those_the_student_learned(runs):
