@@ -131,12 +131,15 @@ def file_digests(folder: Path, names=HASHED_FILES) -> dict:
 
 def check_file(folder: Path, name: str, meta: dict) -> None:
     """A ValueError when `name` in `folder` is not the file meta.json's `files` section describes
-    (a damaged or swapped file). Nothing to check when the section does not list it."""
+    (a damaged or swapped file), or when a `files` section does not list it (read_meta refuses that
+    first). Nothing to check without the section (an older export: OnnxModel notes it)."""
     from tricmotion.files import sha256_of
 
-    want = (meta.get("files") or {}).get(name)
-    if want is None:
+    if "files" not in meta:
         return
+    want = meta["files"].get(name)
+    if want is None:
+        raise ValueError(f"meta.json: files lacks {name}, so it cannot be checked (re-run tricmotion export)")
     path = Path(folder) / name
     size = path.stat().st_size
     if size != want["bytes"]:
@@ -184,17 +187,19 @@ def _offsets(values, n: int) -> np.ndarray:
     return a
 
 
-def _check_parents(parents: list[int]) -> None:
-    """skeleton.parents: one root (-1) at index 0, every other joint's parent an earlier joint (a
-    tree in topological order: no cycle, nothing out of range)."""
-    bad = [j for j, p in enumerate(parents) if (p != -1 if j == 0 else not 0 <= p < j)]
+def _check_parents(parents: list) -> None:
+    """skeleton.parents: integers (not true/false), one root (-1) at index 0, every other joint's
+    parent an earlier joint (a tree in topological order: no cycle, nothing out of range)."""
+    bad = [j for j, p in enumerate(parents) if not isinstance(p, int) or isinstance(p, bool)
+           or (p != -1 if j == 0 else not 0 <= p < j)]
     if bad:
         j = bad[0]
-        raise ValueError(f"meta.json: skeleton.parents[{j}] = {parents[j]}: the root must be joint 0 (-1) and every "
-                         f"other joint's parent an earlier joint (a tree, no cycles)")
+        raise ValueError(f"meta.json: skeleton.parents[{j}] = {json.dumps(parents[j])}: the root must be joint 0 (-1) "
+                         f"and every other joint's parent the index of an earlier joint (a tree, no cycles)")
 
 
 def _check_files(files) -> None:
+    """files: the sha256 and size of every one of HASHED_FILES (so that none is used unchecked)."""
     ok = isinstance(files, dict) and all(
         isinstance(v, dict) and isinstance(v.get("sha256"), str) and len(v["sha256"]) == 64
         and all(c in "0123456789abcdef" for c in v["sha256"]) and isinstance(v.get("bytes"), int)
@@ -202,6 +207,11 @@ def _check_files(files) -> None:
     if not ok:
         raise ValueError(f"meta.json: files must map file names to {{\"sha256\": 64 hex digits, \"bytes\": a size}}, "
                          f"got {json.dumps(files)[:80]}")
+    missing = [name for name in HASHED_FILES if name not in files]
+    if missing:
+        raise ValueError(f"meta.json: files lacks {', '.join(missing)}: it must give the sha256 and size of every "
+                         f"model file ({', '.join(HASHED_FILES)}), so that none is used unchecked (re-run "
+                         f"tricmotion export)")
 
 
 def read_meta(path: Path) -> tuple[dict, ModelSpec]:
@@ -234,9 +244,7 @@ def read_meta(path: Path) -> tuple[dict, ModelSpec]:
     names = _field(meta, "skeleton.joint_names", list,
                    lambda v: len(v) == NUM_JOINTS and all(isinstance(n, str) for n in v),
                    f"{NUM_JOINTS} joint names (the t2m skeleton)")
-    parents = _field(meta, "skeleton.parents", list,
-                     lambda v: len(v) == NUM_JOINTS and all(isinstance(p, int) for p in v),
-                     f"{NUM_JOINTS} parent indices")
+    parents = _field(meta, "skeleton.parents", list, lambda v: len(v) == NUM_JOINTS, f"{NUM_JOINTS} parent indices")
     for role in DENOISER_INPUTS:
         _field(meta, f"onnx.denoiser.inputs.{role}", str)
     for role in DENOISER_OUTPUTS:
@@ -264,7 +272,7 @@ def read_meta(path: Path) -> tuple[dict, ModelSpec]:
         spec = replace(spec, max_guidance=float(top))
     _field(meta, "text.dim", int, pos_int, "an integer >= 1")
     _check_parents(parents)
-    if "files" in meta:
+    if "files" in meta:                 # absent: a bundle exported before the table existed (OnnxModel notes it)
         _check_files(meta["files"])
     if meta["skeleton"].get("offsets") is not None:
         spec = replace(spec, offsets=_offsets(meta["skeleton"]["offsets"], NUM_JOINTS))

@@ -263,7 +263,19 @@ BAD_MODELS = [
     (lambda d: (d / "text_encoder.onnx").write_bytes((d / "text_encoder.onnx").read_bytes()[:5000]),
      r"text_encoder\.onnx is 5000 bytes, meta\.json says"),
     (lambda d: (d / "tokenizer.json").write_text("{}"), r"tokenizer\.json is 2 bytes, meta\.json says"),
-    # without meta.json's file hashes the damage still gets a clear message, from the reader
+    # a files table that leaves a file out turns no check off: refused, naming what it lacks
+    (_meta_edit(lambda m: m.update(files={})),
+     r"meta\.json: files lacks denoiser\.onnx, text_encoder\.onnx, tokenizer\.json, tokenizer_config\.json: it must "
+     r"give the sha256 and size of every model file"),
+    (lambda d: (_meta_edit(lambda m: m["files"].pop("denoiser.onnx"))(d),
+                (d / "denoiser.onnx").write_bytes((d / "denoiser.onnx").read_bytes()[:-400] + bytes(400))),
+     r"meta\.json: files lacks denoiser\.onnx: "),
+    (_meta_edit(lambda m: m["files"].pop("tokenizer_config.json")), r"meta\.json: files lacks tokenizer_config\.json: "),
+    # a parent of true is not joint 1 (bool is an int in Python)
+    (_meta_edit(lambda m: m["skeleton"]["parents"].__setitem__(3, True)), r"meta\.json: skeleton\.parents\[3\] = true: "),
+    (_meta_edit(lambda m: m["skeleton"]["parents"].__setitem__(3, "0")), r"meta\.json: skeleton\.parents\[3\] = \"0\": "),
+    # without meta.json's file hashes (an older export: a note says so) the damage still gets a clear
+    # message, from the reader
     (lambda d: (_meta_edit(lambda m: m.pop("files"))(d), (d / "denoiser.onnx").write_bytes(b"\x08\x07garbage" * 50)),
      "denoiser.onnx could not be loaded by onnxruntime"),
     (lambda d: (_meta_edit(lambda m: m.pop("files"))(d), (d / "tokenizer.json").write_text("{}")),

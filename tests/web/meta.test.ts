@@ -5,7 +5,8 @@
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
-import { DENOISER_INPUTS, DENOISER_OUTPUTS, GUIDANCE_INPUT, META_FORMAT, MODEL_FILES, NULL_TEXT, TEXT_INPUTS, parseMeta } from '../../web/src/core/meta';
+import { checkDigest } from '../../web/src/core/integrity';
+import { DENOISER_INPUTS, DENOISER_OUTPUTS, GUIDANCE_INPUT, HASHED_FILES, META_FORMAT, MODEL_FILES, NULL_TEXT, TEXT_INPUTS, parseMeta } from '../../web/src/core/meta';
 
 const REPO = fileURLToPath(new URL('../..', import.meta.url));
 const spec = JSON.parse(readFileSync(`${REPO}tests/golden/bundle-spec.json`, 'utf8'));
@@ -40,5 +41,27 @@ describe('the model bundle contract', () => {
     }
     meta.diffusion.guidance_max = 1.5;
     expect(() => parseMeta(meta)).toThrow(/must not pass diffusion\.guidance_max/);
+  });
+
+  it('refuses a files table that leaves a model file out, naming it (python bundle.read_meta says the same)', async () => {
+    const meta = JSON.parse(readFileSync(`${REPO}tests/fixtures/web/standin-model/meta.json`, 'utf8'));
+    expect([...HASHED_FILES]).toEqual(spec.model_files.slice(1));
+    expect(Object.keys(parseMeta(meta).meta.files ?? {}).sort()).toEqual([...HASHED_FILES].sort());
+    const tail = ': it must give the sha256 and size of every model file (denoiser.onnx, text_encoder.onnx, tokenizer.json, '
+      + 'tokenizer_config.json), so that none is used unchecked (re-run tricmotion export)';
+    expect(() => parseMeta({ ...meta, files: {} })).toThrow(`meta.json: files lacks denoiser.onnx, text_encoder.onnx, tokenizer.json, tokenizer_config.json${tail}`);
+    const { 'denoiser.onnx': denoiser, ...rest } = meta.files;
+    expect(() => parseMeta({ ...meta, files: rest })).toThrow(`meta.json: files lacks denoiser.onnx${tail}`);
+    // the loader's check refuses an unlisted file too, and checks a listed one
+    await expect(checkDigest(rest, 'denoiser.onnx', new ArrayBuffer(8))).rejects.toThrow('meta.json: files lacks denoiser.onnx');
+    await expect(checkDigest(meta.files, 'denoiser.onnx', new ArrayBuffer(8))).rejects.toThrow(`denoiser.onnx is 8 bytes, meta.json says ${denoiser.bytes}`);
+  });
+
+  it('refuses a skeleton parent that is not a number (true would read as joint 1)', () => {
+    const meta = JSON.parse(readFileSync(`${REPO}tests/fixtures/web/meta.json`, 'utf8'));
+    for (const bad of [true, '0', null]) {
+      meta.skeleton.parents[3] = bad;
+      expect(() => parseMeta(meta)).toThrow(`meta.json: skeleton is invalid: skeleton: joint 3 (spine1) has parent ${JSON.stringify(bad)}`);
+    }
   });
 });

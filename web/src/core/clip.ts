@@ -25,12 +25,12 @@ export function parseSkeleton(raw: unknown): Skeleton {
   if (!s || !Array.isArray(s.joint_names) || !Array.isArray(s.parents))
     throw new Error('skeleton: expected {joint_names: string[], parents: number[]}');
   const jointNames = s.joint_names.map(String);
-  const parents = s.parents.map(Number);
+  const parents = s.parents as number[];   // checked below: numbers only (Number(true) would be joint 1)
   if (jointNames.length !== parents.length || parents.length === 0)
     throw new Error(`skeleton: ${jointNames.length} joint names but ${parents.length} parents`);
   parents.forEach((p, j) => {
-    if (j === 0 ? p !== -1 : !(Number.isInteger(p) && p >= 0 && p < j))
-      throw new Error(`skeleton: joint ${j} (${jointNames[j]}) has parent ${p}; the root must be joint 0 and parents must come first`);
+    if (typeof p !== 'number' || (j === 0 ? p !== -1 : !(Number.isInteger(p) && p >= 0 && p < j)))
+      throw new Error(`skeleton: joint ${j} (${jointNames[j]}) has parent ${JSON.stringify(p)}; the root must be joint 0 and parents must come first`);
   });
   if (s.offsets === undefined || s.offsets === null) return { jointNames, parents };
   const ok = Array.isArray(s.offsets) && s.offsets.length === parents.length && s.offsets.every((r) =>

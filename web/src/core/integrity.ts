@@ -17,10 +17,15 @@ export function canCheckDigests(): boolean {
   return typeof crypto !== 'undefined' && crypto.subtle !== undefined;
 }
 
-/** Throws an Error naming `name` when `bytes` is not the file `files` describes; nothing to check when it is not listed. */
+/**
+ * Throws an Error naming `name` when `bytes` is not the file `files` describes, or when `files` does
+ * not list it (parseMeta refuses that first); nothing to check without `files` (an older export, or no
+ * SubtleCrypto: the worker says so).
+ */
 export async function checkDigest(files: Record<string, FileDigest> | undefined, name: string, bytes: ArrayBuffer): Promise<void> {
-  const want = files?.[name];
-  if (!want) return;
+  if (files === undefined) return;
+  const want = files[name];
+  if (!want) throw new Error(`meta.json: files lacks ${name}, so it cannot be checked (re-run tricmotion export)`);
   if (bytes.byteLength !== want.bytes)
     throw new Error(`${name} is ${bytes.byteLength} bytes, meta.json says ${want.bytes}: the file is damaged or not this model's`);
   const got = await sha256Hex(bytes);

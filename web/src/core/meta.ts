@@ -39,6 +39,8 @@ import { LIMITS } from './settings';
 // these against tests/golden/bundle-spec.json, written from that module).
 export const META_FORMAT = 'tricmotion-web-model/1';
 export const MODEL_FILES = ['meta.json', 'denoiser.onnx', 'text_encoder.onnx', 'tokenizer.json', 'tokenizer_config.json'] as const;
+/** the files meta.json's `files` section must give the sha256 and size of (all but meta.json) */
+export const HASHED_FILES = MODEL_FILES.slice(1);
 export const NULL_TEXT = 'zeros-first-token';
 /** roles of the denoiser's inputs and outputs, and of the text encoder's inputs (graph names in meta.onnx) */
 export const DENOISER_INPUTS = ['x_t', 't', 'words', 'word_mask', 'sentence', 'frame_mask'] as const;
@@ -223,6 +225,9 @@ export function parseMeta(raw: unknown): LoadedMeta {
       if (typeof e.sha256 !== 'string' || !/^[0-9a-f]{64}$/.test(e.sha256)) throw new MetaError(`files.${name}.sha256`, 'must be 64 hex digits');
       int(e.bytes, `files.${name}.bytes`, 0);
     }
+    const missing = HASHED_FILES.filter((name) => files[name] === undefined);
+    if (missing.length)
+      throw new MetaError('files', `lacks ${missing.join(', ')}: it must give the sha256 and size of every model file (${HASHED_FILES.join(', ')}), so that none is used unchecked (re-run tricmotion export)`);
   }
   if (m.examples !== undefined && (!Array.isArray(m.examples) || !m.examples.every((e) => typeof e === 'string')))
     throw new MetaError('examples', 'must be a list of strings');
