@@ -110,7 +110,7 @@ class OwnedFolder:
     """A folder that one command writes whole and may therefore replace: `marker` is a file only it
     writes (last), `names` the patterns (fnmatch) of everything it writes at the top level."""
     what: str                 # "model", "dataset": what the folder holds, for the messages
-    command: str              # "tricmotion export"
+    command: str              # "the export", "the data build": who writes it, for the messages
     marker: str
     names: tuple[str, ...]
 
@@ -153,10 +153,10 @@ def _fsync_tree(folder: Path) -> None:
 def replace_folder(out: str | Path, fill: Callable[[Path], object], owner: OwnedFolder, flag: str = "--out",
                    inputs: Mapping[str, str | Path | None] | None = None):
     """fill(tmp) writes the new folder into a temp folder next to `out`, which then takes out's place
-    (two renames); returns what fill returns. `out` must pass check_replaceable first. On any failure
-    the temp folder is removed and `out` is left as it was."""
-    out = Path(out)
-    check_replaceable(out, owner, flag, inputs)
+    (two renames); returns what fill returns. Refused first unless check_replaceable passes. On any
+    failure the temp folder is removed and `out` is left as it was."""
+    check_replaceable(Path(out), owner, flag, inputs)
+    out = Path(out).resolve()                # "." or "dir/..": a real name, and a parent beside it
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
     old = out.parent / f".{out.name}.old-{os.getpid()}"
