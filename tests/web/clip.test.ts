@@ -27,7 +27,7 @@ describe('clip and skeleton', () => {
 
   it('refuses broken skeletons and clips with a message', () => {
     expect(() => parseSkeleton({ joint_names: ['a', 'b'], parents: [-1] })).toThrow(/2 joint names but 1 parents/);
-    expect(() => parseSkeleton({ joint_names: ['a', 'b'], parents: [-1, 1] })).toThrow(/joint 1 \(b\) has parent 1/);
+    expect(() => parseSkeleton({ joint_names: ['a', 'b'], parents: [-1, 1] })).toThrow(/skeleton\.parents\[1\] = 1 \(joint b\): the root must be joint 0/);
     expect(() => clipFromJson({ ...FIXTURE, fps: 0 })).toThrow(/fps/);
     const bad = structuredClone(FIXTURE);
     bad.joints[3][5] = [0, null, 0];

@@ -61,7 +61,35 @@ describe('the model bundle contract', () => {
     const meta = JSON.parse(readFileSync(`${REPO}tests/fixtures/web/meta.json`, 'utf8'));
     for (const bad of [true, '0', null]) {
       meta.skeleton.parents[3] = bad;
-      expect(() => parseMeta(meta)).toThrow(`meta.json: skeleton is invalid: skeleton: joint 3 (spine1) has parent ${JSON.stringify(bad)}`);
+      expect(() => parseMeta(meta)).toThrow(`meta.json: skeleton is invalid: skeleton.parents[3] = ${JSON.stringify(bad)} (joint spine1)`);
     }
   });
+});
+
+interface MetaCase { name: string; edits: { path: (string | number)[]; value?: unknown; delete?: boolean }[]; refused: boolean; subject: string | null }
+const cases = JSON.parse(readFileSync(`${REPO}tests/golden/meta-cases.json`, 'utf8'));
+const base = JSON.parse(readFileSync(`${REPO}${cases.base}`, 'utf8'));
+
+/** `meta` with the case's edits made (a deep copy), as python -m tricmotion.goldens meta applies them. */
+function edited(meta: unknown, c: MetaCase): Record<string, unknown> {
+  const out = structuredClone(meta) as Record<string, unknown>;
+  for (const e of c.edits) {
+    const where = e.path.slice(0, -1).reduce<any>((node, key) => node[key], out);   // eslint-disable-line @typescript-eslint/no-explicit-any
+    const last = e.path[e.path.length - 1];
+    if (e.delete) delete where[last]; else where[last] = e.value;
+  }
+  return out;
+}
+
+describe('meta.json cases against Python (tests/golden/meta-cases.json, bundle.read_meta)', () => {
+  it('has the cases of the integrity holes', () => {
+    expect(cases.cases.filter((c: MetaCase) => c.refused).length).toBeGreaterThanOrEqual(10);
+  });
+  for (const c of cases.cases as MetaCase[]) {
+    it(`${c.refused ? 'refuses' : 'reads'} ${c.name}`, () => {
+      const meta = edited(base, c);
+      if (c.refused) expect(() => parseMeta(meta)).toThrow(c.subject as string);
+      else expect(() => parseMeta(meta)).not.toThrow();
+    });
+  }
 });

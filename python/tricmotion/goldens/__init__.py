@@ -14,6 +14,7 @@ GOLDENS = {
     "edit": "tests/golden/edit.json: the edits' masks, windows and root re-anchoring (web/src/core/edit.ts)",
     "bvh": "tests/golden/bvh.json: the BVH and GLB exports (rotation fit, continuous Euler) for web/src/core",
     "bundle": "tests/golden/bundle-spec.json: the model bundle's names (web/src/core/meta.ts)",
+    "meta": "tests/golden/meta-cases.json: edited meta.json files and read_meta's verdicts (web/src/core/meta.ts)",
     "web": "tests/fixtures/web/{motion-000000,meta}.json: a real clip and a model-less meta.json",
     "standin_model": "tests/fixtures/web/standin-model: a tiny ONNX stand-in for the page's tests",
     "export_fixture": "tests/fixtures/export: a tiny exported denoiser and PyTorch's outputs (Node parity)",

@@ -30,7 +30,7 @@ export function parseSkeleton(raw: unknown): Skeleton {
     throw new Error(`skeleton: ${jointNames.length} joint names but ${parents.length} parents`);
   parents.forEach((p, j) => {
     if (typeof p !== 'number' || (j === 0 ? p !== -1 : !(Number.isInteger(p) && p >= 0 && p < j)))
-      throw new Error(`skeleton: joint ${j} (${jointNames[j]}) has parent ${JSON.stringify(p)}; the root must be joint 0 and parents must come first`);
+      throw new Error(`skeleton.parents[${j}] = ${JSON.stringify(p)} (joint ${jointNames[j]}): the root must be joint 0 (-1) and every other joint's parent the index of an earlier joint`);
   });
   if (s.offsets === undefined || s.offsets === null) return { jointNames, parents };
   const ok = Array.isArray(s.offsets) && s.offsets.length === parents.length && s.offsets.every((r) =>
