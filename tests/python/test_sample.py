@@ -283,6 +283,17 @@ BAD_MODELS = [
 ]
 
 
+def test_meta_cases_golden_is_what_read_meta_says():
+    """tests/golden/meta-cases.json, which Vitest holds parseMeta to: each case's verdict and subject
+    are read_meta's today (goldens.meta.cases() checks them), and the committed file is up to date."""
+    from tricmotion.goldens import meta as meta_cases
+
+    golden = meta_cases.cases()
+    assert golden == json.loads(meta_cases.OUT.read_text())
+    refused = {c["name"] for c in golden["cases"] if c["refused"]}
+    assert {"files empty", "files without denoiser.onnx", "parent true"} <= refused
+
+
 @pytest.mark.parametrize("change, message", BAD_MODELS, ids=lambda v: v if isinstance(v, str) else "")
 def test_bad_model_folders(model_dir, tmp_path, capsys, change, message):
     d = broken_copy(model_dir, tmp_path, change)
