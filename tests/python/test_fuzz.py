@@ -173,6 +173,7 @@ def sample(*args, prompt="a person walks forward", out="out.npy", model=True):
 SAMPLE: list[Case] = [
     Case("sample-empty-prompt", sample(prompt=""), "error", "the prompt is empty"),
     Case("sample-blank-prompt", sample(prompt="  \t\n "), "error", "the prompt is empty"),
+    Case("sample-zero-width-prompt", sample(prompt="\u200b\u200b\u2060\ufeff"), "error", "the prompt is empty"),
     Case("sample-2001-chars", sample(prompt="w" * 2001), "error", "2001 characters; at most 2000"),
     Case("sample-invalid-utf8", sample(prompt="walk \udcff\udcfe"), "error", "not valid UTF-8"),
     Case("sample-emoji", sample(prompt="a person 🕺 dances 💃"), "handled", check=out_note("")),
@@ -230,6 +231,8 @@ SAMPLE: list[Case] = [
          setup=edit_meta(lambda m: m["skeleton"]["parents"].__setitem__(2, 5))),
     Case("sample-meta-two-roots", sample(), "error", r"skeleton\.parents\[4\] = -1",
          setup=edit_meta(lambda m: m["skeleton"]["parents"].__setitem__(4, -1))),
+    Case("sample-meta-parent-true", sample(), "error", r"skeleton\.parents\[3\] = true: .*an earlier joint",
+         setup=edit_meta(lambda m: m["skeleton"]["parents"].__setitem__(3, True))),
     Case("sample-meta-alpha-bar", sample(), "error", r"alpha_bar\[3\].*differs from the cosine",
          setup=edit_meta(lambda m: m["diffusion"]["alpha_bar"].__setitem__(3, 0.5))),
     Case("sample-meta-std-zero", sample(), "error", r"normalisation\.std\[7\] must be a finite positive",
@@ -249,6 +252,12 @@ SAMPLE: list[Case] = [
          setup=edit_meta(lambda m: m["files"]["denoiser.onnx"].update(sha256="xyz"))),
     Case("sample-denoiser-flipped", sample(), "error", "denoiser.onnx does not match its sha256",
          setup=flip_bytes("model/denoiser.onnx", 400)),
+    Case("sample-meta-files-empty", sample(), "error", r"files lacks denoiser\.onnx, text_encoder\.onnx, "
+         r"tokenizer\.json, tokenizer_config\.json", setup=lambda e: (flip_bytes("model/denoiser.onnx", 400)(e),
+                                                          edit_meta(lambda m: m.update(files={}))(e))),
+    Case("sample-meta-files-no-denoiser", sample(), "error", r"files lacks denoiser\.onnx: it must give the sha256",
+         setup=lambda e: (flip_bytes("model/denoiser.onnx", 400)(e),
+                          edit_meta(lambda m: m["files"].pop("denoiser.onnx"))(e))),
     Case("sample-text-encoder-flipped", sample(), "error", "text_encoder.onnx does not match its sha256",
          setup=flip_bytes("model/text_encoder.onnx", 400)),
     Case("sample-denoiser-truncated", sample(), "error", r"denoiser\.onnx is \d+ bytes, meta\.json says",
@@ -440,6 +449,15 @@ def archive(name: str, damage: Callable[[bytes], bytes]):
     return setup
 
 
+def with_hdm05(*setups):
+    """The intact HDM05 archive in archives/, then `setups`."""
+    def setup(e):
+        archive("hdm05-cuts.tar.xz", lambda b: b)(e)
+        for more in setups:
+            more(e)
+    return setup
+
+
 DATA: list[Case] = [
     Case("data-dir-missing", build_cmd(data_dir="nowhere"), "error", "no source data at"),
     Case("data-dir-is-file", build_cmd(data_dir="keep.npy"), "error", "no source data at"),
@@ -455,6 +473,15 @@ DATA: list[Case] = [
     Case("data-out-readonly", build_cmd(out="/proc/tricmotion-fuzz"), "error", "not writable"),
     Case("data-sources-bogus", build_cmd("--sources", "amass"), "usage", "invalid choice: 'amass'"),
     Case("data-limit-text", build_cmd("--limit", "all"), "usage", "--limit: invalid int value"),
+    # --out replaced whole: only a dataset the build made (build_info.json, nothing else), never the sources
+    Case("data-out-foreign", build_cmd("--sources", "hdm05", out="mine"), "error", r"--out .*mine holds files "
+         r"that are not part of a dataset \(\['notes.txt'\]\)", setup=with_hdm05(write("mine/notes.txt", "mine"))),
+    Case("data-out-no-marker", build_cmd("--sources", "hdm05", out="mine"), "error",
+         r"--out .*mine is not empty and has no build_info.json", setup=with_hdm05(write("mine/train.txt", "a\n"))),
+    Case("data-out-is-data-dir", build_cmd("--sources", "hdm05", out="archives"), "error",
+         r"--out .*archives is the --data-dir", setup=with_hdm05()),
+    Case("data-out-contains-data-dir", lambda e: build_cmd("--sources", "hdm05", out=str(e["root"]))(e), "error",
+         r"--out .*env contains the --data-dir .*archives", setup=with_hdm05()),
 ]
 
 

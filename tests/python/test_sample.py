@@ -177,6 +177,8 @@ def test_write_is_atomic(model_dir, tmp_path, monkeypatch, capsys):
 BAD_SETTINGS = [
     ({"prompt": ""}, "the prompt is empty"),
     ({"prompt": "   "}, "the prompt is empty"),
+    ({"prompt": "\u200b\u200b\u200b"}, "the prompt is empty"),                 # zero-width spaces
+    ({"prompt": "\ufeff\u2060\u200d\u3164 \u00ad"}, "the prompt is empty"),   # BOM, joiners, a Hangul filler
     ({"prompt": "a" * 2001}, "the prompt has 2001 characters; at most 2000"),
     (("--seconds", 1.9), r"--seconds must be in 2\.\.9\.8"),
     (("--seconds", 9.9), r"--seconds must be in 2\.\.9\.8"),
@@ -203,6 +205,18 @@ def test_bad_settings(model_dir, tmp_path, capsys, bad, message):
     err = capsys.readouterr().err
     assert re.search(message, err), err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_visible_chars_is_the_golden_the_page_checks_too():
+    """tests/golden/text.json's `visible` is what Vitest holds web/src/core/text.ts visibleChars to."""
+    from tricmotion.goldens.text import PROMPTS
+    from tricmotion.sample import visible_chars
+
+    cases = json.loads((REPO_ROOT / "tests" / "golden" / "text.json").read_text())["cases"]
+    assert [c["prompt"] for c in cases] == PROMPTS
+    assert all(visible_chars(c["prompt"]) == c["visible"] for c in cases)
+    assert [c["prompt"] for c in cases if c["visible"] == ""] == ["", "   ", *PROMPTS[-5:-2]]
+    assert visible_chars("ａ ｐｅｒｓｏｎ") == "aperson"          # NFKC
 
 
 def test_unknown_sampler_and_output_kind(model_dir, tmp_path, capsys):
@@ -249,12 +263,35 @@ BAD_MODELS = [
     (lambda d: (d / "text_encoder.onnx").write_bytes((d / "text_encoder.onnx").read_bytes()[:5000]),
      r"text_encoder\.onnx is 5000 bytes, meta\.json says"),
     (lambda d: (d / "tokenizer.json").write_text("{}"), r"tokenizer\.json is 2 bytes, meta\.json says"),
-    # without meta.json's file hashes the damage still gets a clear message, from the reader
+    # a files table that leaves a file out turns no check off: refused, naming what it lacks
+    (_meta_edit(lambda m: m.update(files={})),
+     r"meta\.json: files lacks denoiser\.onnx, text_encoder\.onnx, tokenizer\.json, tokenizer_config\.json: it must "
+     r"give the sha256 and size of every model file"),
+    (lambda d: (_meta_edit(lambda m: m["files"].pop("denoiser.onnx"))(d),
+                (d / "denoiser.onnx").write_bytes((d / "denoiser.onnx").read_bytes()[:-400] + bytes(400))),
+     r"meta\.json: files lacks denoiser\.onnx: "),
+    (_meta_edit(lambda m: m["files"].pop("tokenizer_config.json")), r"meta\.json: files lacks tokenizer_config\.json: "),
+    # a parent of true is not joint 1 (bool is an int in Python)
+    (_meta_edit(lambda m: m["skeleton"]["parents"].__setitem__(3, True)), r"meta\.json: skeleton\.parents\[3\] = true: "),
+    (_meta_edit(lambda m: m["skeleton"]["parents"].__setitem__(3, "0")), r"meta\.json: skeleton\.parents\[3\] = \"0\": "),
+    # without meta.json's file hashes (an older export: a note says so) the damage still gets a clear
+    # message, from the reader
     (lambda d: (_meta_edit(lambda m: m.pop("files"))(d), (d / "denoiser.onnx").write_bytes(b"\x08\x07garbage" * 50)),
      "denoiser.onnx could not be loaded by onnxruntime"),
     (lambda d: (_meta_edit(lambda m: m.pop("files"))(d), (d / "tokenizer.json").write_text("{}")),
      "tokenizer.json could not be read as a tokenizer"),
 ]
+
+
+def test_meta_cases_golden_is_what_read_meta_says():
+    """tests/golden/meta-cases.json, which Vitest holds parseMeta to: each case's verdict and subject
+    are read_meta's today (goldens.meta.cases() checks them), and the committed file is up to date."""
+    from tricmotion.goldens import meta as meta_cases
+
+    golden = meta_cases.cases()
+    assert golden == json.loads(meta_cases.OUT.read_text())
+    refused = {c["name"] for c in golden["cases"] if c["refused"]}
+    assert {"files empty", "files without denoiser.onnx", "parent true"} <= refused
 
 
 @pytest.mark.parametrize("change, message", BAD_MODELS, ids=lambda v: v if isinstance(v, str) else "")
