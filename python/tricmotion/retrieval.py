@@ -6,9 +6,12 @@ prompt's sentence embedding (the shipped text encoder's) looks up the nearest tr
 motion bank; one clip of that caption's action, chosen by the seed, becomes a reference r, and at
 step t the sampler's x0 estimate is pulled toward it (docs/design.md, "Retrieval"):
 
-    x0 <- x0 + w[t] * m * (r - x0)          (retrieval_x0; w the bank's weight per timestep, data)
+    x0 <- x0 + (w[t] * m) * (r - x0)        (retrieval_x0; w[t] (J, 12) from the bank's weights, data)
 
-m (T, J, 12) is 1 on the frames the reference covers. With w = 1 down to some t0 and 0 below, this is
+m (T, J, 12) is 1 on the frames the reference covers. The bank holds two schedules over the chain's
+timesteps: one for the root's four channels (turn and XZ velocity, height: where the body goes and
+how high the pelvis is) and one for every other channel (the pose, the contacts); `step_weights`
+spreads them over (J, 12). With w = 1 down to some t0 and 0 below, this is
 SDEdit (Meng et al. 2022) from r noised to t0: an x0-predicting ODE solver with a constant x0 walks
 exactly to q(x_t0 | r) for the same x_T. The bank's schedule is softer: the model keeps its own
 estimate more and more as t falls, so the sample is the model's, not the clip.
@@ -16,7 +19,7 @@ estimate more and more as t falls, so the sample is the model's, not the clip.
     bank = load_bank(folder)                        # bank.json + bank.bin (the model bundle's)
     hit = retrieve(bank, sentence, seed)            # nearest caption, its action, the chosen clip
     ref, mask = reference(bank, hit, frames, T)     # (T, 22, 12) normalised 2D, and where it holds
-    model_fn = retrieval_model_fn(model_fn, ref, mask, bank.weights)
+    model_fn = retrieval_model_fn(model_fn, ref, mask, bank.weights)   # (2, chain): pose, root
 
 Choice of the clip (both languages, web/src/core/retrieval.ts): s_i = e_i . q in float64 over the
 bank's captions (e_i dequantised int8, q the prompt's unit sentence embedding), less SIDE_PENALTY
@@ -68,7 +71,7 @@ class Bank:
     clip_captions: list[np.ndarray]  # per clip, its caption indices
     motion: np.ndarray            # (stored frames, J, 12) float64, normalised 2D layout (dequantised)
     stride: int                   # every stride-th frame is stored; the rest are linear in between
-    weights: np.ndarray           # (chain,) float64: w[t], the pull toward the reference at timestep t
+    weights: np.ndarray           # (2, chain) float64: the pull at timestep t of the pose (row 0) and root (row 1)
     novelty_threshold: float      # best caption similarity below which a prompt is "unknown"
 
 
@@ -82,9 +85,19 @@ class Hit:
     nearest_labels: list[int]     # actions of the best captions, best first, distinct (at most 3)
 
 
-def retrieval_x0(x0, ref, ref_mask, w: float):
-    """The step math: x0 + w m (r - x0). Scalars and arrays of any kind (numpy or torch)."""
+ROOT_CHANNELS = slice(0, 4)       # joint row 0: angular velocity about Y, XZ velocity, height
+
+
+def retrieval_x0(x0, ref, ref_mask, w):
+    """The step math: x0 + (w m) (r - x0); w a scalar or (J, 12) (step_weights). numpy arrays."""
     return x0 + (w * ref_mask) * (ref - x0)
+
+
+def step_weights(weights: np.ndarray, t: int, joints: int) -> np.ndarray:
+    """(J, 12) the pull at timestep t: the pose weight everywhere, the root weight on ROOT_CHANNELS of row 0."""
+    w = np.full((joints, 12), float(weights[0, t]))
+    w[0, ROOT_CHANNELS] = float(weights[1, t])
+    return w
 
 
 def retrieve(bank: Bank, sentence: np.ndarray, prompt_side: int, seed: int, frames: int | None = None) -> Hit:
@@ -156,13 +169,16 @@ def reference_batch(bank: Bank, prompts: list[str], sentences: np.ndarray, seeds
 
 
 def retrieval_model_fn(model_fn, ref: np.ndarray, ref_mask: np.ndarray, weights: np.ndarray):
-    """model_fn(x, t_batch) -> {"x0", ...} with x0 pulled toward ref (B, T, J, 12) at each row's t:
-    retrieval_x0 with w = weights[t]. ref_mask zero leaves a row as it was."""
+    """model_fn(x, t_batch) -> {"x0", ...} with x0 pulled toward ref (B, T, J, 12) at the step's t:
+    retrieval_x0 with step_weights(weights, t). ref_mask zero leaves a row as it was."""
+    weights = np.asarray(weights, np.float64)
 
     def fn(x, t_batch):
         out = model_fn(x, t_batch)
-        w = float(weights[int(np.asarray(t_batch).reshape(-1)[0])])
-        return {**out, "x0": out["x0"] if w == 0.0 else retrieval_x0(out["x0"], ref, ref_mask, w)}
+        t = int(np.asarray(t_batch).reshape(-1)[0])
+        if not weights[:, t].any():
+            return out
+        return {**out, "x0": retrieval_x0(out["x0"], ref, ref_mask, step_weights(weights, t, ref.shape[-2]))}
 
     return fn
 
@@ -199,7 +215,7 @@ def quantise_channels(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def write_bank(folder: Path, *, captions: list[str], caption_emb: np.ndarray, caption_label: list[int],
                labels: list[str], names: list[str], clips: list[np.ndarray], clip_label: list[int],
-               clip_captions: list[list[int]], clip_ids: list[str], weights: np.ndarray,
+               clip_captions: list[list[int]], clip_ids: list[str], weights: np.ndarray,   # (2, chain)
                novelty_threshold: float, provenance: dict, stride: int = 1) -> dict:
     """bank.json + bank.bin in folder; returns bank.json's dict.
 
@@ -231,7 +247,7 @@ def write_bank(folder: Path, *, captions: list[str], caption_emb: np.ndarray, ca
            "labels": labels, "names": names,
            "clips": [{"id": i, "label": int(l), "start": int(s), "length": len(c), "captions": [int(k) for k in cc]}
                      for i, l, s, c, cc in zip(clip_ids, clip_label, starts, clips, clip_captions)],
-           "stride": int(stride), "weights": [float(w) for w in weights],
+           "stride": int(stride), "weights": {"pose": [float(w) for w in weights[0]], "root": [float(w) for w in weights[1]]},
            "novelty_threshold": float(novelty_threshold),
            "provenance": provenance}
     (folder / "bank.json").write_text(json.dumps(doc, separators=(",", ":")))
@@ -274,7 +290,7 @@ def load_bank(folder: Path) -> Bank:
                     clip_start=np.asarray([c["start"] for c in clips], np.int64),
                     clip_length=np.asarray([c["length"] for c in clips], np.int64),
                     clip_captions=[np.asarray(c["captions"], np.int64) for c in clips], motion=motion, stride=int(doc["stride"]),
-                    weights=np.asarray(doc["weights"], np.float64),
+                    weights=np.asarray([doc["weights"]["pose"], doc["weights"]["root"]], np.float64),
                     novelty_threshold=float(doc["novelty_threshold"]))
     except (KeyError, TypeError, ValueError) as err:
         raise ValueError(f"bank.json / bank.bin do not fit together or miss a field: {err}") from None
@@ -301,7 +317,8 @@ def _check(bank: Bank) -> None:
         problems.append("a clip's frames lie outside the motion array")
     if any(len(c) == 0 or c.min() < 0 or c.max() >= N for c in bank.clip_captions):
         problems.append("a clip's caption index is out of range")
-    if not (np.isfinite(bank.weights).all() and ((bank.weights >= 0) & (bank.weights <= 1)).all()):
-        problems.append("weights must be numbers in [0, 1]")
+    if not (bank.weights.ndim == 2 and bank.weights.shape[0] == 2 and np.isfinite(bank.weights).all()
+            and ((bank.weights >= 0) & (bank.weights <= 1)).all()):
+        problems.append("weights must be two lists (pose, root) of numbers in [0, 1]")
     if problems:
         raise ValueError("bank.json: " + "; ".join(problems))

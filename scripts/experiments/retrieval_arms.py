@@ -5,8 +5,9 @@
 For each arm: a motion bank (tricmotion.export.bank, caption embeddings from the shipped text
 encoder, cached in runs/caption-emb.npy) with that schedule is written to runs/bank-ARM, and
 `tricmotion checks run --retrieval runs/bank-ARM` judges the shipped student with it
-(runs/checks-ARM-sS.{json,md}). Arm names: sdeditN (w = 1 at t >= N, 0 below), rampA-B (1 at t >= A,
-0 at t <= B, linear between), rampA-B-W-F (the same from W down to F), none (no retrieval).
+(runs/checks-ARM-rR-kK-sSTRIDE-seedS.{json,md}). Arm names: sdeditN (w = 1 at t >= N, 0 below), rampA-B (1 at t >= A,
+0 at t <= B, linear between), rampA-B-W-F (the same from W down to F), any of these +rootR (the root's channels pulled with
+weight R at every step), none (no retrieval). Dots in names become "p" in file names.
 """
 import argparse
 import subprocess
@@ -17,6 +18,14 @@ import numpy as np
 
 
 def schedule_of(arm: str, chain: int) -> np.ndarray:
+    """(2, chain): ARM is the pose's schedule; ARM+rootR also pulls the root (turn, velocity, height)
+    with weight R at every step (else the root follows the pose's schedule)."""
+    pose, _, root = arm.partition("+root")
+    w = pose_schedule(pose, chain)
+    return np.stack([w, np.full(chain, float(root)) if root else w])
+
+
+def pose_schedule(arm: str, chain: int) -> np.ndarray:
     from tricmotion.retrieval import weight_schedule
 
     if arm.startswith("sdedit"):
@@ -51,7 +60,8 @@ def main() -> None:
     p.add_argument("--checkpoint", default="checkpoints/demo/student.pt")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--rare-below", type=int, default=150)
-    p.add_argument("--per-label", type=int, default=16)
+    p.add_argument("--per-label", type=int, default=12)
+    p.add_argument("--stride", type=int, default=2)
     args = p.parse_args()
     from tricmotion.data.dataset import load_split
     from tricmotion.export.bank import build_bank
@@ -65,20 +75,20 @@ def main() -> None:
     for arm in args.arms.split(","):
         cmd = [sys.executable, "-m", "tricmotion", "checks", "run", "--checkpoint", args.checkpoint,
                "--first-seed", str(args.first_seed), "--threads", str(args.threads)]
-        tag = f"{arm}-r{args.rare_below}-k{args.per_label}" if arm != "none" else "none"
+        tag = (f"{arm}-r{args.rare_below}-k{args.per_label}-s{args.stride}" if arm != "none" else "none").replace(".", "p")
         if arm != "none":
             folder = Path(f"runs/bank-{tag}")
             folder.mkdir(exist_ok=True)
             _, files = build_bank(data, lambda cs: np.stack([lookup[c] for c in cs]), schedule_of(arm, 50), 0.0,
                                   196, rare_below=args.rare_below, per_label=args.per_label)
-            write_bank(folder, **files)
+            write_bank(folder, **files, stride=args.stride)
             cmd += ["--retrieval", str(folder)]
-        cmd += ["--out", f"runs/checks-{tag}-s{args.first_seed}"]
+        cmd += ["--out", f"runs/checks-{tag}-seed{args.first_seed}"]
         if args.labels:
             cmd += ["--labels", *args.labels]
         print(" ".join(cmd), flush=True)
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        print(Path(f"runs/checks-{tag}-s{args.first_seed}.md").read_text().splitlines()[0], flush=True)
+        print(Path(f"runs/checks-{tag}-seed{args.first_seed}.md").read_text().splitlines()[0], flush=True)
 
 
 if __name__ == "__main__":

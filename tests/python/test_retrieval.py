@@ -9,7 +9,7 @@ import pytest
 from tricmotion.diffusion import cosine_schedule, sample_ddim, sample_dpmpp_2m
 from tricmotion.goldens import retrieval as golden_module
 from tricmotion.retrieval import (clip_frames, load_bank, reference, retrieval_model_fn, retrieval_x0, retrieve,
-                                  side, weight_schedule, write_bank)
+                                  side, step_weights, weight_schedule, write_bank)
 
 
 @pytest.fixture(scope="module")
@@ -68,14 +68,14 @@ def test_the_pull_is_sdedit_at_full_weight_and_nothing_at_zero():
     mask = np.ones_like(ref)
     model_fn = lambda x, t: {"x0": np.tanh(x) * 0.5}          # noqa: E731  a stand-in denoiser
     plain = sample_dpmpp_2m(model_fn, x_T, sched, disable=True, steps=10)
-    off = sample_dpmpp_2m(retrieval_model_fn(model_fn, ref, mask, np.zeros(50)), x_T, sched, disable=True, steps=10)
+    off = sample_dpmpp_2m(retrieval_model_fn(model_fn, ref, mask, np.zeros((2, 50))), x_T, sched, disable=True, steps=10)
     np.testing.assert_array_equal(plain, off)
-    on = sample_dpmpp_2m(retrieval_model_fn(model_fn, ref, mask, np.ones(50)), x_T, sched, disable=True, steps=10)
+    on = sample_dpmpp_2m(retrieval_model_fn(model_fn, ref, mask, np.ones((2, 50))), x_T, sched, disable=True, steps=10)
     np.testing.assert_allclose(on, ref)
     # w = 1 above t0 and 0 below: the state entering t0's successor is q(x_t | ref) for x_T's noise (DDIM)
     seen = {}
     w = weight_schedule(50, 27, 26)
-    sample_ddim(retrieval_model_fn(model_fn, ref, mask, w), x_T, sched, disable=True, steps=10,
+    sample_ddim(retrieval_model_fn(model_fn, ref, mask, np.stack([w, w])), x_T, sched, disable=True, steps=10,
                 callback=lambda d: seen.setdefault(d["t"], d["x"]))
     t = 22                                                       # DDIM-10: ..., 27, 22, ...
     expect = np.sqrt(sched["alpha_bar"][t]) * ref + np.sqrt(1 - sched["alpha_bar"][t]) * (
@@ -91,6 +91,9 @@ def test_weight_schedule_and_step_math():
         weight_schedule(50, 10, 30)
     x0, r, m = np.array([1.0, 1.0]), np.array([3.0, 3.0]), np.array([1.0, 0.0])
     np.testing.assert_allclose(retrieval_x0(x0, r, m, 0.25), [1.5, 1.0])
+    # the root's four channels take the root's schedule, every other channel the pose's
+    sw = step_weights(np.stack([np.full(50, 0.3), np.full(50, 0.9)]), 7, 22)
+    assert sw.shape == (22, 12) and (sw[0, :4] == 0.9).all() and (sw[0, 4:] == 0.3).all() and (sw[1:] == 0.3).all()
 
 
 def test_bank_files_round_trip_and_refuse_damage(tmp_path):

@@ -11,7 +11,7 @@ import { fileURLToPath } from 'node:url';
 import { runEdit, betweenMask } from '../../web/src/core/edit';
 import { generate } from '../../web/src/core/generate';
 import { parseMeta } from '../../web/src/core/meta';
-import { parseBank, reference, retrievalX0, retrieve, side, type MotionBank } from '../../web/src/core/retrieval';
+import { parseBank, reference, retrievalX0, retrieve, side, stepWeights, type MotionBank } from '../../web/src/core/retrieval';
 import type { SamplerKind } from '../../web/src/core/samplers';
 import { sessionModel, type OrtLike } from '../../web/src/worker/ort-model';
 
@@ -52,10 +52,13 @@ describe('retrieval (core/retrieval.ts) against Python', () => {
     }
   });
 
-  it('pulls x0 toward the reference with the same step math', () => {
+  it('pulls x0 toward the reference with the same step math, the root by its own schedule', () => {
     const c = golden.x0;
-    expect(maxAbs(retrievalX0(c.x0, c.ref, c.mask, c.w), c.out)).toBeLessThan(1e-15);
-    expect(Array.from(retrievalX0(c.x0, c.ref, c.mask, 0))).toEqual(c.x0);
+    const bank = loadBank('tests/fixtures/web/retrieval-bank');
+    const w = stepWeights(bank, c.t);
+    expect(w[0]).not.toBe(w[4]);                                 // the root's channels differ from the pose's
+    expect(maxAbs(retrievalX0(c.x0, c.ref, c.mask, w), c.out)).toBeLessThan(1e-15);
+    expect(Array.from(retrievalX0(c.x0, c.ref, c.mask, new Float64Array(w.length)))).toEqual(c.x0);
   });
 
   it('refuses a bank whose files do not fit together, naming the problem', () => {
@@ -66,6 +69,7 @@ describe('retrieval (core/retrieval.ts) against Python', () => {
     expect(() => parseBank(doc, buf.slice(0, 100))).toThrow(/too short/);
     expect(() => parseBank({ ...doc, clips: [{ ...doc.clips[0], label: 99 }] }, buf)).toThrow(/clips\[0\]/);
     expect(() => parseBank({ ...doc, weights: [2] }, buf)).toThrow(/weights/);
+    expect(() => parseBank({ ...doc, weights: { pose: [0.5], root: [1.5] } }, buf)).toThrow(/weights/);
   });
 
   it('samples and edits the stand-in model like Python with the stand-in bank', async () => {

@@ -2,6 +2,7 @@
 
     bank, files = build_bank(data, embed, weights, novelty_threshold)     # in memory, full precision
     write_bank(folder, **files)                                           # bank.json + bank.bin, int8
+    write_bundle_bank(folder, data, chain, max_frames)                    # what `tricmotion export` writes
 
 What goes in (docs/design.md, "Retrieval"): every unique training caption with its embedding (int8,
 per row) and action, so that any prompt finds the action it is nearest to; and the clips of the
@@ -12,8 +13,10 @@ channel). The well-covered actions keep no clips: the model makes them well from
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -22,7 +25,10 @@ import numpy as np
 from tricmotion.retrieval import Bank
 
 RARE_BELOW = 150      # training clips: an action with fewer gets clips in the bank
-PER_LABEL = 16        # clips kept per such action
+PER_LABEL = 12        # clips kept per such action
+STRIDE = 2            # every 2nd frame stored (10 fps), the rest interpolated
+POSE = (33, 5, 1.0, 0.0)     # the pose's weight schedule: retrieval.weight_schedule(chain, *POSE)
+ROOT = (49, 0, 1.0, 1.0)     # the root's (turn, XZ velocity, height)
 
 
 def label_names(data) -> dict[str, str]:
@@ -105,3 +111,61 @@ def calibrate_novelty(bank: Bank, embed: Callable[[list[str]], np.ndarray],
                "known_flagged": int((best["known"] < threshold).sum()),
                "unknown_passed": int((best["unknown"] >= threshold).sum()), "balanced_accuracy": float(acc.max())}
     return threshold, figures
+
+
+# ---- what the export writes ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class BankConfig:
+    """The shipped bank's settings (measured: docs/retrieval.md)."""
+    rare_below: int = RARE_BELOW
+    per_label: int = PER_LABEL
+    stride: int = STRIDE
+    pose: tuple = POSE           # (t_full, t_zero, w_max, w_min): w_max at t >= t_full, falling linearly
+    root: tuple = ROOT           # to w_min at t <= t_zero (retrieval.weight_schedule)
+
+    def weights(self, chain: int) -> np.ndarray:
+        """(2, chain): the pose's and the root's schedules."""
+        from tricmotion.retrieval import weight_schedule
+
+        return np.stack([weight_schedule(chain, *self.pose), weight_schedule(chain, *self.root)])
+
+
+def bundle_embedder(folder: Path) -> Callable[[list[str]], np.ndarray]:
+    """embed(texts) -> (N, C) unit sentence embeddings by the bundle's own text encoder and tokenizer
+    in `folder` (what the page and the CLI compute for a prompt)."""
+    from tricmotion.bundle import TEXT_INPUTS, TEXT_OUTPUT
+    from tricmotion.pipeline import sentence_of
+    from tricmotion.runtime.onnx_model import _session
+    from tricmotion.runtime.tokens import load_tokenizer, truncate
+    from tricmotion.text import TEXT_MAX_TOKENS
+
+    session = _session(Path(folder) / "text_encoder.onnx", list(TEXT_INPUTS), [TEXT_OUTPUT])
+    tokenizer = load_tokenizer(Path(folder) / "tokenizer.json")
+
+    def embed(texts: list[str]) -> np.ndarray:
+        out = []
+        for t in texts:
+            ids = truncate(tokenizer.encode(t).ids, TEXT_MAX_TOKENS).ids
+            words = session.run([TEXT_OUTPUT], {"input_ids": np.array([ids], np.int64),
+                                                "attention_mask": np.ones((1, len(ids)), np.int64)})[0]
+            out.append(sentence_of(words.astype(np.float32))[0])
+        return np.stack(out)
+
+    return embed
+
+
+def write_bundle_bank(folder: Path, data, chain: int, max_frames: int, cfg: BankConfig = BankConfig()) -> dict:
+    """bank.json + bank.bin of the training split `data` into the bundle folder (its text encoder
+    embeds the captions), the notice's threshold calibrated (calibrate_novelty); returns the figures."""
+    from tricmotion.retrieval import write_bank
+
+    embed = bundle_embedder(folder)
+    bank, files = build_bank(data, embed, cfg.weights(chain), 0.0, max_frames, cfg.rare_below, cfg.per_label)
+    threshold, figures = calibrate_novelty(bank, embed)
+    files.update(novelty_threshold=threshold, stride=cfg.stride,
+                 provenance={"config": dataclasses.asdict(cfg), "data_version": data.info.get("data_version"),
+                             "novelty_calibration": figures, "licences": "the clips and captions are derived from "
+                             "the training data: the bundle's meta.json provenance.licences apply"})
+    write_bank(folder, **files)
+    return {"clips": len(files["clips"]), "captions": len(files["captions"]), "novelty_threshold": threshold, **figures}

@@ -13,7 +13,7 @@ writes
                  "similarity", "caption", "label", "clip" (-1: none), "start", "nearest_labels",
                  "ref": [T*22*12 floats], "mask": [T*22*12 floats]}],
        "sides": [{"text", "side"}],
-       "x0": {"x0", "ref", "mask": [floats], "w": float, "out": [floats]},
+       "x0": {"x0", "ref", "mask": [3*22*12 floats], "t": int, "out": [floats]}  the small bank's pull at t,
        "pipeline": {the pipeline golden's fields (goldens/pipeline.py) with "runs" sampled with the
                     stand-in bank, and "edit": {"start", "stop", "x2d": [floats]} an in-between edit of
                     the first run's clip with the bank}}
@@ -25,7 +25,8 @@ import sys
 import numpy as np
 
 from tricmotion.paths import FIXTURES, REPO_ROOT
-from tricmotion.retrieval import load_bank, reference, retrieval_x0, retrieve, side, weight_schedule, write_bank
+from tricmotion.retrieval import (load_bank, reference, retrieval_x0, retrieve, side, step_weights, weight_schedule,
+                                  write_bank)
 
 SMALL = FIXTURES / "web" / "retrieval-bank"
 STANDIN = FIXTURES / "web" / "standin-bank"
@@ -50,7 +51,7 @@ def small_bank_files() -> dict:
     return dict(captions=CAPTIONS, caption_emb=_unit(rng.normal(size=(len(CAPTIONS), 16))), caption_label=CAPTION_LABEL,
                 labels=LABELS, names=[f"a person {l}s" for l in LABELS],
                 clips=[rng.normal(size=(n, 22, 12)) for n in lengths], clip_label=clip_label, clip_captions=clip_captions,
-                clip_ids=[f"clip{i}" for i in range(len(lengths))], weights=weight_schedule(50, 30, 10, 0.9, 0.1),
+                clip_ids=[f"clip{i}" for i in range(len(lengths))], weights=np.stack([weight_schedule(50, 30, 10, 0.9, 0.1), weight_schedule(50, 40, 0, 1.0, 0.6)]),
                 novelty_threshold=0.5, provenance={"about": "synthetic (tricmotion.goldens.retrieval)"}, stride=2)
 
 
@@ -61,7 +62,7 @@ def standin_bank_files(prompt_sentence: np.ndarray) -> dict:
     return dict(captions=["a person walks forward", "a person jumps", "someone waves", "a person bows"], caption_emb=emb,
                 caption_label=[0, 1, 2, 2], labels=["walk", "jump", "wave"], names=["a person walks", "a person jumps", "a person waves"],
                 clips=[0.8 * rng.normal(size=(n, 22, 12)) for n in (60, 30, 45)], clip_label=[0, 0, 1],
-                clip_captions=[[0], [0], [1]], clip_ids=["w0", "w1", "j0"], weights=weight_schedule(50, 33, 5, 1.0, 0.2),
+                clip_captions=[[0], [0], [1]], clip_ids=["w0", "w1", "j0"], weights=np.stack([weight_schedule(50, 33, 5, 1.0, 0.2), weight_schedule(50, 49, 0, 1.0, 1.0)]),
                 novelty_threshold=0.5, provenance={"about": "synthetic, for the stand-in model (tricmotion.goldens.retrieval)"},
                 stride=1)
 
@@ -106,13 +107,15 @@ def pipeline_with_bank() -> dict:
 
 def golden() -> dict:
     rng = np.random.default_rng(5)
-    x0, ref = rng.normal(size=50), rng.normal(size=50)
-    mask = (rng.random(50) < 0.6).astype(np.float64)
-    w = 0.37
-    return {"format": "tricmotion-golden-retrieval/1", "hits": hits(load_bank(SMALL)),
+    x0, ref = rng.normal(size=(3, 22, 12)), rng.normal(size=(3, 22, 12))
+    mask = (rng.random((3, 22, 12)) < 0.6).astype(np.float64)
+    small = load_bank(SMALL)
+    t = 20
+    w = step_weights(small.weights, t, 22)
+    return {"format": "tricmotion-golden-retrieval/1", "hits": hits(small),
             "sides": [{"text": t, "side": side(t)} for t in CAPTIONS + ["LEFT and right", "the rightmost", "Right, then left"]],
-            "x0": {"x0": x0.tolist(), "ref": ref.tolist(), "mask": mask.tolist(), "w": w,
-                   "out": retrieval_x0(x0, ref, mask, w).tolist()},
+            "x0": {"x0": x0.ravel().tolist(), "ref": ref.ravel().tolist(), "mask": mask.ravel().tolist(), "t": t,
+                   "out": retrieval_x0(x0, ref, mask, w).ravel().tolist()},
             "pipeline": pipeline_with_bank()}
 
 

@@ -9,7 +9,7 @@
  */
 import { clipFrames, type LoadedMeta } from './meta';
 import { CHANNELS_2D, shownJoints } from './motion';
-import { reference, retrievalInfo, retrievalX0, retrieve, type MotionBank, type RetrievalInfo } from './retrieval';
+import { reference, retrievalInfo, retrievalX0, retrieve, stepWeights, type MotionBank, type RetrievalInfo } from './retrieval';
 import { GaussianRNG } from './rng';
 import { guidedX0, sample, samplerTimesteps, type SamplerKind } from './samplers';
 import { motionAlpha, type StepAlpha } from './sfus';
@@ -114,7 +114,7 @@ export async function generate(
     const { bank } = req.retrieval;
     const hit = retrieve(bank, sentence, req.retrieval.side, req.seed, frames - at);
     found = retrievalInfo(bank, hit);
-    if (hit.clip >= 0) stepModel = pulled(stepModel, reference(bank, hit, frames, T, at), bank.weights);
+    if (hit.clip >= 0) stepModel = pulled(stepModel, reference(bank, hit, frames, T, at), bank);
   }
 
   const rng = new GaussianRNG(req.seed);
@@ -164,11 +164,11 @@ function firstOpenFrame(knownMask: ArrayLike<number>, frames: number, perFrame: 
   return 0;
 }
 
-/** The step model with its x0 pulled toward the retrieved clip by w[t] (core/retrieval.ts retrievalX0). */
-function pulled(step: StepModel, r: { ref: Float64Array; mask: Float64Array }, weights: Float64Array): StepModel {
+/** The step model with its x0 pulled toward the retrieved clip by the bank's weights at t (core/retrieval.ts). */
+function pulled(step: StepModel, r: { ref: Float64Array; mask: Float64Array }, bank: MotionBank): StepModel {
   return async (xt, t) => {
     const out = await step(xt, t);
-    return weights[t] === 0 ? out : { ...out, x0: retrievalX0(out.x0, r.ref, r.mask, weights[t]) };
+    return bank.weights.pose[t] === 0 && bank.weights.root[t] === 0 ? out : { ...out, x0: retrievalX0(out.x0, r.ref, r.mask, stepWeights(bank, t)) };
   };
 }
 

@@ -2,7 +2,8 @@
  * Retrieval-augmented sampling, as python/tricmotion/retrieval.py (the reference; read its docstring):
  * the prompt's sentence embedding finds the nearest training caption in the motion bank (bank.json +
  * bank.bin of the model bundle); one clip of that caption's action, chosen by the seed, pulls the
- * sampler's x0 estimate toward it at the noisiest steps: x0 + w[t] m (r - x0). An action with no clip
+ * sampler's x0 estimate toward it: x0 + (w m) (r - x0), w per channel from the bank's two schedules (the
+ * root's four channels and the pose's, stepWeights). An action with no clip
  * in the bank (one the model makes well from noise) gets no pull. tests/golden/retrieval.json ties
  * the two languages: the same prompt embedding and seed give the same clip, start and reference.
  */
@@ -38,8 +39,8 @@ export interface MotionBank {
   motion: Float64Array;
   joints: number;
   stride: number;
-  /** w[t] over the chain's timesteps */
-  weights: Float64Array;
+  /** w[t] over the chain's timesteps: the pose's channels and the root's four (stepWeights) */
+  weights: { pose: Float64Array; root: Float64Array };
   /** best caption similarity below which a prompt is far from everything the model was trained on */
   noveltyThreshold: number;
 }
@@ -116,15 +117,17 @@ export function parseBank(doc: unknown, bin: ArrayBuffer): MotionBank {
       && Array.isArray(c.captions) && c.captions.length > 0 && c.captions.every((k) => Number.isInteger(k) && k >= 0 && k < N);
     if (!ok) fail(`clips[${m}] does not fit the captions, labels or motion`);
   });
-  const weights = d.weights as number[];
-  if (!Array.isArray(weights) || !weights.every((w) => typeof w === 'number' && w >= 0 && w <= 1)) fail('weights must be numbers in [0, 1]');
+  const weights = d.weights as { pose: number[]; root: number[] };
+  const unit = (v: unknown) => Array.isArray(v) && v.every((w) => typeof w === 'number' && w >= 0 && w <= 1);
+  if (typeof weights !== 'object' || weights === null || !unit(weights.pose) || !unit(weights.root) || weights.pose.length !== weights.root.length)
+    fail('weights must be two lists (pose, root) of numbers in [0, 1]');
   const noveltyThreshold = d.novelty_threshold as number;
   if (typeof noveltyThreshold !== 'number' || !Number.isFinite(noveltyThreshold)) fail('novelty_threshold must be a number');
   return {
     captions, captionEmb, dim, captionLabel, captionSide: Int32Array.from(captions, side), labels, names,
     clipLabel: Int32Array.from(clips, (c) => c.label), clipStart: Int32Array.from(clips, (c) => c.start),
     clipLength: Int32Array.from(clips, (c) => c.length), clipCaptions: clips.map((c) => Int32Array.from(c.captions)),
-    motion, joints, stride, weights: Float64Array.from(weights), noveltyThreshold,
+    motion, joints, stride, weights: { pose: Float64Array.from(weights.pose), root: Float64Array.from(weights.root) }, noveltyThreshold,
   };
 }
 
@@ -187,11 +190,21 @@ export function reference(bank: MotionBank, hit: Hit, frames: number, T: number,
   return { ref, mask };
 }
 
-/** The step math: x0 + w m (r - x0), in place on a copy. */
-export function retrievalX0(x0: ArrayLike<number>, ref: ArrayLike<number>, mask: ArrayLike<number>, w: number): Float64Array {
+/** Joint row 0's channels 0-3: angular velocity about Y, XZ velocity, height (where the body goes). */
+export const ROOT_CHANNELS = 4;
+
+/** (J * 12) the pull at timestep t: the pose's weight everywhere, the root's on row 0's ROOT_CHANNELS. */
+export function stepWeights(bank: MotionBank, t: number): Float64Array {
+  const w = new Float64Array(bank.joints * 12).fill(bank.weights.pose[t]);
+  w.fill(bank.weights.root[t], 0, ROOT_CHANNELS);
+  return w;
+}
+
+/** The step math on a copy: x0 + (w m) (r - x0), w per channel (J * 12, repeated over the frames). */
+export function retrievalX0(x0: ArrayLike<number>, ref: ArrayLike<number>, mask: ArrayLike<number>, w: ArrayLike<number>): Float64Array {
   const out = Float64Array.from(x0);
-  if (w === 0) return out;
-  for (let i = 0; i < out.length; i++) out[i] = out[i] + (w * mask[i]) * (ref[i] - out[i]);
+  const per = w.length;
+  for (let i = 0; i < out.length; i++) out[i] = out[i] + (w[i % per] * mask[i]) * (ref[i] - out[i]);
   return out;
 }
 
