@@ -2,6 +2,7 @@
 folder: the meta.json contract, onnxruntime vs PyTorch parity (two B, two T), the w8 text encoder vs
 fp32, bad checkpoints and data, the atomic --out; and the committed Node fixture (tests/fixtures/export)."""
 import json
+import shutil
 import os
 import re
 
@@ -23,6 +24,7 @@ from tricmotion.diffusion import cosine_schedule
 from tricmotion.motion import target_bone_lengths
 from tricmotion.paths import FIXTURES, REPO_ROOT
 from tricmotion import checkpoint as ckpt
+from tricmotion.retrieval import BANK_FILES, load_bank
 
 
 from tricmotion.goldens import export_fixture as G  # noqa: E402
@@ -75,7 +77,7 @@ def graph_io(path):
 @pytest.mark.slow
 def test_export_writes_the_contract(exported):
     out, meta, summary = exported["out"], exported["meta"], exported["summary"]
-    assert sorted(p.name for p in out.iterdir()) == sorted(bundle.MODEL_FILES)
+    assert sorted(p.name for p in out.iterdir()) == sorted(bundle.MODEL_FILES + BANK_FILES)
     assert not [p for p in out.parent.iterdir() if p.name.startswith(".")]    # no temp folders left
     assert meta["format"] == "tricmotion-web-model/1"
     cfg = RunConfig.from_json(torch.load(exported["checkpoint"], weights_only=True)["config"])
@@ -101,12 +103,42 @@ def test_export_writes_the_contract(exported):
     assert any(G.LICENCES["humanml3d"] in lic for lic in prov["licences"])
     assert any("Apache-2.0" in lic for lic in prov["licences"])
     assert prov["created"] and re.fullmatch(r"[0-9a-f]{40}|unknown", prov["git_commit"])
-    assert summary["sizes"] == {n: (out / n).stat().st_size for n in bundle.MODEL_FILES}
+    assert summary["sizes"] == {n: (out / n).stat().st_size for n in bundle.MODEL_FILES + BANK_FILES}
+    # the motion bank: named, hashed, and read back by the CLI's loader
+    assert meta["retrieval"]["files"] == list(BANK_FILES) and set(BANK_FILES) <= set(meta["files"])
+    bank = load_bank(out)
+    assert len(bank.captions) == len(captions_of(exported["data"])) and bank.weights.shape == (2, cfg.diffusion.steps)
+    assert prov["bank"]["captions"] == len(bank.captions) and 0 < bank.novelty_threshold < 1
     assert 20e6 < summary["sizes"]["text_encoder.onnx"] < 26e6
     pkg = export_text.minilm()[0]
     for name in ("tokenizer.json", "tokenizer_config.json"):
         assert (out / name).read_bytes() == (pkg / name).read_bytes()
     print(f"\nexport: {summary['seconds']} s; sizes {summary['sizes']}")
+
+
+def captions_of(root):
+    from tricmotion.data.dataset import load_split
+
+    return {c for clip in load_split(root, "train").clips for c in clip.captions}
+
+
+@pytest.mark.slow
+def test_bank_only_rewrites_the_bank_and_keeps_the_onnx_files(exported, tmp_path):
+    out = tmp_path / "models"
+    shutil.copytree(exported["out"], out)
+    for name in BANK_FILES:
+        (out / name).unlink()
+    meta = json.loads((out / "meta.json").read_text())
+    del meta["retrieval"]
+    (out / "meta.json").write_text(json.dumps(meta))
+    before = {n: (out / n).read_bytes() for n in ("denoiser.onnx", "text_encoder.onnx")}
+    summary = export.add_bank(out, exported["data"])
+    assert {n: (out / n).read_bytes() for n in before} == before
+    assert (out / "bank.bin").read_bytes() == (exported["out"] / "bank.bin").read_bytes()
+    assert summary["captions"] == len(load_bank(out).captions)
+    bundle.read_meta(out / "meta.json")                    # the new meta.json holds the bank's digests
+    for name in BANK_FILES:
+        bundle.check_file(out, name, json.loads((out / "meta.json").read_text()))
 
 
 @pytest.mark.slow

@@ -7,7 +7,9 @@ The folder holds exactly what web/src/core/meta.ts describes (format "tricmotion
     text_encoder.onnx      MiniLM in the "w8" form: int8 per-channel weights, each behind a
                            DequantizeLinear, fp32 compute: (input_ids, attention_mask) -> last_hidden_state
     tokenizer.json, tokenizer_config.json   copied from the MiniLM package
-    meta.json              config, schedule, Mean/Std, skeleton, example prompts, provenance
+    meta.json              config, schedule, Mean/Std, skeleton, example prompts, provenance, retrieval
+    bank.json, bank.bin    the motion bank of retrieval-augmented sampling (export/bank.py): the training
+                           captions' embeddings by this text encoder, the rare actions' clips
 
 Mean/Std, the licences and the example prompts come from the training data: the folder recorded in
 the checkpoint's config (data.root; --data overrides it), whose data version must be the checkpoint's.
@@ -21,11 +23,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import tempfile
 import time
 from pathlib import Path
 
-from tricmotion.bundle import MODEL_FILES, file_digests
+from tricmotion import paths
+from tricmotion.bundle import HASHED_FILES, MODEL_FILES, file_digests
+from tricmotion.export.bank import write_bundle_bank
+from tricmotion.retrieval import BANK_FILES
 from tricmotion.files import OwnedFolder, check_output, check_replaceable, replace_folder
 from tricmotion.export.denoiser import MAX_ABS_DIFF, denoiser_parity, export_denoiser, parity_inputs
 from tricmotion.limits import check_number
@@ -34,7 +40,41 @@ from tricmotion.export.text_encoder import CHECK_PROMPTS, export_text_encoder
 from tricmotion.trained import load_trained
 
 # meta.json, written last, marks a folder the export made; a model folder holds nothing else
-MODEL_FOLDER = OwnedFolder("model", "the export", "meta.json", MODEL_FILES)
+MODEL_FOLDER = OwnedFolder("model", "the export", "meta.json", MODEL_FILES + BANK_FILES)
+
+
+def with_bank(meta: dict, folder: Path, figures: dict) -> dict:
+    """meta.json naming the bank just written into `folder`, every file's digest listed."""
+    return {**meta, "retrieval": {"files": list(BANK_FILES), "about": "retrieval-augmented sampling: a training clip of "
+                                  "the prompt's nearest action pulls the sampler's x0 (tricmotion.retrieval)"},
+            "files": file_digests(folder, HASHED_FILES + BANK_FILES),
+            "provenance": {**meta["provenance"], "bank": figures}}
+
+
+def add_bank(out: str | Path, data: str | Path | None = None) -> dict:
+    """Write the motion bank into the exported model folder `out` (its ONNX files as they are), from
+    the training data its meta.json names (or `data`, which must hold that data version)."""
+    from tricmotion.bundle import read_meta
+    from tricmotion.data.dataset import data_version, load_split
+    from tricmotion.data.version import same_data
+
+    out = Path(out)
+    meta, spec = read_meta(out / "meta.json")
+    root = Path(data) if data is not None else paths.REPO_ROOT / meta["provenance"]["data_root"]
+    dataset = load_split(root, "train")
+    if not same_data(data_version(dataset), meta["provenance"]["data_version"]):
+        raise ValueError(f"{root} holds data version {data_version(dataset)}, but the model in {out} was trained on "
+                         f"{meta['provenance']['data_version']}: pass --data with its dataset")
+    summary: dict = {}
+
+    def fill(folder: Path) -> None:
+        for name in HASHED_FILES:
+            shutil.copy2(out / name, folder / name)
+        summary.update(write_bundle_bank(folder, dataset, spec.chain, spec.max_frames))
+        (folder / "meta.json").write_text(json.dumps(with_bank(meta, folder, summary), indent=1, allow_nan=False) + "\n")
+
+    replace_folder(out, fill, MODEL_FOLDER, inputs={"--data": root})
+    return summary
 
 
 def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = None,
@@ -61,18 +101,30 @@ def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = No
             text = export_text_encoder(folder, Path(work), examples + list(CHECK_PROMPTS))
         checks = {"denoiser": parity, "denoiser_nodes": {"traced": nodes[0], "pre_optimised": nodes[1]},
                   "text_encoder": text}
-        meta = make_meta(trained, dataset, examples, checks, file_digests(folder), guidance)
+        bank = write_bundle_bank(folder, dataset, trained.cfg.diffusion.steps, trained.cfg.model.max_frames)
+        meta = with_bank(make_meta(trained, dataset, examples, checks, file_digests(folder), guidance), folder, bank)
         (folder / "meta.json").write_text(json.dumps(meta, indent=1, allow_nan=False) + "\n")
         summary.update(name=meta["model"]["name"], checks=checks)
 
     replace_folder(out, fill, MODEL_FOLDER, inputs=inputs)
-    summary["sizes"] = {name: (out / name).stat().st_size for name in MODEL_FILES}
+    summary["sizes"] = {name: (out / name).stat().st_size for name in MODEL_FILES + BANK_FILES}
     summary["seconds"] = round(time.perf_counter() - start, 1)
     return summary
 
 
 def run(args: argparse.Namespace) -> int:
     check_output(args.out, folder=True)
+    if args.bank_only:
+        if args.checkpoint is not None or args.guidance is not None:
+            raise ValueError("--bank-only rewrites the motion bank of an exported folder: it takes no --checkpoint or --guidance")
+        bank = add_bank(args.out, args.data)
+        print(f"wrote the motion bank into {args.out}: {bank['clips']} clips, {bank['captions']} captions, "
+              f"{sum((Path(args.out) / n).stat().st_size for n in BANK_FILES) / 1e6:.2f} MB; notice threshold "
+              f"{bank['novelty_threshold']:.3f} ({bank['known_flagged']} of {bank['known']} known and "
+              f"{bank['unknown_passed']} of {bank['unknown']} unknown calibration prompts on the wrong side)")
+        return 0
+    if args.checkpoint is None:
+        raise ValueError("--checkpoint is required (or --bank-only to rewrite only the motion bank)")
     if args.guidance is not None:
         check_number("--guidance", args.guidance, "guidance")
     summary = export(args.checkpoint, args.out, args.data, args.guidance)
@@ -94,10 +146,13 @@ def run(args: argparse.Namespace) -> int:
 def register(sub) -> None:
     p = sub.add_parser("export", help="export a checkpoint to the web model folder (ONNX + meta.json)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--checkpoint", required=True, help="a runs/NAME/checkpoints/step_*.pt of `tricmotion train`")
+    p.add_argument("--checkpoint", help="a runs/NAME/checkpoints/step_*.pt of `tricmotion train`")
     p.add_argument("--out", required=True, help="the model folder to (re)write, e.g. public/models")
     p.add_argument("--data", help="the training dataset (default: the folder recorded in the checkpoint)")
     p.add_argument("--guidance", type=float,
                    help="the default guidance scale meta.json gives the page (default: the checkpoint config's "
                         "diffusion.guidance); the shipped value is chosen by the action checks (README)")
+    p.add_argument("--bank-only", action="store_true",
+                   help="keep the ONNX files of --out and write only its motion bank (bank.json, bank.bin) and "
+                        "meta.json, from the training data meta.json names (or --data)")
     p.set_defaults(func=run)

@@ -3,6 +3,7 @@ import { MAX_CHAIN_SECONDS, MAX_SEGMENTS, PART_NAMES, chainSeconds, parseChain, 
 import { clipFromJson, parseSkeleton, type Clip, type Skeleton } from '../core/clip';
 import { MODEL_FILES, type ModelMeta } from '../core/meta';
 import { shownJoints } from '../core/motion';
+import type { RetrievalInfo } from '../core/retrieval';
 import { DEFAULT_LIMITS, DEFAULT_SETTINGS, MAX_LINK_CHARS, clampSettings, parseSettings, serializeSettings, type Limits, type Settings } from '../core/settings';
 import { MotionViewer } from '../viewer/motion-viewer';
 import type { BackendName, EditSpec, FromWorker } from '../worker/protocol';
@@ -330,6 +331,7 @@ export class App {
         if (m.unchecked) this.notices.show('warn', `Note: ${m.unchecked}.`, 'integrity');
         else this.notices.clear('integrity');
         this.applyModel(m.meta);
+        this.showActions(m.actions);
         this.loadMs = m.loadMs;
         this.badge.title = `Load, stage by stage: ${Object.entries(m.stages).map(([k, v]) => `${k} ${(v / 1000).toFixed(2)} s`).join(', ')}`;
         this.loadCached = m.cached;
@@ -388,7 +390,9 @@ export class App {
         const waitedMs = performance.now() - this.job.started;
         const windows = m.windows?.length ?? 1;
         const how = seg.kind === 'gen' ? '' : `, edit in ${windows} window${windows === 1 ? '' : 's'}`;
-        this.setStatus(`Done: ${(waitedMs / 1000).toFixed(2)} s from click to clip · model ${(m.totalMs / 1000).toFixed(2)} s on ${m.backend === 'webgpu' ? 'WebGPU' : 'WASM'} (text ${m.textMs.toFixed(0)} ms, ${mean.toFixed(0)} ms/step${how})`);
+        const guided = m.retrieval?.known && m.retrieval.guidedBy ? ` · guided by a training clip of “${m.retrieval.guidedBy}”` : '';
+        this.setStatus(`Done: ${(waitedMs / 1000).toFixed(2)} s from click to clip · model ${(m.totalMs / 1000).toFixed(2)} s on ${m.backend === 'webgpu' ? 'WebGPU' : 'WASM'} (text ${m.textMs.toFixed(0)} ms, ${mean.toFixed(0)} ms/step${how})${guided}`);
+        this.sayIfUnknown(m.retrieval);
         this.lastRun = { kind: seg.kind, waitedMs, modelMs: m.totalMs, frames: m.frames, windows };
         this.finishJob();
         const next = this.pending.shift();
@@ -436,6 +440,24 @@ export class App {
     this.download.hide();
     this.notices.show('error', `The generator crashed (${reason}) and was restarted${wasRunning ? '; the running generation was lost' : ''}. The page stays usable.`, 'crash');
     this.setStatus('Restarting the generator…');
+  }
+
+  /** The list of actions the model was trained on (the motion bank's names), when the bundle has one. */
+  private showActions(actions: string[] | undefined): void {
+    const box = document.getElementById('actions') as HTMLDetailsElement;
+    const list = document.getElementById('actions-list') as HTMLUListElement;
+    box.hidden = !actions?.length;
+    list.replaceChildren(...(actions ?? []).map((a) => Object.assign(document.createElement('li'), { textContent: a })));
+    (box.querySelector('summary') as HTMLElement).textContent = `What the model was trained on (${actions?.length ?? 0} actions)`;
+  }
+
+  /** A prompt far from every training caption (core/retrieval.ts): say so, name the nearest actions. */
+  private sayIfUnknown(found: RetrievalInfo | undefined): void {
+    if (!found || found.known) {
+      this.notices.clear('novelty');
+      return;
+    }
+    this.notices.show('warn', `This prompt is far from every action the model was trained on, so expect one of the nearest it knows: ${found.nearest.map((n) => `“${n}”`).join(', ')}. It generated anyway. (The list of actions is under the prompt.)`, 'novelty');
   }
 
   private applyModel(meta: ModelMeta): void {
