@@ -20,6 +20,7 @@ export class Notices {
     close.addEventListener('click', () => li.remove());
     li.append(close);
     this.list.append(li);
+    this.list.scrollTop = this.list.scrollHeight;   // the list scrolls when it is long: the newest in sight
   }
 
   clear(key: string): void {
