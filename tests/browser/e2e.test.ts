@@ -563,6 +563,44 @@ describe('fuzz: the page', () => {
     await page.close();
   });
 
+  it('one run at a time: while a run goes, 20 form.requestSubmit() calls, Generate, an edit and the link\'s Remake start nothing', async () => {
+    const { page, errors } = await openPage('#prompt=a%20person%20jumps&sampler=ddpm&duration=9.8&seed=11&backend=wasm', standin);
+    await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+    await page.evaluate(() => {   // count what reaches the worker
+      const { client } = (window as any).tricmotion;
+      const sent = ((window as any).sent = { generate: 0, edit: 0 });
+      const generate = client.generate.bind(client), edit = client.edit.bind(client);
+      client.generate = (m: unknown) => { sent.generate++; generate(m); };
+      client.edit = (m: unknown) => { sent.edit++; edit(m); };
+    });
+    await page.press('#seed', 'Enter');   // Enter in a field submits the form: one run
+    await page.waitForFunction(() => (window as any).tricmotion.job === null && /^Done/.test(document.getElementById('status')!.textContent!), null, { timeout: 120_000 });
+    expect(await page.evaluate(() => (window as any).sent)).toEqual({ generate: 1, edit: 0 });
+    const during = await page.evaluate(() => {
+      const app = (window as any).tricmotion;
+      const form = document.getElementById('controls') as HTMLFormElement;
+      form.requestSubmit();   // a run starts
+      const running = app.job?.id;
+      for (let i = 0; i < 19; i++) form.requestSubmit();
+      (document.getElementById('generate') as HTMLButtonElement).click();
+      app.generate();
+      app.editExtend();   // the first run's clip is there to extend
+      app.linkChain = app.chain.segments;   // as if the link held a chain
+      app.remakeChain();
+      return { running, now: app.job?.id, sent: { ...(window as any).sent }, busy: Array.from(document.querySelectorAll('#notices li.info'), (li) => li.textContent) };
+    });
+    expect(during.running).toBeDefined();
+    expect(during.now).toBe(during.running);
+    expect(during.sent).toEqual({ generate: 2, edit: 0 });
+    expect(during.busy).toEqual([expect.stringMatching(/A motion is being made: wait for it to finish, or press Cancel/)]);
+    await page.waitForFunction(() => (window as any).tricmotion.job === null, null, { timeout: 120_000 });
+    expect(await page.locator('#status').textContent()).toMatch(/^Done/);
+    expect(await page.evaluate(() => (window as any).sent)).toEqual({ generate: 2, edit: 0 });
+    expect(await page.locator('#notices li.info').count()).toBe(0);   // the busy note goes with the run
+    expect(errors).toEqual([]);
+    await page.close();
+  });
+
   const FILE_CASES: [string, string, (b: Buffer) => Buffer | null, RegExp][] = [
     ['denoiser.onnx with 400 flipped bytes', 'denoiser.onnx', (b) => flip(b, 400), /denoiser.onnx does not match its sha256/],
     ['text_encoder.onnx cut in half', 'text_encoder.onnx', (b) => b.subarray(0, b.length >> 1), /text_encoder.onnx is \d+ bytes, meta.json says \d+/],

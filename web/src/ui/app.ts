@@ -194,7 +194,7 @@ export class App {
 
   /** Run the chain the link holds: its generation, then its edits one after another. */
   remakeChain(): void {
-    if (this.job || !this.linkChain.length) return;
+    if (!this.linkChain.length) return;
     const [gen, ...rest] = this.linkChain;
     if (gen.kind !== 'gen' || !this.canRun(gen.prompt)) return;
     const s: Settings = { ...this.controls.get(), prompt: gen.prompt, duration: gen.seconds, ...gen.run, seed: gen.seed };
@@ -204,7 +204,6 @@ export class App {
   }
 
   private edit(make: (prompt: string, seed: number) => Segment): void {
-    if (this.job) return;
     const s = this.controls.get();
     if (!this.canRun(s.prompt)) return;
     if (!this.chain) {
@@ -222,8 +221,14 @@ export class App {
     this.run(seg, s);
   }
 
-  /** The prompt and the model are there; else a message, and false. */
+  /** No run is going, the prompt and the model are there; else a message, and false. Every way to
+   * start a run passes here (the button, Enter, form.requestSubmit(), an edit, the link's Remake):
+   * one run at a time, whether or not the button was disabled in time. */
   private canRun(prompt: string): boolean {
+    if (this.job) {
+      this.notices.show('info', 'A motion is being made: wait for it to finish, or press Cancel, before starting another.', 'busy');
+      return false;
+    }
     if (prompt.trim() === '') {
       this.notices.show('error', 'The prompt is empty: describe a motion, e.g. “a person walks forward”.', 'prompt');
       this.controls.prompt.focus();
@@ -289,6 +294,7 @@ export class App {
 
   private finishJob(): void {
     this.job = null;
+    this.notices.clear('busy');
     this.controls.setBusy(false);
   }
 
