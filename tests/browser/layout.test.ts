@@ -2,7 +2,8 @@
  * What the page says is in sight: at 1366x768, 1400x900 and on a phone (390x844), the status line,
  * the progress bar and every message lie inside the window, not covered by anything, after the
  * page has loaded, during a generation and after it, however the controls or the page are scrolled.
- * The example prompts keep to a small box of their own however many there are.
+ * The example prompts keep to a small box of their own however many there are. No console warning
+ * on the way (three.js's PCFSoftShadowMap one was the last).
  * Same setup as e2e.test.ts: the built test page (dist-test/) with the stand-in model, headless Chromium.
  */
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
@@ -77,6 +78,11 @@ describe('status, progress and messages in sight', () => {
       const page = await browser.context.newPage();
       const errors: string[] = [];
       page.on('pageerror', (e) => errors.push(String(e)));
+      // no console warning on a load and a generation, but two the test browser makes itself: the
+      // service worker it blocks, and SwiftShader's "GL Driver Message ... GPU stall due to ReadPixels"
+      // (software compositing reads the WebGL canvas back; nothing in web/src reads pixels on a load)
+      const browserOwn = /Service Worker registration blocked by Playwright|^\[\.WebGL-\w+\]GL Driver Message .*GPU stall due to ReadPixels/;
+      page.on('console', (m) => { if ((m.type() === 'warning' || m.type() === 'error') && !browserOwn.test(m.text())) errors.push(`console ${m.type()}: ${m.text()}`); });
       await page.setViewportSize({ width, height });
       await page.goto(`${standin.url}${HASH}`);
       await page.waitForFunction(() => (window as any).tricmotion?.model?.state === 'ready', null, { timeout: 60_000 });
@@ -103,9 +109,9 @@ describe('status, progress and messages in sight', () => {
       expect(during.status).toMatch(/^Step 3\/4/);
       expect(during.out, 'during the run').toEqual([]);
       expect(await page.locator('#notices li').allTextContents()).toContainEqual(expect.stringMatching(/the model reads only the first 77/));
+      expect(errors, 'page errors and console warnings of the load and the run').toEqual([]);
       await page.screenshot({ path: `${ARTIFACTS}/layout-${width}x${height}.png` });
       expect(await outOfSightScrolled(page), 'after the run').toEqual([]);
-      expect(errors).toEqual([]);
       await page.close();
     });
   }

@@ -14,7 +14,7 @@ export class Stage {
     this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
     this.renderer.shadowMap.enabled = true;
-    this.renderer.shadowMap.type = THREE.PCFSoftShadowMap;
+    this.renderer.shadowMap.type = THREE.PCFShadowMap;   // three r18x removed PCFSoftShadowMap (it fell back to this, with a console warning)
     this.renderer.outputColorSpace = THREE.SRGBColorSpace;
 
     const bg = new THREE.Color(0x0d1016);
