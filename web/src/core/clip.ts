@@ -17,6 +17,8 @@ export interface Clip {
   skeleton: Skeleton;
   /** what the clip shows (a prompt or a caption) */
   title: string;
+  /** the stem of its export files (core/filename.ts fileStem); without it, one made from the title */
+  fileName?: string;
 }
 
 /** Check a skeleton read from JSON: names and parents of equal length, one root first, parents before children. */

@@ -1,7 +1,8 @@
 /** The export buttons: BVH, glTF binary (GLB), JSON of joint positions, PNG of the canvas, WebM video of one loop. */
 import { toBvh } from '../core/bvh';
 import { toGlb } from '../core/gltf';
-import { clipToJson } from '../core/clip';
+import { clipToJson, type Clip } from '../core/clip';
+import { fileStem, secondsTag } from '../core/filename';
 import type { MotionViewer } from '../viewer/motion-viewer';
 import type { Notices } from './notices';
 
@@ -21,9 +22,9 @@ function fitNote(maxError: number, meanError: number): string {
   return `on the skeleton the joints are within ${(maxError * 1000).toFixed(1)} mm of the motion, ${(meanError * 1000).toFixed(1)} mm on average`;
 }
 
-function slug(title: string): string {
-  const s = title.toLowerCase().replace(/[^a-z0-9]+/g, '-').replace(/^-|-$/g, '').slice(0, 40);
-  return s || 'motion';
+/** The stem of the clip's export files: the one the page gave it, else its title's first words and length. */
+function stem(clip: Clip): string {
+  return clip.fileName ?? fileStem(clip.title, [secondsTag(clip.frames, clip.fps)]);
 }
 
 export class Exports {
@@ -51,20 +52,20 @@ export class Exports {
   bvh(): void {
     const clip = this.clip();
     const { text, maxError, meanError } = toBvh(clip);
-    download(new Blob([text], { type: 'text/plain' }), `${slug(clip.title)}.bvh`);
+    download(new Blob([text], { type: 'text/plain' }), `${stem(clip)}.bvh`);
     this.notices.show('info', `BVH saved (${fitNote(maxError, meanError)}). In Blender: File > Import > Motion Capture (.bvh), Forward -Z, Up Y, Scale FPS off, Update Scene FPS on.`, 'export');
   }
 
   async glb(): Promise<void> {
     const clip = this.clip();
     const { data, maxError, meanError } = await toGlb(clip);
-    download(new Blob([data], { type: 'model/gltf-binary' }), `${slug(clip.title)}.glb`);
+    download(new Blob([data], { type: 'model/gltf-binary' }), `${stem(clip)}.glb`);
     this.notices.show('info', `GLB saved (${fitNote(maxError, meanError)}). In Blender: set the scene to ${clip.fps} fps, then File > Import > glTF 2.0.`, 'export');
   }
 
   json(): void {
     const clip = this.clip();
-    download(new Blob([clipToJson(clip)], { type: 'application/json' }), `${slug(clip.title)}.json`);
+    download(new Blob([clipToJson(clip)], { type: 'application/json' }), `${stem(clip)}.json`);
   }
 
   async png(): Promise<void> {
@@ -72,7 +73,7 @@ export class Exports {
     this.viewer.stage.render();
     const blob = await new Promise<Blob | null>((resolve) => this.viewer.stage.canvas.toBlob(resolve, 'image/png'));
     if (!blob) throw new Error('the canvas could not be read');
-    download(blob, `${slug(clip.title)}-frame${this.viewer.frame}.png`);
+    download(blob, `${stem(clip)}-frame${this.viewer.frame}.png`);
   }
 
   /** Record one pass of the clip from frame 0 at normal speed. */
@@ -101,7 +102,7 @@ export class Exports {
       this.viewer.playback = { ...saved, playing: saved.playing };
       this.recording = false;
     }
-    download(new Blob(chunks, { type: 'video/webm' }), `${slug(clip.title)}.webm`);
+    download(new Blob(chunks, { type: 'video/webm' }), `${stem(clip)}.webm`);
     this.notices.show('info', 'WebM saved.', 'export');
   }
 }
