@@ -5,7 +5,7 @@
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
-import { DENOISER_INPUTS, DENOISER_OUTPUTS, GUIDANCE_INPUT, META_FORMAT, MODEL_FILES, NULL_TEXT, TEXT_INPUTS, parseMeta } from '../../web/src/core/meta';
+import { DENOISER_INPUTS, DENOISER_OUTPUTS, GUIDANCE_INPUT, META_FORMAT, MODEL_FILES, NULL_TEXT, TEXT_INPUTS, modelLine, parseMeta } from '../../web/src/core/meta';
 
 const REPO = fileURLToPath(new URL('../..', import.meta.url));
 const spec = JSON.parse(readFileSync(`${REPO}tests/golden/bundle-spec.json`, 'utf8'));
@@ -40,5 +40,24 @@ describe('the model bundle contract', () => {
     }
     meta.diffusion.guidance_max = 1.5;
     expect(() => parseMeta(meta)).toThrow(/must not pass diffusion\.guidance_max/);
+  });
+});
+
+describe('the model line under the controls (modelLine)', () => {
+  const shipped = JSON.parse(readFileSync(`${REPO}public/models/meta.json`, 'utf8'));
+  it('says how the shipped student was made, from its meta.json: steps, config and teacher', () => {
+    const line = modelLine(shipped);
+    const p = shipped.provenance;
+    expect(p.teacher).toBeTypeOf('string');
+    expect(line).toContain(`a student distilled in ${p.train_steps.toLocaleString('en-US')} steps (config “${p.config}”) from the teacher ${p.teacher}`);
+    expect(line).toMatch(new RegExp(`^Model “${shipped.model.name}” · ${shipped.model.blocks} blocks`));
+    expect(line).not.toMatch(/\d training steps/);   // a student's steps are not its training's
+  });
+
+  it('follows meta.json, not a fixed text: a model without a teacher, another step count', () => {
+    const guided = { ...shipped, provenance: { ...shipped.provenance, train_steps: 11000, teacher: undefined, config: 'demo' } };
+    expect(modelLine(guided)).toContain('· 11,000 training steps (config “demo”) ·');
+    const bare = { ...shipped, provenance: { ...shipped.provenance, train_steps: 0, teacher: undefined, config: undefined } };
+    expect(modelLine(bare)).toContain('· 0 training steps · data');
   });
 });

@@ -235,6 +235,17 @@ export function parseMeta(raw: unknown): LoadedMeta {
   return { meta: m as unknown as ModelMeta, skeleton, schedule, joints: J, frameMultiple: 2 * s, guidanceInput };
 }
 
+/** The page's line about the model, all from meta.json: its name and size, how it was trained
+ * (provenance.train_steps and .config; a guidance-distilled student's .teacher, the model it learned
+ * from), its data and licences. */
+export function modelLine(meta: ModelMeta): string {
+  const p = meta.provenance;
+  const steps = p.train_steps.toLocaleString('en-US');
+  const config = typeof p.config === 'string' ? ` (config “${p.config}”)` : '';
+  const how = typeof p.teacher === 'string' ? `a student distilled in ${steps} steps${config} from the teacher ${p.teacher}` : `${steps} training steps${config}`;
+  return `Model “${meta.model.name}” · ${meta.model.blocks} blocks · s = ${meta.model.s} · ${how} · data ${p.data_version} · ${p.licences.join('; ')}`;
+}
+
 /** Frames of a clip of `seconds` and the padded length the denoiser runs on. */
 export function clipFrames(meta: LoadedMeta, seconds: number): { frames: number; padded: number } {
   const frames = Math.min(Math.round(seconds * meta.meta.fps), meta.meta.model.max_frames);
