@@ -1,5 +1,5 @@
 """Count the fuzz suite's cases by verdict (the README's table). The CLI's cases are
-tests/python/test_fuzz.py CASES; the page's are the LINK_CASES, FILE_CASES and the two single
+tests/python/test_fuzz.py CASES; the page's are the LINK_CASES, FILE_CASES and the three single
 cases of the "fuzz: the page" block in tests/browser/e2e.test.ts. The tests hold every case to its
 verdict, so a green CI run means these counts are what the commands do.
 
@@ -39,7 +39,7 @@ def page_cases() -> Counter:
     for _, notice in entries:
         counts[("page link", "handled" if notice == "null" else "notice")] += 1
     counts[("page model file", "error")] += len(re.findall(r"^\s+\['[^']+', '[\w.]+',", files, re.M))
-    counts[("page typed / during a run", "handled")] += len(re.findall(r"^  it\('(typed values|locks the settings)", block, re.M))
+    counts[("page typed / during a run", "handled")] += len(re.findall(r"^  it\('(typed values|locks the settings|one run at a time)", block, re.M))
     return counts
 
 

@@ -15,6 +15,7 @@
  */
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { existsSync, mkdirSync, readFileSync } from 'node:fs';
+import { fileStem } from '../../web/src/core/filename';
 import { MODEL_FILES } from '../../web/src/core/meta';
 import { fileURLToPath } from 'node:url';
 import type { Page } from 'playwright-core';
@@ -24,7 +25,9 @@ import { serve, type StaticServer } from './server';
 const REPO = fileURLToPath(new URL('../..', import.meta.url));
 const DIST = `${REPO}dist-test`; // npm run build:test: the page with its test hooks
 const ARTIFACTS = `${REPO}test-artifacts`;
-const INTRO_FRAMES: number = JSON.parse(readFileSync(`${REPO}public/intro.json`, 'utf8')).frames;
+const INTRO = JSON.parse(readFileSync(`${REPO}public/intro.json`, 'utf8'));
+const INTRO_FRAMES: number = INTRO.frames;
+const INTRO_TITLE: string = INTRO.title;
 const STANDIN = [`${REPO}tests/fixtures/web/standin-model`, `${REPO}tests/fixtures/web/minilm-tokenizer`];
 const SHIPPED = `${REPO}public/models`;
 const REQUIRE_MODEL = process.env.TRICMOTION_REQUIRE_MODEL === '1';
@@ -117,8 +120,8 @@ describe('page with the example motion', () => {
     expect(await page.inputValue('#prompt')).toBe('a person jumps');
     expect(await page.inputValue('#sampler')).toBe('ddim');
     expect(await page.inputValue('#seed')).toBe('7');
-    expect(await page.inputValue('#steps')).toBe('10');
-    await expect.poll(() => page.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/steps="500"/)]);
+    expect(await page.inputValue('#steps')).toBe('50');
+    await expect.poll(() => page.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/steps="500" is outside 1-50; using 50\./)]);
     await page.close();
   });
 
@@ -132,7 +135,8 @@ describe('page with the example motion', () => {
   it('exports BVH, GLB, JSON, PNG and WebM of the shown clip', async () => {
     const { page } = await openPage();
     const bvh = await downloadOf(page, '#export-bvh');
-    expect(bvh.name).toMatch(/\.bvh$/);
+    expect(bvh.name).toBe(`${fileStem(INTRO_TITLE, ['example', `${(INTRO_FRAMES / 20).toFixed(1)}s`])}.bvh`);
+    expect(bvh.name).not.toMatch(/-\.bvh$/);
     expect(bvh.body.toString('utf8')).toMatch(new RegExp(`^HIERARCHY\nROOT pelvis\n[\\s\\S]*MOTION\nFrames: ${INTRO_FRAMES}\n`));
     const glb = await downloadOf(page, '#export-glb');
     expect(glb.name).toMatch(/\.glb$/);
@@ -205,8 +209,13 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     expect(await page.locator('#sfus-caption').textContent()).toMatch(/^Step \d+\/8 \(t = \d+\), block \d: temporal/);
     expect((await canvasStats(page)).variance).toBeGreaterThan(20);
     await page.screenshot({ path: `${ARTIFACTS}/standin-wasm.png` });
+    // the files are named by the prompt's words and the length; the "saved" line goes with the next run
+    const bvh = await downloadOf(page, '#export-bvh');
+    expect(bvh.name).toBe('a-person-walks-3.0s.bvh');
+    expect(await page.locator('#notices li.info').allTextContents()).toEqual([expect.stringMatching(/^BVH saved/)]);
     // the same link gives the same motion
     const again = await generateOn(page);
+    expect(await page.locator('#notices li').allTextContents()).toEqual([]);
     expect(maxAbsDiff(again.joints, r.joints)).toBe(0);
     expect(errors).toEqual([]);
     await page.close();
@@ -381,6 +390,7 @@ describe('edits with the stand-in model', () => {
       `upper body of 14.8 s (2 windows): ${e3.lastRun.waitedMs.toFixed(0)} ms (click to clip; model ${e3.lastRun.modelMs.toFixed(0)} ms)`);
     expect(await page.locator('#chain-info').textContent()).toMatch(/Chain: 4 segments, 14.8 s/);
     const bvh = await downloadOf(page, '#export-bvh');
+    expect(bvh.name).toBe('a-person-walks-forward-part-upper-14.8s.bvh');   // the generation's prompt, the last edit, the length
     expect(bvh.body.toString('utf8')).toMatch(/\nMOTION\nFrames: 296\n/);
     const json = JSON.parse((await downloadOf(page, '#export-json')).body.toString('utf8'));
     expect(json.joints).toHaveLength(296);
@@ -419,7 +429,9 @@ describe('edits with the stand-in model', () => {
     await page.evaluate(() => (window as any).tricmotion.player.setRange(0, 40));
     expect(await refusal('#edit-between')).toMatch(/covers the whole clip, so nothing is kept/);
     await page.fill('#extend-seconds', '0');
-    expect(await refusal('#edit-extend')).toMatch(/extend by 1-7.8 s \(got 0\); nothing left to generate/);
+    expect(await refusal('#edit-extend')).toBe('Cannot edit: adding 0 s is outside the 1-7.8 s an extension adds.×');
+    await page.fill('#extend-seconds', '');   // no "got NaN": the page says the field is empty
+    expect(await refusal('#edit-extend')).toBe('Cannot edit: the seconds to add are empty: type how many seconds to add (1-7.8).×');
     await page.fill('#extend-seconds', '4');
     await page.evaluate(() => {   // a chain at its limits (only its segment list matters to the checks)
       const app = (window as any).tricmotion;
@@ -451,16 +463,18 @@ describe('edits with the stand-in model', () => {
  */
 const LINK_CASES: [string, string, RegExp | null, Record<string, string>][] = [
   // [id, hash, the warn notice (null: none), control values after]
-  ['guidance past the limit', '#guidance=15', /guidance="15" is outside 0-10; using the default 2/, { guidance: '2' }],
+  ['guidance past the limit', '#guidance=-1', /guidance="-1" is outside 0-10; using 0\./, { guidance: '0' }],
   ['guidance NaN', '#guidance=NaN', /guidance="NaN" is not a number/, { guidance: '2' }],
   ['guidance off the grid', '#guidance=3.33', null, { guidance: '3.3' }],
-  ['duration past the limit', '#duration=9.84', /duration="9.84" is outside 2-9.8 s/, { duration: '6' }],
+  ['duration past the limit', '#duration=9.84', /duration="9.84" is outside 2-9.8 s; using 9.8 s\./, { duration: '9.8' }],
+  ['duration 1e9', '#duration=1e9', /duration="1e9" is outside 2-9.8 s; using 9.8 s\./, { duration: '9.8' }],
   ['duration Infinity', '#duration=Infinity', /duration="Infinity" is not a number/, { duration: '6' }],
   ['duration off the grid', '#duration=6.04', null, { duration: '6' }],
   ['steps text', '#steps=abc', /steps="abc" is not a whole number/, { steps: '10' }],
-  ['steps zero', '#steps=0', /steps="0" is outside 1-50/, { steps: '10' }],
-  ['seed negative', '#seed=-1', /seed="-1" is not a whole number/, { seed: '42' }],
-  ['seed past 2^32', '#seed=4294967296', /seed="4294967296" is above 4294967295/, { seed: '42' }],
+  ['steps zero', '#steps=0', /steps="0" is outside 1-50; using 1\./, { steps: '1' }],
+  ['steps a fraction', '#steps=2.5', /steps="2.5" is not a whole number; using the default 10\./, { steps: '10' }],
+  ['seed negative', '#seed=-1', /seed="-1" is outside 0-4294967295; using 0\./, { seed: '0' }],
+  ['seed past 2^32', '#seed=4294967296', /seed="4294967296" is outside 0-4294967295; using 4294967295\./, { seed: '4294967295' }],
   ['sampler unknown', '#sampler=euler', /sampler="euler" is not one of ddpm, ddim, dpm/, { sampler: 'dpm' }],
   ['backend unknown', '#backend=cuda', /backend="cuda" is not one of auto, webgpu, wasm/, { backend: 'auto' }],
   ['plant not 1 or 0', '#plant=yes', /plant="yes" is not 1 \(on\) or 0 \(off\); using the default 1/, {}],
@@ -500,10 +514,10 @@ describe('fuzz: the page', () => {
     const { page, errors } = await openPage(`#guidance=${top + 2}`);
     await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
     expect(await page.locator('#notices li.warn').allTextContents())
-      .toEqual([expect.stringMatching(new RegExp(`For this model: .*guidance="${top + 2}" is outside 0-${top}; using the default 2`))]);
-    expect(await page.inputValue('#guidance')).toBe('2');
+      .toEqual([expect.stringMatching(new RegExp(`For this model: .*guidance="${top + 2}" is outside 0-${top}; using ${top}\\.`))]);
+    expect(await page.inputValue('#guidance')).toBe(String(top));
     expect(await page.getAttribute('#guidance', 'max')).toBe(String(top));
-    expect(await page.evaluate(() => location.hash)).toMatch(/guidance=2(&|$)/);
+    expect(await page.evaluate(() => location.hash)).toMatch(new RegExp(`guidance=${top}(&|$)`));
     expect(errors).toEqual([]);
     await page.close();
   });
@@ -523,15 +537,29 @@ describe('fuzz: the page', () => {
     await page.close();
   });
 
-  it('typed values: a field left invalid keeps its last valid value; the prompt stops at 2000 characters', async () => {
+  it('typed values: an empty field keeps its last valid value, a number past its range takes the nearest end, and the fields show what is used; the prompt stops at 2000 characters', async () => {
     const { page } = await openPage('#seed=7');
+    // the loaded model's limits put the fields again (ui/app.ts applyModel): typing starts after
+    await page.waitForFunction(() => (window as any).tricmotion.model.state !== 'loading', null, { timeout: 60_000 });
     await page.evaluate(() => {   // what a browser's number field holds after junk typing: '' (invalid)
       const seed = document.getElementById('seed') as HTMLInputElement;
       seed.value = '';
       seed.dispatchEvent(new Event('input', { bubbles: true }));
     });
     await page.fill('#steps', '-3');
-    expect(await page.evaluate(() => (window as any).tricmotion.controls.get())).toMatchObject({ seed: 7, steps: 10 });
+    expect(await page.evaluate(() => (window as any).tricmotion.controls.get())).toMatchObject({ seed: 7, steps: 1 });
+    await page.press('#steps', 'Tab');   // leaving a field: it shows the value in use, and a notice says why
+    expect([await page.inputValue('#seed'), await page.inputValue('#steps')]).toEqual(['7', '1']);
+    expect(await page.locator('#notices li.warn').allTextContents()).toEqual(['Steps -3 is outside 1-50; using 1. The seed field is empty; using 7.×']);
+    await page.fill('#steps', '51');   // typed as "5", then "51": 50 is used, not the 5 on the way
+    expect(await page.evaluate(() => (window as any).tricmotion.controls.get().steps)).toBe(50);
+    await page.press('#steps', 'Tab');
+    expect(await page.inputValue('#steps')).toBe('50');
+    expect(await page.locator('#notices li.warn').allTextContents()).toEqual(['Steps 51 is outside 1-50; using 50.×']);
+    await page.fill('#steps', '12');
+    await page.press('#steps', 'Tab');
+    expect(await page.locator('#notices li').count()).toBe(0);   // nothing left to say
+    expect(await page.evaluate(() => location.hash)).toMatch(/steps=12(&|$)/);
     await page.fill('#prompt', 'x'.repeat(2500));
     expect((await page.inputValue('#prompt')).length).toBe(2000);
     await page.close();
@@ -660,6 +688,7 @@ describe('the shipped model (public/models)', () => {
     const { page, errors } = await openPage('#prompt=a%20person%20walks%20forward&duration=9.8&sampler=dpm&steps=10&seed=1&backend=wasm');
     const r = await generateOn(page, 280_000);
     expect(r.errors).toEqual([]);
+    expect(await page.locator('#model-info').textContent()).toMatch(/a student distilled in [\d,]+ steps \(config “[^”]+”\) from the teacher /);   // meta.json's provenance
     expect(r.frames).toBe(196);
     expect(r.finite).toBe(true);
     expect(r.sfusFilled).toBe(10);

@@ -23,7 +23,7 @@ describe('the chain in the link', () => {
     expect(bad('between~1~2-9~x').notices).toEqual([expect.stringMatching(/segment 2 .* past the clip \(3.00 s\); it and the 3 after it were dropped/)]);
     expect(bad('between~1~2-2~x').notices).toEqual([expect.stringMatching(/is empty: nothing left to generate/)]);
     expect(bad('part~1~tail~x').notices).toEqual([expect.stringMatching(/unknown body part "tail"/)]);
-    expect(bad('extend~1~0~x').notices).toEqual([expect.stringMatching(/extend by 1-7.8 s/)]);
+    expect(bad('extend~1~0~x').notices).toEqual([expect.stringMatching(/is refused: adding 0 s is outside the 1-7.8 s an extension adds; it and the 3 after it were dropped/)]);
     expect(bad('spin~1~0~x').notices).toEqual([expect.stringMatching(/kind "spin"/)]);
     expect(bad('extend~1~0~x').segments).toEqual([gen]);
     const many = parseChain(`#${serializeChain([gen, ...Array.from({ length: 199 }, (): Segment => ({ kind: 'part', prompt: 'x', seed: 1, part: 'arms' }))])}`);

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import {
-  DEFAULT_LIMITS, DEFAULT_SETTINGS, LIMITS, MAX_LINK_CHARS, MAX_LINK_NOTICES, MAX_PROMPT_CHARS, clampSettings, parseSettings, randomSeed, serializeSettings, type Settings,
+  DEFAULT_LIMITS, DEFAULT_SETTINGS, LIMITS, MAX_LINK_CHARS, MAX_LINK_NOTICES, MAX_PROMPT_CHARS, clampSettings, parseSettings, randomSeed, serializeSettings, typedNumber, type Settings,
 } from '../../web/src/core/settings';
 
 describe('URL-hash settings', () => {
@@ -17,21 +17,38 @@ describe('URL-hash settings', () => {
     expect(parseSettings('#')).toEqual({ settings: DEFAULT_SETTINGS, notices: [] });
   });
 
-  it('keeps valid entries and replaces odd ones by defaults with a notice naming them', () => {
+  it('keeps valid entries, puts a number past its range at the nearest end and other odd values at their defaults, each with a notice saying what it did', () => {
     const { settings, notices } = parseSettings('#duration=12&sampler=euler&steps=7&guidance=abc&seed=-3&backend=webgpu&prompt=kick');
-    expect(settings).toEqual({ ...DEFAULT_SETTINGS, steps: 7, backend: 'webgpu', prompt: 'kick' });
-    expect(notices).toHaveLength(4);
-    expect(notices.join('\n')).toMatch(/duration="12".*outside 2-9.8/);
-    expect(notices.join('\n')).toMatch(/sampler="euler".*not one of ddpm, ddim, dpm/);
-    expect(notices.join('\n')).toMatch(/guidance="abc".*not a number/);
-    expect(notices.join('\n')).toMatch(/seed="-3".*not a whole number/);
+    expect(settings).toEqual({ ...DEFAULT_SETTINGS, duration: 9.8, steps: 7, seed: 0, backend: 'webgpu', prompt: 'kick' });
+    expect(notices).toEqual([
+      'Setting duration="12" is outside 2-9.8 s; using 9.8 s.',
+      'Setting sampler="euler" is not one of ddpm, ddim, dpm; using the default dpm.',
+      'Setting guidance="abc" is not a number; using the default 2.',
+      'Setting seed="-3" is outside 0-4294967295; using 0.',
+    ]);
   });
 
-  it('refuses fractional or out-of-range steps and seeds, NaN and Infinity', () => {
-    for (const bad of ['steps=2.5', 'steps=0', 'steps=51', 'seed=4294967296', 'seed=1e3', 'duration=NaN', 'guidance=Infinity', 'duration=1.9']) {
+  it('reads numbers as people write them: 1e9 is a number (past the range), 1e3 a whole one', () => {
+    expect(parseSettings('duration=1e9')).toEqual({ settings: { ...DEFAULT_SETTINGS, duration: 9.8 }, notices: ['Setting duration="1e9" is outside 2-9.8 s; using 9.8 s.'] });
+    expect(parseSettings('seed=1e3')).toEqual({ settings: { ...DEFAULT_SETTINGS, seed: 1000 }, notices: [] });
+    expect(parseSettings('guidance=2.5E-1').settings.guidance).toBe(0.3);
+  });
+
+  it('puts steps, seeds, durations and guidance past their range at the nearest end', () => {
+    const cases: [string, Partial<Settings>][] = [['steps=0', { steps: 1 }], ['steps=51', { steps: 50 }], ['seed=4294967296', { seed: 4294967295 }],
+      ['duration=1.9', { duration: 2 }], ['guidance=-1', { guidance: 0 }], ['guidance=10.5', { guidance: 10 }]];
+    for (const [link, used] of cases) {
+      const { settings, notices } = parseSettings(link);
+      expect(settings, link).toEqual({ ...DEFAULT_SETTINGS, ...used });
+      expect(notices, link).toEqual([expect.stringMatching(new RegExp(`is outside .*; using ${Object.values(used)[0]}( s)?\\.$`))]);
+    }
+  });
+
+  it('refuses fractional steps and seeds, NaN, Infinity and an empty value: the default', () => {
+    for (const bad of ['steps=2.5', 'seed=0.5', 'duration=NaN', 'guidance=Infinity', 'steps=', 'duration=0x10']) {
       const { settings, notices } = parseSettings(bad);
       expect(settings, bad).toEqual(DEFAULT_SETTINGS);
-      expect(notices, bad).toHaveLength(1);
+      expect(notices, bad).toEqual([expect.stringMatching(/is not a (whole )?number; using the default/)]);
     }
   });
 
@@ -67,8 +84,8 @@ describe('URL-hash settings', () => {
   it('re-checks settings against a model with a shorter chain', () => {
     const s = { ...DEFAULT_SETTINGS, steps: 40 };
     const { settings, notices } = clampSettings(s, { ...DEFAULT_LIMITS, maxSteps: 20 });
-    expect(settings.steps).toBe(DEFAULT_SETTINGS.steps);
-    expect(notices[0]).toMatch(/steps="40".*outside 1-20/);
+    expect(settings.steps).toBe(20);
+    expect(notices).toEqual(['Setting steps="40" is outside 1-20; using 20.']);
   });
 
   it('draws random seeds in range', () => {
@@ -82,8 +99,8 @@ describe('URL-hash settings', () => {
 describe('the shared limits table (python/tricmotion/limits.json)', () => {
   it('refuses a link value past a limit, rounds to the grid, and names what it did', () => {
     const { settings, notices } = parseSettings(`#guidance=${LIMITS.guidance.max + 5}&duration=9.84`);
-    expect(settings.guidance).toBe(DEFAULT_SETTINGS.guidance);
-    expect(settings.duration).toBe(DEFAULT_SETTINGS.duration);          // 9.84 is past 9.8, as in the CLI
+    expect(settings.guidance).toBe(LIMITS.guidance.max);
+    expect(settings.duration).toBe(LIMITS.seconds.max);          // 9.84 is past 9.8, as in the CLI
     expect(notices).toHaveLength(2);
     expect(notices[0]).toMatch(new RegExp(`guidance="${LIMITS.guidance.max + 5}" is outside 0-${LIMITS.guidance.max}`));
     expect(parseSettings('#guidance=4.33&duration=6.04').settings).toMatchObject({ guidance: 4.3, duration: 6 });
@@ -104,5 +121,26 @@ describe('the shared limits table (python/tricmotion/limits.json)', () => {
     const hash = serializeSettings(s);
     expect(hash.length).toBeLessThanOrEqual(MAX_LINK_CHARS);
     expect(parseSettings(hash)).toEqual({ settings: s, notices: [] });
+  });
+});
+
+describe('a typed number field as the page uses it (typedNumber)', () => {
+  const steps = (text: string | null) => typedNumber('steps', text, { min: 1, max: 50 }, true, 10);
+  it('takes a number in range as it is, without a word', () => {
+    expect(steps('12')).toEqual({ value: 12 });
+    expect(steps(' 50 ')).toEqual({ value: 50 });
+    expect(steps('1e1')).toEqual({ value: 10 });
+  });
+  it('puts a number past the range at the nearest end, and says so', () => {
+    expect(steps('51')).toEqual({ value: 50, notice: 'Steps 51 is outside 1-50; using 50.' });
+    expect(steps('-3')).toEqual({ value: 1, notice: 'Steps -3 is outside 1-50; using 1.' });
+    expect(typedNumber('seed', '1e12', { min: 0, max: 4294967295 }, true, 42)).toEqual({ value: 4294967295, notice: 'Seed 1e12 is outside 0-4294967295; using 4294967295.' });
+  });
+  it('keeps the value in use for an empty field, junk or a fraction, and says which (no "NaN")', () => {
+    expect(steps('')).toEqual({ value: 10, notice: 'The steps field is empty; using 10.' });
+    expect(steps(null)).toEqual({ value: 10, notice: 'Steps: what is typed is not a number; using 10.' });
+    expect(steps('abc')).toEqual({ value: 10, notice: 'Steps "abc" is not a number; using 10.' });
+    expect(steps('2.5')).toEqual({ value: 10, notice: 'Steps 2.5 is not a whole number; using 10.' });
+    for (const t of ['', 'abc', '2.5', '1e999']) expect(steps(t).notice, t).not.toMatch(/NaN|Infinity|undefined/);
   });
 });

@@ -12,7 +12,7 @@
  * the entries after it are dropped (each edit works on the motion the ones before it made).
  */
 import BODY_PARTS from '../../../python/tricmotion/body_parts.json';
-import { DEFAULT_LIMITS, LIMITS, MAX_PROMPT_CHARS, MAX_SEED, SAMPLERS, onGrid, type Limits, type SamplerName } from './settings';
+import { DEFAULT_LIMITS, LIMITS, MAX_PROMPT_CHARS, MAX_SEED, SAMPLERS, onGrid, parseNumber, type Limits, type SamplerName } from './settings';
 
 export const CHAIN_KEY = 'seg';
 export const PART_NAMES = Object.keys(BODY_PARTS.parts);
@@ -34,8 +34,8 @@ export function chainSeconds(segments: readonly Segment[]): number {
   return onGrid(s, 0.01);
 }
 
-const num = (t: string) => (/^[+-]?(\d+(\.\d*)?|\.\d+)$/.test(t.trim()) ? Number(t) : null);
-const int = (t: string) => (/^\d+$/.test(t.trim()) ? Number(t) : null);
+const num = parseNumber;
+const int = (t: string) => { const v = parseNumber(t); return v !== null && Number.isInteger(v) && v >= 0 ? v : null; };
 
 /** Why a segment cannot follow `before` (null: it can). Shared by the link and the page's buttons. */
 export function segmentProblem(seg: Segment, before: readonly Segment[]): string | null {
@@ -47,7 +47,7 @@ export function segmentProblem(seg: Segment, before: readonly Segment[]): string
   switch (seg.kind) {
     case 'extend': {
       const { min, max } = LIMITS.extend_seconds;
-      if (!(seg.seconds >= min && seg.seconds <= max)) return `extend by ${min}-${max} s (got ${seg.seconds}); nothing left to generate`;
+      if (!(seg.seconds >= min && seg.seconds <= max)) return `adding ${seg.seconds} s is outside the ${min}-${max} s an extension adds`;
       const total = onGrid(length + seg.seconds, 0.01);
       if (total > MAX_CHAIN_SECONDS) return `the chain would be ${total} s long (at most ${MAX_CHAIN_SECONDS} s)`;
       return null;

@@ -2,8 +2,9 @@
  * Generation settings and their URL-hash form.
  *
  * Every control of the page lives in the hash (`#prompt=...&duration=6&sampler=dpm&...`) so a link
- * reproduces a result. `parseSettings` never throws: an odd value falls back to its default and
- * leaves a notice that names the key and the value it refused.
+ * reproduces a result. `parseSettings` never throws: a number outside its range is replaced by the
+ * nearest end of the range, any other odd value by its default, and each leaves a notice that names
+ * the key, the value it refused, why, and the value used instead.
  */
 
 import LIMITS from '../../../python/tricmotion/limits.json';
@@ -84,18 +85,28 @@ function formatField(value: Settings[Field]): string {
   return typeof value === 'boolean' ? (value ? '1' : '0') : String(value);
 }
 
-function parseNumber(text: string): number | null {
-  if (!/^[+-]?(\d+(\.\d*)?|\.\d+)$/.test(text.trim())) return null;
-  return Number(text);
+/** A field's value as a notice says it: the duration with its unit. */
+function sayField(field: Field, value: Settings[Field]): string {
+  return field === 'duration' ? `${formatField(value)} s` : formatField(value);
 }
 
-function parseInteger(text: string): number | null {
-  if (!/^\d+$/.test(text.trim())) return null;
-  return Number(text);
+/** A decimal number as people write it, an exponent allowed ("9.8", "-3", "1e9"); null for anything
+ * else (empty, "NaN", "Infinity", "0x10"). */
+export function parseNumber(text: string): number | null {
+  if (!/^[+-]?(\d+(\.\d*)?|\.\d+)(e[+-]?\d+)?$/i.test(text.trim())) return null;
+  const v = Number(text);
+  return Number.isFinite(v) ? v : null;
 }
 
-/** Validate one raw value; returns the value or an explanation of why it is refused. */
-function validateField(key: Field, raw: string, limits: Limits): { value: Settings[Field] } | { why: string } {
+/** A value for a range [min, max]: the value, or the nearest end of the range with why. */
+function inRange(v: number, min: number, max: number, unit = ''): { value: number } | { why: string; value: number } {
+  if (v >= min && v <= max) return { value: v };
+  return { why: `outside ${min}-${max}${unit}`, value: v < min ? min : max };
+}
+
+/** Validate one raw value: the value; or why it is refused, with the value to use instead when there is
+ * one better than the default (a number past its range: the nearest end). */
+function validateField(key: Field, raw: string, limits: Limits): { value: Settings[Field] } | { why: string; value?: Settings[Field] } {
   switch (key) {
     case 'prompt':
       if (raw.length > MAX_PROMPT_CHARS) return { why: `longer than ${MAX_PROMPT_CHARS} characters` };
@@ -103,30 +114,27 @@ function validateField(key: Field, raw: string, limits: Limits): { value: Settin
     case 'duration': {
       const d = parseNumber(raw);
       if (d === null) return { why: 'not a number' };
-      if (d < limits.minDuration || d > limits.maxDuration)
-        return { why: `outside ${limits.minDuration}-${limits.maxDuration} s` };
-      return { value: onGrid(d, LIMITS.seconds.step) };
+      const r = inRange(d, limits.minDuration, limits.maxDuration, ' s');
+      return { ...r, value: onGrid(r.value, LIMITS.seconds.step) };
     }
     case 'sampler':
       if (!(SAMPLERS as readonly string[]).includes(raw)) return { why: `not one of ${SAMPLERS.join(', ')}` };
       return { value: raw as SamplerName };
     case 'steps': {
-      const s = parseInteger(raw);
-      if (s === null) return { why: 'not a whole number' };
-      if (s < 1 || s > limits.maxSteps) return { why: `outside 1-${limits.maxSteps}` };
-      return { value: s };
+      const s = parseNumber(raw);
+      if (s === null || !Number.isInteger(s)) return { why: 'not a whole number' };
+      return inRange(s, LIMITS.steps.min, limits.maxSteps);
     }
     case 'guidance': {
       const g = parseNumber(raw);
       if (g === null) return { why: 'not a number' };
-      if (g < LIMITS.guidance.min || g > limits.maxGuidance) return { why: `outside ${LIMITS.guidance.min}-${limits.maxGuidance}` };
-      return { value: onGrid(g, LIMITS.guidance.step) };
+      const r = inRange(g, LIMITS.guidance.min, limits.maxGuidance);
+      return { ...r, value: onGrid(r.value, LIMITS.guidance.step) };
     }
     case 'seed': {
-      const s = parseInteger(raw);
-      if (s === null) return { why: 'not a whole number' };
-      if (s > MAX_SEED) return { why: `above ${MAX_SEED}` };
-      return { value: s };
+      const s = parseNumber(raw);
+      if (s === null || !Number.isInteger(s)) return { why: 'not a whole number' };
+      return inRange(s, LIMITS.seed.min, MAX_SEED);
     }
     case 'backend':
       if (!(BACKENDS as readonly string[]).includes(raw)) return { why: `not one of ${BACKENDS.join(', ')}` };
@@ -170,7 +178,9 @@ export function parseSettings(hash: string, limits: Limits = DEFAULT_LIMITS, def
     const field = key as Field;
     const result = validateField(field, raw, limits);
     if ('why' in result) {
-      notices.push(`Setting ${field}="${shorten(raw)}" is ${result.why}; using the default ${formatField(defaults[field])}.`);
+      const used = result.value ?? defaults[field];
+      notices.push(`Setting ${field}="${shorten(raw)}" is ${result.why}; using ${result.value === undefined ? 'the default ' : ''}${sayField(field, used)}.`);
+      (settings as unknown as Record<Field, Settings[Field]>)[field] = used;
     } else {
       (settings as unknown as Record<Field, Settings[Field]>)[field] = result.value;
     }
@@ -189,6 +199,28 @@ export function serializeSettings(s: Settings): string {
   const params = new URLSearchParams();
   for (const key of FIELDS) params.set(key, formatField(s[key]));
   return params.toString();
+}
+
+/**
+ * What a typed number field holds, as the page uses it: a number in range; one past the range at the
+ * nearest end; an empty field, one the browser could not read as a number (`text` null: its
+ * validity.badInput) or a fraction where a whole number is wanted at `fallback`, the value in use
+ * before. `notice` (absent when the text is used as it is) says what was wrong and what is used, in
+ * words: "Steps 51 is outside 1-50; using 50.", "The seed field is empty; using 42."
+ */
+export function typedNumber(label: string, text: string | null, range: { min: number; max: number }, integer: boolean, fallback: number): { value: number; notice?: string } {
+  const Label = label.charAt(0).toUpperCase() + label.slice(1);
+  if (text === null) return { value: fallback, notice: `${Label}: what is typed is not a number; using ${fallback}.` };
+  const t = text.trim();
+  if (t === '') return { value: fallback, notice: `The ${label} field is empty; using ${fallback}.` };
+  const v = parseNumber(t);
+  if (v === null) return { value: fallback, notice: `${Label} "${shorten(t)}" is not a number; using ${fallback}.` };
+  if (integer && !Number.isInteger(v)) return { value: fallback, notice: `${Label} ${t} is not a whole number; using ${fallback}.` };
+  if (v < range.min || v > range.max) {
+    const value = v < range.min ? range.min : range.max;
+    return { value, notice: `${Label} ${shorten(t)} is outside ${range.min}-${range.max}; using ${value}.` };
+  }
+  return { value: v };
 }
 
 /** A fresh random seed in [0, 2^32) from a uniform source in [0, 1). */

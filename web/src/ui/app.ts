@@ -1,9 +1,10 @@
 /** The page: settings <-> URL hash, the viewer and player bar, the generator worker, the S-Fus view. */
 import { MAX_CHAIN_SECONDS, MAX_SEGMENTS, PART_NAMES, chainSeconds, parseChain, segmentProblem, serializeChain, type Segment } from '../core/chain';
 import { clipFromJson, parseSkeleton, type Clip, type Skeleton } from '../core/clip';
-import { MODEL_FILES, type ModelMeta } from '../core/meta';
+import { fileStem, secondsTag } from '../core/filename';
+import { MODEL_FILES, modelLine, type ModelMeta } from '../core/meta';
 import { shownJoints } from '../core/motion';
-import { DEFAULT_LIMITS, DEFAULT_SETTINGS, MAX_LINK_CHARS, clampSettings, parseSettings, serializeSettings, type Limits, type Settings } from '../core/settings';
+import { DEFAULT_LIMITS, DEFAULT_SETTINGS, MAX_LINK_CHARS, clampSettings, parseNumber, parseSettings, serializeSettings, type Limits, type Settings } from '../core/settings';
 import { MotionViewer } from '../viewer/motion-viewer';
 import type { BackendName, EditSpec, FromWorker } from '../worker/protocol';
 import { LIMITS } from '../core/settings';
@@ -74,7 +75,8 @@ export class App {
     const notices = [...settingNotices, ...parsedChain.notices];
     this.linkChain = parsedChain.segments;
     this.showHashNotices(notices);
-    this.controls = new Controls(settings, (s) => this.writeHash(s));
+    this.controls = new Controls(settings, (s) => this.writeHash(s),
+      (typed) => typed.length ? this.notices.show('warn', typed.join(' '), 'fields') : this.notices.clear('fields'));
     this.controls.setLimits(this.limits);
     if (notices.length) this.writeHash(settings); // the link now says what the page uses
     this.controls.setExamples(FALLBACK_EXAMPLES);
@@ -138,7 +140,7 @@ export class App {
       this.notices.show('warn', `The example clip (intro.json) could not be shown: ${(e as Error).message}`);
       return;
     }
-    this.showClip(clip);
+    this.showClip({ ...clip, fileName: fileStem(raw.title ?? '', ['example', secondsTag(clip.frames, clip.fps)]) });
     this.sfus.setJointNames(clip.skeleton.jointNames);
     if (this.model.state !== 'ready' && raw.source) this.modelInfo.textContent = `Example clip, ${raw.source}.`;
   }
@@ -167,7 +169,7 @@ export class App {
   }
 
   generate(): void {
-    const s = this.controls.get();
+    const s = this.controls.commit();
     if (!this.canRun(s.prompt)) return;
     this.pending = [];
     this.linkChain = [];   // a new motion: the link's chain (if any) is not what is shown
@@ -189,7 +191,10 @@ export class App {
   /** Continue the shown motion with the prompt for the seconds in the field. */
   editExtend(): void {
     const text = this.extendSeconds.value.trim();
-    this.edit((prompt, seed) => ({ kind: 'extend', prompt, seed, seconds: text === '' ? NaN : Number(text) }));
+    const seconds = parseNumber(text);
+    const { min, max } = LIMITS.extend_seconds;
+    this.edit((prompt, seed) => seconds !== null ? { kind: 'extend', prompt, seed, seconds }
+      : text === '' ? `the seconds to add are empty: type how many seconds to add (${min}-${max})` : `"${text}" is not a number of seconds (${min}-${max})`);
   }
 
   /** Run the chain the link holds: its generation, then its edits one after another. */
@@ -199,20 +204,22 @@ export class App {
     if (gen.kind !== 'gen' || !this.canRun(gen.prompt)) return;
     const s: Settings = { ...this.controls.get(), prompt: gen.prompt, duration: gen.seconds, ...gen.run, seed: gen.seed };
     this.controls.set(s);
+    this.notices.clear('fields');   // the fields now hold the chain's settings
     this.pending = rest;
     this.run(gen, s);
   }
 
-  private edit(make: (prompt: string, seed: number) => Segment): void {
-    const s = this.controls.get();
+  /** `make`: the edit's segment, or why the edit's own field cannot make one. */
+  private edit(make: (prompt: string, seed: number) => Segment | string): void {
+    const s = this.controls.commit();
     if (!this.canRun(s.prompt)) return;
     if (!this.chain) {
       this.notices.show('error', 'Cannot edit: there is no generated motion yet (the example clip cannot be edited); generate one first.', 'edit');
       return;
     }
     const seg = make(s.prompt.trim(), s.seed);
-    const why = segmentProblem(seg, this.chain.segments);
-    if (why) {
+    const why = typeof seg === 'string' ? seg : segmentProblem(seg, this.chain.segments);
+    if (typeof seg === 'string' || why) {
       this.notices.show('error', `Cannot edit: ${why}.`, 'edit');
       return;
     }
@@ -245,8 +252,8 @@ export class App {
 
   /** Start one segment: a generation, or an edit of the chain shown (with the chain's sampler, steps, guidance). */
   private run(seg: Segment, s: Settings): void {
-    this.notices.clear('run');
-    this.notices.clear('edit');
+    // what was said about the last run, its exports, the link as it was opened or a crash no longer applies
+    for (const key of ['run', 'edit', 'export', 'hash', 'limits', 'crash']) this.notices.clear(key);
     const id = this.nextId++;
     this.sfus.clearJointColours();
     this.job = { id, prompt: seg.prompt, settings: s, started: performance.now(), segment: seg, before: this.viewer.clip };
@@ -330,6 +337,7 @@ export class App {
       case 'loaded': {
         const skeleton = parseSkeleton(m.meta.skeleton);
         this.model = { state: 'ready', meta: m.meta, skeleton, backend: m.backend };
+        this.notices.clear('model');   // "Cannot generate: the model is still loading"
         if (m.fallback) this.notices.show('warn', `Backend: ${m.fallback}.`, 'backend');
         else this.notices.clear('backend');
         if (m.unchecked) this.notices.show('warn', `Note: ${m.unchecked}.`, 'integrity');
@@ -379,13 +387,16 @@ export class App {
         if (!this.job || m.id !== this.job.id) break;
         const seg = this.job.segment;
         const s = this.job.settings; // the settings at the click (the form is locked while it runs)
+        const fps = (this.model as Extract<ModelState, { state: 'ready' }>).meta.fps;
         if (seg.kind === 'gen') {
           this.chain = { x2d: m.x2d, frames: m.frames, planted: m.planted, segments: [seg] };
-          this.showClip(this.clipOf(m.joints, m.frames, `“${this.job.prompt}” · ${s.sampler.toUpperCase()} ${m.stepMs.length} steps · g ${s.guidance} · seed ${s.seed}`), true);
+          this.showClip({ ...this.clipOf(m.joints, m.frames, `“${this.job.prompt}” · ${s.sampler.toUpperCase()} ${m.stepMs.length} steps · g ${s.guidance} · seed ${s.seed}`),
+            fileName: fileStem(seg.prompt, [secondsTag(m.frames, fps)]) }, true);
         } else if (this.chain) {
           this.chain = { x2d: m.x2d, frames: m.frames, planted: m.planted, segments: [...this.chain.segments, seg] };
-          const fps = (this.model as Extract<ModelState, { state: 'ready' }>).meta.fps;
-          this.showClip(this.clipOf(m.joints, m.frames, `Chain of ${this.chain.segments.length} · ${(m.frames / fps).toFixed(1)} s · last: ${this.segmentLabel(seg)} · seed ${seg.seed}`), true);
+          // the files: the generation's prompt, the last edit and the chain's length
+          this.showClip({ ...this.clipOf(m.joints, m.frames, `Chain of ${this.chain.segments.length} · ${(m.frames / fps).toFixed(1)} s · last: ${this.segmentLabel(seg)} · seed ${seg.seed}`),
+            fileName: fileStem(this.chain.segments[0].prompt, [seg.kind === 'between' ? 'in-between' : seg.kind === 'part' ? `part-${seg.part}` : 'extend', secondsTag(m.frames, fps)]) }, true);
         }
         const mean = m.stepMs.reduce((a, b) => a + b, 0) / Math.max(1, m.stepMs.length);
         this.setProgress(1);
@@ -461,8 +472,7 @@ export class App {
       this.writeHash(settings);
     }
     this.sfus.setJointNames(meta.skeleton.joint_names);
-    const p = meta.provenance;
-    this.modelInfo.textContent = `Model “${meta.model.name}” · ${meta.model.blocks} blocks · s = ${meta.model.s} · ${p.train_steps} training steps · data ${p.data_version} · ${p.licences.join('; ')}`;
+    this.modelInfo.textContent = modelLine(meta);
   }
 
   /** The link's chain against the loaded model's limits (a student's guidance_max): what it refuses. */

@@ -1,5 +1,5 @@
 /** The settings form: fills it from Settings, reads it back, and reports every change. */
-import { LIMITS, MAX_PROMPT_CHARS, randomSeed, type BackendChoice, type Limits, type SamplerName, type Settings } from '../core/settings';
+import { LIMITS, MAX_PROMPT_CHARS, randomSeed, typedNumber, type BackendChoice, type Limits, type SamplerName, type Settings } from '../core/settings';
 
 function $(id: string): HTMLElement {
   const el = document.getElementById(id);
@@ -28,11 +28,13 @@ export class Controls {
   private fps: number | null = null;
   private busy = false;
 
-  constructor(initial: Settings, private readonly onChange: (s: Settings) => void) {
+  /** `onChange`: every change of the settings; `onTyped`: what a typed field held that the page does not
+   * use as it is, one line each ([] when every field holds the value in use) */
+  constructor(initial: Settings, private readonly onChange: (s: Settings) => void, private readonly onTyped: (notices: string[]) => void) {
     this.last = initial;
     this.set(initial);
     this.form.addEventListener('input', () => this.changed());
-    this.form.addEventListener('change', () => this.changed());
+    this.form.addEventListener('change', () => this.commit());   // a field left (or Enter, or a spin button)
     this.plant.addEventListener('change', () => this.changed());
     ($('seed-random') as HTMLButtonElement).addEventListener('click', () => {
       this.seed.value = String(randomSeed());
@@ -84,7 +86,8 @@ export class Controls {
     this.refresh();
   }
 
-  /** The form's settings; a field the user left invalid keeps its last valid value. */
+  /** The form's settings as the page uses them (core/settings.ts typedNumber): a typed number past its
+   * range counts as the nearest end, an empty or unreadable field as its last valid value. */
   get(): Settings {
     const num = (el: HTMLInputElement, fallback: number, integer: boolean) => {
       const v = Number(el.value);
@@ -93,14 +96,33 @@ export class Controls {
     };
     return {
       prompt: this.prompt.value,
-      duration: num(this.duration, this.last.duration, false),
+      duration: num(this.duration, this.last.duration, false),   // sliders: the browser keeps them in range
       sampler: this.sampler.value as SamplerName,
-      steps: num(this.steps, this.last.steps, true),
+      steps: this.typed('steps', this.steps, this.last.steps).value,
       guidance: num(this.guidance, this.last.guidance, false),
-      seed: num(this.seed, this.last.seed, true),
+      seed: this.typed('seed', this.seed, this.last.seed).value,
       backend: this.backend.value as BackendChoice,
       plant: this.plant.checked,
     };
+  }
+
+  /** Put each typed field at the value in use, say (onTyped) which were changed and why, and return
+   * the settings. Called when a field is left and before every run; not while a run goes. */
+  commit(): Settings {
+    if (this.busy) return this.last;
+    const notices: string[] = [];
+    for (const [label, el, fallback] of [['steps', this.steps, this.last.steps], ['seed', this.seed, this.last.seed]] as const) {
+      if (el.disabled) continue;   // DDPM's steps: fixed by the model
+      const { value, notice } = this.typed(label, el, fallback);
+      if (notice) { notices.push(notice); el.value = String(value); }
+    }
+    this.changed();
+    this.onTyped(notices);
+    return this.last;
+  }
+
+  private typed(label: 'steps' | 'seed', el: HTMLInputElement, fallback: number): { value: number; notice?: string } {
+    return typedNumber(label, el.validity.badInput ? null : el.value, { min: Number(el.min), max: Number(el.max) }, true, fallback);
   }
 
   /** While a motion is made, every setting it depends on is locked (the clip, its title, exports
