@@ -8,6 +8,7 @@ import pytest
 
 from tricmotion.diffusion import cosine_schedule, sample_ddim, sample_dpmpp_2m
 from tricmotion.goldens import retrieval as golden_module
+from tricmotion.paths import REPO_ROOT
 from tricmotion.retrieval import (clip_frames, load_bank, reference, retrieval_model_fn, retrieval_x0, retrieve,
                                   side, step_weights, weight_schedule, write_bank)
 
@@ -126,3 +127,42 @@ def test_the_golden_and_its_fixtures_are_up_to_date(tmp_path):
             assert (tmp_path / f).read_bytes() == (golden_module.SMALL / f).read_bytes(), f"{name} {f}"
     committed = json.loads(golden_module.OUT.read_text())
     assert committed == json.loads(json.dumps(golden_module.golden()))
+
+
+SHIPPED_CHECKS = [REPO_ROOT / "docs" / "evals" / f"checks-student-retrieval{s}.json" for s in ("", "-seeds3-5", "-seeds6-8")]
+
+
+def test_every_suggestion_chip_is_an_action_that_passes_its_check():
+    """The page's chips (meta.json examples) lead retrieval to actions that pass their action check in
+    most of the shipped model's three reports (tricmotion export --checks keeps them so)."""
+    from tricmotion.export.provenance import passing_labels
+    from tricmotion.pipeline import sentence_of
+    from tricmotion.runtime.onnx_model import OnnxModel
+
+    model = OnnxModel(REPO_ROOT / "public" / "models")
+    passing = passing_labels(SHIPPED_CHECKS)
+    for report in SHIPPED_CHECKS:
+        meta = json.loads(report.read_text())["meta"]
+        assert meta["retrieval"] and meta["checkpoint"].endswith("student.pt") and meta["guidance"] == 2
+    assert len(model.meta["examples"]) >= 8
+    for chip in model.meta["examples"]:
+        hit = retrieve(model.bank, sentence_of(model.encode(model.tokenize(chip).ids))[0], side(chip), 0)
+        assert model.bank.labels[hit.label] in passing, chip
+
+
+def test_the_cli_names_the_clip_that_guided_it_or_says_the_prompt_is_unknown(tmp_path):
+    import subprocess
+    import sys
+
+    def run(prompt, *extra):
+        out = subprocess.run([sys.executable, "-m", "tricmotion", "sample", prompt, "--seconds", "2", "--out",
+                              str(tmp_path / "m.npy"), *extra], capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr
+        return out.stderr, np.load(tmp_path / "m.npy")
+
+    said, jump = run("a person jumps")
+    assert 'retrieval: guided by a training clip of "' in said
+    said, plain = run("a person jumps", "--no-retrieval")
+    assert "retrieval" not in said and np.abs(plain - jump).max() > 0.05
+    said, _ = run("a person sits down on a chair")
+    assert "far from every action the model was trained on" in said and "the nearest it knows" in said

@@ -35,7 +35,7 @@ from tricmotion.retrieval import BANK_FILES
 from tricmotion.files import OwnedFolder, check_output, check_replaceable, replace_folder
 from tricmotion.export.denoiser import MAX_ABS_DIFF, denoiser_parity, export_denoiser, parity_inputs
 from tricmotion.limits import check_number
-from tricmotion.export.provenance import example_prompts, load_training_data, make_meta
+from tricmotion.export.provenance import example_prompts, load_training_data, make_meta, passing_labels
 from tricmotion.export.text_encoder import CHECK_PROMPTS, export_text_encoder
 from tricmotion.trained import load_trained
 
@@ -51,9 +51,11 @@ def with_bank(meta: dict, folder: Path, figures: dict) -> dict:
             "provenance": {**meta["provenance"], "bank": figures}}
 
 
-def add_bank(out: str | Path, data: str | Path | None = None) -> dict:
+def add_bank(out: str | Path, data: str | Path | None = None, checks: list[str] | None = None) -> dict:
     """Write the motion bank into the exported model folder `out` (its ONNX files as they are), from
-    the training data its meta.json names (or `data`, which must hold that data version)."""
+    the training data its meta.json names (or `data`, which must hold that data version); with
+    `checks` (reports of tricmotion checks run), the example prompts are chosen again among the
+    actions that pass in most of them."""
     from tricmotion.bundle import read_meta
     from tricmotion.data.dataset import data_version, load_split
     from tricmotion.data.version import same_data
@@ -71,14 +73,17 @@ def add_bank(out: str | Path, data: str | Path | None = None) -> dict:
         for name in HASHED_FILES:
             shutil.copy2(out / name, folder / name)
         summary.update(write_bundle_bank(folder, dataset, spec.chain, spec.max_frames))
-        (folder / "meta.json").write_text(json.dumps(with_bank(meta, folder, summary), indent=1, allow_nan=False) + "\n")
+        new = with_bank(meta, folder, summary)
+        if checks:
+            new["examples"] = example_prompts(dataset, passing=passing_labels(checks))
+        (folder / "meta.json").write_text(json.dumps(new, indent=1, allow_nan=False) + "\n")
 
     replace_folder(out, fill, MODEL_FOLDER, inputs={"--data": root})
     return summary
 
 
 def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = None,
-           guidance: float | None = None) -> dict:
+           guidance: float | None = None, checks: list[str] | None = None) -> dict:
     """Export `checkpoint` into the folder `out` (see the module docstring). guidance: the page's
     default guidance scale written to meta.json (default: the checkpoint config's). Returns the
     checks, the file sizes and the wall time."""
@@ -88,7 +93,7 @@ def export(checkpoint: str | Path, out: str | Path, data: str | Path | None = No
     check_replaceable(out, MODEL_FOLDER, inputs=inputs)
     trained = load_trained(checkpoint)
     dataset = load_training_data(trained, data)
-    examples = example_prompts(dataset)
+    examples = example_prompts(dataset, passing=passing_labels(checks) if checks else None)
     summary: dict = {}
 
     def fill(folder: Path) -> None:
@@ -117,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     if args.bank_only:
         if args.checkpoint is not None or args.guidance is not None:
             raise ValueError("--bank-only rewrites the motion bank of an exported folder: it takes no --checkpoint or --guidance")
-        bank = add_bank(args.out, args.data)
+        bank = add_bank(args.out, args.data, args.checks)
         print(f"wrote the motion bank into {args.out}: {bank['clips']} clips, {bank['captions']} captions, "
               f"{sum((Path(args.out) / n).stat().st_size for n in BANK_FILES) / 1e6:.2f} MB; notice threshold "
               f"{bank['novelty_threshold']:.3f} ({bank['known_flagged']} of {bank['known']} known and "
@@ -127,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--checkpoint is required (or --bank-only to rewrite only the motion bank)")
     if args.guidance is not None:
         check_number("--guidance", args.guidance, "guidance")
-    summary = export(args.checkpoint, args.out, args.data, args.guidance)
+    summary = export(args.checkpoint, args.out, args.data, args.guidance, args.checks)
     for r in summary["checks"]["denoiser"]:
         print(f"denoiser onnxruntime vs PyTorch, B={r['B']} T={r['T']} L={r['L']}: x0 max abs "
               f"{r['x0_max_abs']:.2e}, alpha max abs {r['alpha_max_abs']:.2e}")
@@ -152,6 +157,9 @@ def register(sub) -> None:
     p.add_argument("--guidance", type=float,
                    help="the default guidance scale meta.json gives the page (default: the checkpoint config's "
                         "diffusion.guidance); the shipped value is chosen by the action checks (README)")
+    p.add_argument("--checks", nargs="+", metavar="REPORT",
+                   help="reports of `tricmotion checks run` (OUT.json) of this model: the page's example prompts "
+                        "are then only actions that pass in most of them")
     p.add_argument("--bank-only", action="store_true",
                    help="keep the ONNX files of --out and write only its motion bank (bank.json, bank.bin) and "
                         "meta.json, from the training data meta.json names (or --data)")

@@ -68,12 +68,15 @@ def load_training_data(trained: Trained, root: str | Path | None = None) -> Moti
 
 
 def example_prompts(data: MotionData, per_source: int = EXAMPLES_PER_SOURCE,
-                    words: tuple[int, int] = EXAMPLE_WORDS) -> list[str]:
+                    words: tuple[int, int] = EXAMPLE_WORDS, passing: set[str] | None = None) -> list[str]:
     """Prompts the training data can do: for each source its `per_source` most common actions (the
     clip label "content" up to its first dash, else the clip's group), for each action its most
-    frequent caption of words[0]..words[1] words."""
+    frequent caption of words[0]..words[1] words; with `passing` (action labels, Clip.action), only
+    the clips of those labels count (the page's chips are actions that pass their check)."""
     counts: dict[tuple[str, str], Counter] = {}
     for clip in data.clips:
+        if passing is not None and clip.action not in passing:
+            continue
         action = str(clip.labels.get("content") or clip.group).split("-")[0].lower()
         key = (str(clip.labels.get("source", "dataset")), action)
         counts.setdefault(key, Counter()).update(
@@ -89,6 +92,18 @@ def example_prompts(data: MotionData, per_source: int = EXAMPLES_PER_SOURCE,
             if best not in examples:
                 examples.append(best)
     return examples
+
+
+def passing_labels(reports: list[str | Path]) -> set[str]:
+    """The action labels that pass in a majority of `tricmotion checks run` reports (OUT.json files)."""
+    found: Counter = Counter()
+    for path in reports:
+        try:
+            labels = json.loads(Path(path).read_text())["labels"]
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            raise ValueError(f"--checks {path} is not a report of tricmotion checks run (OUT.json): {err}") from None
+        found.update(label for label, v in labels.items() if v.get("passed"))
+    return {label for label, n in found.items() if 2 * n > len(reports)}
 
 
 def git_commit() -> str:
