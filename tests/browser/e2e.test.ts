@@ -14,6 +14,7 @@
  * Screenshots go to test-artifacts/.
  */
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
+import { execFileSync } from 'node:child_process';
 import { existsSync, mkdirSync, readFileSync } from 'node:fs';
 import { fileStem } from '../../web/src/core/filename';
 import { MODEL_FILES } from '../../web/src/core/meta';
@@ -716,6 +717,24 @@ describe('the shipped model (public/models)', () => {
       await gpu.close();
     }
   }, 600_000);
+
+  it(HAVE_MODEL ? 'retrieval: a jump guided by a training clip is the CLI\'s motion for the seed; an unknown action gets a notice; the trained actions are listed' : 'retrieval: not shipped yet', async () => {
+    if (!HAVE_MODEL) return;
+    const { page, errors } = await openPage('#prompt=a%20person%20jumps&duration=2&sampler=dpm&steps=10&seed=3&backend=wasm');
+    const r = await generateOn(page, 280_000);
+    expect(r.status).toMatch(/guided by a training clip of “[^”]+”/);
+    const out = `${ARTIFACTS}/cli-jump-seed3.json`;
+    execFileSync(`${REPO}.venv/bin/tricmotion`, ['sample', 'a person jumps', '--seconds', '2', '--seed', '3', '--out', out], { stdio: 'pipe' });
+    const cli = (JSON.parse(readFileSync(out, 'utf8')).joints as number[][][]).flat(2);
+    expect(maxAbsDiff(r.joints, cli)).toBeLessThan(1e-3);              // metres; the JSON keeps 0.01 mm
+    expect(await page.locator('#notices li[data-key="novelty"]').count()).toBe(0);
+    expect(await page.locator('#actions-list li').count()).toBe(60);
+    await page.fill('#prompt', 'a person sits down on a chair');
+    await generateOn(page, 280_000);
+    await expect.poll(() => page.locator('#notices li[data-key="novelty"]').textContent()).toMatch(/far from every action the model was trained on.*“/);
+    expect(errors).toEqual([]);
+    await page.close();
+  });
 
   it(HAVE_MODEL ? 'extends a 6 s clip past 9.8 s and regenerates its upper body on WASM (time per edit)' : 'edits: not shipped yet', async () => {
     if (!HAVE_MODEL) return;
