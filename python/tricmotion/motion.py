@@ -185,13 +185,20 @@ def _joints_and_contacts(joints, contacts) -> tuple[np.ndarray, np.ndarray]:
     return joints, contacts
 
 
-def plant_feet(joints: np.ndarray, contacts: np.ndarray) -> np.ndarray:
+def plant_feet(joints: np.ndarray, contacts: np.ndarray, keep: np.ndarray | None = None,
+               target: np.ndarray | None = None) -> np.ndarray:
     """A body standing on both feet does not glide: from frame t to t+1, where both feet have a joint
     in contact in both frames, the whole body moves (in X and Z) by minus the mean slide of those
     joints. Steps on one foot keep the model's path (planting those too halves this model's walks:
     docs/design.md, "Planted feet"). Poses and bone lengths are unchanged; the correction adds up
     over the clip (frame 0 stays). joints (T, 22, 3), contacts (T, 4) bool for FOOT_JOINTS ->
-    (T, 22, 3) float32. web/src/core/motion.ts plantFeet is the same function."""
+    (T, 22, 3) float32. web/src/core/motion.ts plantFeet is the same function.
+
+    keep (T,) bool, for an edit: the frames whose place it keeps are moved by `target` (T, 2) in X, Z
+    (default 0: a clip read back from what was shown is planted already), never by what planting does
+    elsewhere. A run of other frames ending at a kept frame meets it: its correction is taken back
+    evenly over its steps when a kept frame comes before it (it travels as far as it must), else
+    counted back from the kept frame (edit_shift)."""
     joints, contacts = _joints_and_contacts(joints, contacts)
     feet = joints[:, list(FOOT_JOINTS)][:, :, [0, 2]]                                 # (T, 4, 2)
     slide = np.diff(feet, axis=0)                                                      # (T-1, 4, 2)
@@ -199,11 +206,38 @@ def plant_feet(joints: np.ndarray, contacts: np.ndarray) -> np.ndarray:
     both = standing[:, :len(FOOT_LEFT)].any(1) & standing[:, len(FOOT_LEFT):].any(1)  # (T-1,) both feet down
     standing &= both[:, None]
     step = -(slide * standing[..., None]).sum(1) / np.maximum(standing.sum(1), 1)[:, None]
-    shift = np.concatenate([np.zeros((1, 2)), np.cumsum(step, axis=0)])                # (T, 2)
+    if keep is None:
+        shift = np.concatenate([np.zeros((1, 2)), np.cumsum(step, axis=0)])            # (T, 2)
+    else:
+        shift = edit_shift(step, np.asarray(keep, bool), target)
     out = joints.copy()
     out[:, :, 0] += shift[:, None, 0]
     out[:, :, 2] += shift[:, None, 1]
     return out.astype(np.float32)
+
+
+def edit_shift(step: np.ndarray, keep: np.ndarray, target: np.ndarray | None = None) -> np.ndarray:
+    """plant_feet's shift (T, 2) with kept frames: `target` on them (default 0); each run [a, b) of the
+    others adds up the steps from the kept frame before it and, when a kept frame b follows, gives
+    back what it misses at b evenly over its b - a + 1 steps; a run at the clip's start instead
+    counts back from b (shift[t] = target[b] - steps t..b-1), one at the end adds up freely."""
+    T = len(step) + 1
+    if keep.shape != (T,):
+        raise ValueError(f"keep must be ({T},), got {keep.shape}")
+    target = np.zeros((T, 2)) if target is None else np.asarray(target, np.float64)
+    if target.shape != (T, 2):
+        raise ValueError(f"target must be ({T}, 2), got {target.shape}")
+    shift = np.where(keep[:, None], target, 0.0)
+    for a, b in _runs(~keep):
+        if a == 0:
+            shift[:b] = (np.concatenate([np.zeros((1, 2)), np.cumsum(step, axis=0)]) if b == T
+                         else target[b] - np.cumsum(step[:b][::-1], axis=0)[::-1])
+            continue
+        shift[a:b] = shift[a - 1] + np.cumsum(step[a - 1:b - 1], axis=0)     # from the kept frame a - 1
+        if b < T:
+            missed = shift[b - 1] + step[b - 1] - target[b]
+            shift[a:b] -= missed * (np.arange(1, b - a + 1) / (b - a + 1))[:, None]
+    return shift
 
 
 LEGS = ((1, 4, 7, 10), (2, 5, 8, 11))   # (hip, knee, ankle, toe) of the left and the right leg
@@ -303,11 +337,11 @@ def lock_feet(joints: np.ndarray, contacts: np.ndarray, keep: np.ndarray | None 
 
 
 def planted(features: np.ndarray, joints: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
-    """What the page, the CLI and the exports show: plant_feet, then lock_feet (keep: its frames whose
-    legs stay), on the contacts of foot_contacts. features (T, 263) denormalised, joints (T, 22, 3)
-    -> (T, 22, 3) float32."""
+    """What the page, the CLI and the exports show: plant_feet, then lock_feet, on the contacts of
+    foot_contacts; keep (T,) bool: an edit's frames whose place and legs stay as the clip has them.
+    features (T, 263) denormalised, joints (T, 22, 3) -> (T, 22, 3) float32."""
     contacts = foot_contacts(features, joints)
-    return lock_feet(plant_feet(joints, contacts), contacts, keep)
+    return lock_feet(plant_feet(joints, contacts, keep), contacts, keep)
 
 
 def features_to_joints_fk(features: np.ndarray) -> np.ndarray:

@@ -736,6 +736,34 @@ describe('the shipped model (public/models)', () => {
     await page.close();
   });
 
+  it(HAVE_MODEL ? 'edits keep what they keep where it was shown, with planted feet: an in-between (from the link), then a body part and an extension inside that chain (1 cm, world)' : 'edits kept: not shipped yet', async () => {
+    if (!HAVE_MODEL) return;
+    const { page: first } = await openPage('#prompt=a%20person%20walks%20forward&duration=6&sampler=dpm&steps=10&guidance=2&seed=42&backend=wasm');
+    const walk = (await generateOn(first, 280_000)).joints;
+    await first.close();
+    const { page, errors } = await openPage('#prompt=a+person+walks+forward&seed=42&backend=wasm&seg=gen~42~6,dpm,10,2~a+person+walks+forward&seg=between~42~2.00-4.00~a+person+jumps');
+    await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 120_000 });
+    await page.click('#chain-replay');
+    await page.waitForFunction(() => (window as any).tricmotion.job === null && (window as any).tricmotion.chain?.segments.length === 2, null, { timeout: 280_000 });
+    const between = await page.evaluate(() => Array.from((window as any).tricmotion.viewer.clip.joints as Float32Array));
+    const framesDiff = (a: number[], b: number[], from: number, to: number, joints?: readonly number[]) =>
+      keptDiff(a.slice(from * 66, to * 66), b.slice(from * 66, to * 66), to - from, joints);
+    expect(framesDiff(between, walk, 0, 40)).toBeLessThan(0.01);
+    expect(framesDiff(between, walk, 80, 120)).toBeLessThan(0.01);
+    expect(framesDiff(between, walk, 40, 80)).toBeGreaterThan(0.05);
+    await page.fill('#prompt', 'a person waves both hands');
+    await page.selectOption('#edit-part', 'upper');
+    const upper = await editOn(page, '#edit-part-run');
+    expect(framesDiff(upper.joints, between, 0, 120, LOWER_BODY)).toBeLessThan(0.01);
+    await page.fill('#prompt', 'a person turns left');
+    await page.fill('#extend-seconds', '4');
+    const longer = await editOn(page, '#edit-extend');
+    expect(longer.frames).toBe(200);
+    expect(framesDiff(longer.joints, upper.joints, 0, 120)).toBeLessThan(0.01);
+    expect(errors).toEqual([]);
+    await page.close();
+  });
+
   it(HAVE_MODEL ? 'extends a 6 s clip past 9.8 s and regenerates its upper body on WASM (time per edit)' : 'edits: not shipped yet', async () => {
     if (!HAVE_MODEL) return;
     const { page, errors } = await openPage('#prompt=a%20person%20walks%20forward&duration=6&sampler=dpm&steps=10&seed=1&backend=wasm');

@@ -182,3 +182,39 @@ def test_cli_edit_refuses_too_many_segments_and_too_long_chains(tmp_path, model_
     bad.write_text('{"fps": 20}')
     assert main(["edit", str(bad), "x", "--extend", "2", "--out", str(tmp_path / "o.json")]) == 2
     assert "not a motion JSON" in capsys.readouterr().err
+
+
+SHIPPED = FIXTURES.parents[1] / "public" / "models"
+LEG_JOINTS = [0, 1, 2, 4, 5, 7, 8, 10, 11]     # the pelvis and both legs (body_parts.json "lower")
+
+
+def _joints(path):
+    return np.array(json.loads(path.read_text())["joints"])
+
+
+@pytest.mark.parametrize("plant", [True, False], ids=["planted feet (the default)", "--no-plant-feet"])
+def test_every_edit_keeps_what_it_keeps_in_the_world_alone_and_in_a_chain(tmp_path, capsys, plant):
+    """The shipped model, as a user runs it: what an edit keeps stays within 1 cm of its input in world
+    coordinates (not only relative to the root), with the feet planted and without."""
+    feet = [] if plant else ["--no-plant-feet"]
+
+    def run(*args):
+        assert main([*args, "--model", str(SHIPPED), "--seed", "42", "--threads", "1", *feet]) == 0, capsys.readouterr().err
+
+    walk, between, upper, longer, inner = (tmp_path / f"{n}.json" for n in ("walk", "between", "upper", "longer", "inner"))
+    run("sample", "a person walks forward", "--seconds", "6", "--out", str(walk))
+    w = _joints(walk)
+    run("edit", str(walk), "a person jumps", "--between", "2:4", "--out", str(between))
+    b = _joints(between)
+    assert np.linalg.norm(b[:40] - w[:40], axis=-1).max() < 0.01
+    assert np.linalg.norm(b[80:] - w[80:], axis=-1).max() < 0.01
+    assert np.linalg.norm(b[40:80] - w[40:80], axis=-1).max() > 0.05            # and the middle is new
+    run("edit", str(walk), "a person waves both hands", "--part", "upper", "--out", str(upper))
+    assert np.linalg.norm(_joints(upper)[:, LEG_JOINTS] - w[:, LEG_JOINTS], axis=-1).max() < 0.01
+    run("edit", str(walk), "a person turns left", "--extend", "4", "--out", str(longer))
+    x = _joints(longer)
+    assert len(x) == 200 and np.linalg.norm(x[:120] - w, axis=-1).max() < 0.01
+    run("edit", str(longer), "a person jumps", "--between", "5:7", "--out", str(inner))   # inside a chain
+    y = _joints(inner)
+    assert np.linalg.norm(y[:100] - x[:100], axis=-1).max() < 0.01
+    assert np.linalg.norm(y[140:] - x[140:], axis=-1).max() < 0.01

@@ -109,6 +109,26 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
     expect(() => lockFeet(s.joints, s.contacts, s.frames, J, new Uint8Array(3))).toThrow(/keep has 3 frames/);
   });
 
+  it('plants with an edit\'s kept frames as Python does: each kept frame moved by its target only, the runs between meet them', () => {
+    const s = golden.shuffle;
+    const sliding = golden.cases.find((c: { name: string }) => c.name === 'sliding');
+    const planted = plantFeet(sliding.fitted, s.contacts, s.frames, J, s.keep, s.target);
+    expect(relErr(planted, s.planted_keep)).toBeLessThan(1e-5);
+    for (let f = 0; f < s.frames; f++) {
+      if (!s.keep[f]) continue;
+      for (let j = 0; j < J; j++) {
+        const o = (f * J + j) * 3;
+        expect(Math.abs(planted[o] - sliding.fitted[o] - s.target[2 * f])).toBeLessThan(1e-6);
+        expect(Math.abs(planted[o + 2] - sliding.fitted[o + 2] - s.target[2 * f + 1])).toBeLessThan(1e-6);
+      }
+    }
+    // without keep the same joints are planted as before (and differently)
+    expect(relErr(plantFeet(sliding.fitted, s.contacts, s.frames, J), sliding.planted)).toBeLessThan(1e-6);
+    expect(relErr(planted, sliding.planted)).toBeGreaterThan(1e-3);
+  });
+
+  const maxAbs = (a: ArrayLike<number>, b: ArrayLike<number>) => Array.from(a).reduce((m, v, i) => Math.max(m, Math.abs(v - b[i])), 0);
+
   describe('an edit on the page keeps the feet it showed (shownJoints kept)', () => {
     const c = golden.cases.find((k: { name: string }) => k.name === 'sliding');
     const skeleton = { parents: golden.parents as number[], offsets: Array.from({ length: J }, (_, j) => golden.offsets.slice(3 * j, 3 * j + 3)) };
@@ -123,19 +143,19 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
       return m;
     };
 
-    it('extend: the first clip stays exactly as shown, its last swing included', () => {
+    it('extend: the first clip stays as shown (to 1 µm), its last swing included', () => {
       const old = 25;   // ends in a swing: without kept its legs move up to 6.5 cm once the clip goes on
       const before = show(x2d.subarray(0, old * J * 12), old);
       const { mask } = extended(x2d.subarray(0, old * J * 12), old, c.frames - old, J);   // the "generated" frames: the fixture's own
       const legs = keptLegFrames(mask, c.frames, J);
       expect(Array.from(legs)).toEqual(Array.from({ length: c.frames }, (_, f) => (f < old ? 1 : 0)));
       const after = show(x2d, c.frames, { joints: before, frames: legs });
-      for (let f = 0; f < old; f++) expect(frame(after, f)).toEqual(frame(before, f));
+      for (let f = 0; f < old; f++) expect(maxAbs(frame(after, f), frame(before, f))).toBeLessThan(1e-6);
       const range = Array.from({ length: old }, (_, f) => f);
       expect(legMoved(show(x2d, c.frames), before, range)).toBeGreaterThan(0.06);   // without kept they move (6.5 cm)
     });
 
-    it('in-between: the kept legs stay on their root, moved with it; the rest is the new motion', () => {
+    it('in-between: the kept frames stand where they were shown, whatever the new middle does; the middle is the new motion, travelling to meet them', () => {
       const before = show(x2d, c.frames);
       const between = keptLegFrames(betweenMask(c.frames, 20, 35, J), c.frames, J);
       expect(Array.from(between).filter((v) => !v)).toHaveLength(15);
@@ -147,18 +167,19 @@ describe('HumanML3D features on the web side against tests/golden/motion.json', 
       const plain = show(x2dNew, c.frames);
       const after = show(x2dNew, c.frames, { joints: before, frames: between });
       const rel = (a: ArrayLike<number>, f: number, j: number, k: number) => a[f * per + 3 * j + k] - a[f * per + k];
-      let moved = 0;
+      let plainMoved = 0;
       for (let f = 0; f < c.frames; f++) {
-        for (let k = 0; k < 3; k++) moved = Math.max(moved, Math.abs(after[f * per + k] - before[f * per + k]));
+        if (between[f]) {
+          expect(maxAbs(frame(after, f), frame(before, f)), `kept frame ${f}`).toBeLessThan(1e-5);   // where and as it was shown
+          for (let k = 0; k < 3; k++) plainMoved = Math.max(plainMoved, Math.abs(plain[f * per + k] - before[f * per + k]));
+          continue;
+        }
         for (let j = 0; j < J; j++) {
-          const leg = LEGS.some((l) => (l as readonly number[]).includes(j));
-          for (let k = 0; k < 3; k++) {
-            if (between[f] && leg) expect(Math.abs(rel(after, f, j, k) - rel(before, f, j, k))).toBeLessThan(1e-5);   // kept legs, on the new root
-            if (!leg) expect(after[f * per + 3 * j + k]).toBe(plain[f * per + 3 * j + k]);                               // the body is the new motion's
-          }
+          if (LEGS.some((l) => (l as readonly number[]).includes(j))) continue;
+          for (let k = 0; k < 3; k++) expect(Math.abs(rel(after, f, j, k) - rel(plain, f, j, k))).toBeLessThan(1e-5);   // the new motion's pose
         }
       }
-      expect(moved).toBeGreaterThan(0.05);   // the root did move: the legs went with it
+      expect(plainMoved).toBeGreaterThan(0.05);   // planted without `kept`, the kept frames after the range would have moved
       const bone = (a: ArrayLike<number>, f: number, p: number, q: number) => Math.hypot(...[0, 1, 2].map((k) => a[f * per + 3 * p + k] - a[f * per + 3 * q + k]));
       for (let f = 20; f < 35; f++)
         for (const [hip, knee, ankle, toe] of LEGS)

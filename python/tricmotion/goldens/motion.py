@@ -16,8 +16,9 @@ shape given next to them.
             "planted": [F*22*3 floats],     tricmotion.motion.plant_feet(fitted, contacts), (F, 22, 3) float32
             "locked": [F*22*3 floats]}],    tricmotion.motion.lock_feet(planted, contacts), (F, 22, 3) float32
  "shuffle": {"frames": F, "joints": [...], "contacts": [...], "locked": [...],   lock_feet on a
-             "keep": [F 0/1], "locked_keep": [...]}   motion whose swings stay low (the lift and the
-                                            floor); and with keep (an edit's kept frames, below)
+             "keep": [F 0/1], "locked_keep": [...],   motion whose swings stay low (the lift and the
+             "target": [F*2], "planted_keep": [...]}  floor); and with keep (an edit's kept frames, below);
+                                            plant_feet(sliding's fitted, contacts, keep, target)
  "mean": [263 floats], "std": [263 floats]  HumanML3D's Mean/Std (tests/fixtures/humanml3d), to test
                                             (x - mean) / std and back
  "parents": [22 ints], "offsets": [22*3 floats]   the t2m skeleton's rest offsets (as meta.json's skeleton)
@@ -80,8 +81,12 @@ def shuffle_case(features: np.ndarray) -> dict:
     keep[:25] = keep[40:45] = True
     locked, locked_keep = lock_feet(low, contacts), lock_feet(low, contacts, keep)
     assert np.abs(locked - locked_keep)[~keep].max() > 1e-3, "keep must change frames it does not keep"
+    # plant_feet with the same kept frames on the sliding case's joints, each kept frame moved by a target
+    target = np.stack([0.1 * np.arange(len(low)) / len(low), np.full(len(low), -0.05)], -1) * keep[:, None]
+    planted_keep = plant_feet(joints, contacts, keep, target)
     return {"frames": len(low), "joints": _floats(low), "contacts": [int(v) for v in contacts.ravel()],
-            "locked": _floats(locked), "keep": [int(v) for v in keep], "locked_keep": _floats(locked_keep)}
+            "locked": _floats(locked), "keep": [int(v) for v in keep], "locked_keep": _floats(locked_keep),
+            "target": _floats(target), "planted_keep": _floats(planted_keep)}
 
 
 def main(argv: list[str]) -> None:

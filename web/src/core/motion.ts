@@ -180,40 +180,81 @@ export function footContacts(features: ArrayLike<number>, joints: ArrayLike<numb
  * poses and bone lengths are unchanged. joints (frames, J, 3), contacts (frames, 4) -> (frames, J, 3).
  * FOOT_JOINTS' first two are the left foot's, the last two the right's.
  */
-export function plantFeet(joints: ArrayLike<number>, contacts: ArrayLike<number>, frames: number, J: number): Float32Array {
+export function plantFeet(joints: ArrayLike<number>, contacts: ArrayLike<number>, frames: number, J: number,
+  keep?: ArrayLike<boolean | number>, target?: ArrayLike<number>): Float32Array {
   const K = FOOT_JOINTS.length;
   if (joints.length !== frames * J * 3 || contacts.length !== frames * K) throw new Error(`plantFeet: ${joints.length} joint values and ${contacts.length} contacts for ${frames} frames`);
-  const out = new Float32Array(joints.length);
-  let shiftX = 0;
-  let shiftZ = 0;
-  for (let f = 0; f < frames; f++) {
-    if (f > 0) {
-      let sx = 0;
-      let sz = 0;
-      let n = 0;
-      const standing = (k: number) => Boolean(contacts[f * K + k] && contacts[(f - 1) * K + k]);
-      const bothFeet = (standing(0) || standing(1)) && (standing(2) || standing(3));
-      FOOT_JOINTS.forEach((joint, k) => {
-        if (!bothFeet || !standing(k)) return;
-        const a = ((f - 1) * J + joint) * 3;
-        const b = (f * J + joint) * 3;
-        sx += joints[b] - joints[a];
-        sz += joints[b + 2] - joints[a + 2];
-        n++;
-      });
-      if (n) {
-        shiftX -= sx / n;
-        shiftZ -= sz / n;
-      }
+  // step[f] (f = 1..frames-1): the body's move from frame f-1 to f where both feet stand, else 0
+  const step = new Float64Array(frames * 2);
+  for (let f = 1; f < frames; f++) {
+    let sx = 0;
+    let sz = 0;
+    let n = 0;
+    const standing = (k: number) => Boolean(contacts[f * K + k] && contacts[(f - 1) * K + k]);
+    const bothFeet = (standing(0) || standing(1)) && (standing(2) || standing(3));
+    FOOT_JOINTS.forEach((joint, k) => {
+      if (!bothFeet || !standing(k)) return;
+      const a = ((f - 1) * J + joint) * 3;
+      const b = (f * J + joint) * 3;
+      sx += joints[b] - joints[a];
+      sz += joints[b + 2] - joints[a + 2];
+      n++;
+    });
+    if (n) {
+      step[2 * f] = -sx / n;
+      step[2 * f + 1] = -sz / n;
     }
+  }
+  const shift = keep ? editShift(step, frames, keep, target) : cumulative(step, frames);
+  const out = new Float32Array(joints.length);
+  for (let f = 0; f < frames; f++) {
     for (let j = 0; j < J; j++) {
       const o = (f * J + j) * 3;
-      out[o] = joints[o] + shiftX;
+      out[o] = joints[o] + shift[2 * f];
       out[o + 1] = joints[o + 1];
-      out[o + 2] = joints[o + 2] + shiftZ;
+      out[o + 2] = joints[o + 2] + shift[2 * f + 1];
     }
   }
   return out;
+}
+
+function cumulative(step: Float64Array, frames: number): Float64Array {
+  const shift = new Float64Array(frames * 2);
+  for (let f = 1; f < frames; f++) for (let c = 0; c < 2; c++) shift[2 * f + c] = shift[2 * (f - 1) + c] + step[2 * f + c];
+  return shift;
+}
+
+/** plantFeet's shift with an edit's kept frames (motion.py edit_shift): `target` (frames, 2) on them
+ * (default 0); a run of other frames after a kept one adds up its steps and, when a kept frame follows,
+ * gives back what it misses there evenly over its steps; a run at the start counts back from the kept
+ * frame after it; one at the end adds up freely. step[f]: the move from frame f-1 to f. */
+function editShift(step: Float64Array, frames: number, keep: ArrayLike<boolean | number>, target?: ArrayLike<number>): Float64Array {
+  if (keep.length !== frames) throw new Error(`plantFeet: keep has ${keep.length} frames, the clip ${frames}`);
+  if (target && target.length !== frames * 2) throw new Error(`plantFeet: target has ${target.length} values, the clip needs ${frames} x 2`);
+  const tgt = (f: number, c: number) => (target ? target[2 * f + c] : 0);
+  const shift = new Float64Array(frames * 2);
+  for (let f = 0; f < frames; f++) if (keep[f]) for (let c = 0; c < 2; c++) shift[2 * f + c] = tgt(f, c);
+  for (let a = 0; a < frames; a++) {
+    if (keep[a] || (a > 0 && !keep[a - 1])) continue;
+    let b = a;
+    while (b < frames && !keep[b]) b++;                   // the run [a, b) of frames not kept
+    for (let c = 0; c < 2; c++) {
+      if (a === 0 && b < frames) {
+        let sum = 0;                                      // counted back from the kept frame b
+        for (let f = b - 1; f >= 0; f--) {
+          sum += step[2 * (f + 1) + c];
+          shift[2 * f + c] = tgt(b, c) - sum;
+        }
+        continue;
+      }
+      for (let f = a; f < b; f++) shift[2 * f + c] = (f > 0 ? shift[2 * (f - 1) + c] : 0) + (f > 0 ? step[2 * f + c] : 0);
+      if (a > 0 && b < frames) {
+        const missed = shift[2 * (b - 1) + c] + step[2 * b + c] - tgt(b, c);
+        for (let f = a; f < b; f++) shift[2 * f + c] -= missed * ((f - a + 1) / (b - a + 1));
+      }
+    }
+  }
+  return shift;
 }
 
 /** (hip, knee, ankle, toe) of the left and the right leg (motion.py LEGS). */
@@ -358,13 +399,21 @@ export function shownJoints(
   const joints = skeleton.offsets ? fitBones(raw, frames, skeleton.parents, skeleton.offsets) : raw;
   if (!plant) return joints;
   const contacts = footContacts(features, joints, frames, J);
-  const planted = plantFeet(joints, contacts, frames, J);
-  if (!kept) return lockFeet(planted, contacts, frames, J);
+  if (!kept) return lockFeet(plantFeet(joints, contacts, frames, J), contacts, frames, J);
   if (kept.frames.length !== frames) throw new Error(`shownJoints: ${kept.frames.length} kept flags for ${frames} frames`);
+  // kept frames stand where they were shown (their root's X, Z), whatever planting does elsewhere
+  const target = new Float64Array(frames * 2);
   for (let f = 0; f < frames; f++) {
     if (!kept.frames[f]) continue;
     const o = f * J * 3;
     if (o + J * 3 > kept.joints.length) throw new Error(`shownJoints: frame ${f} is kept but the joints shown before have ${kept.joints.length / (J * 3)} frames`);
+    target[2 * f] = kept.joints[o] - joints[o];
+    target[2 * f + 1] = kept.joints[o + 2] - joints[o + 2];
+  }
+  const planted = plantFeet(joints, contacts, frames, J, kept.frames, target);
+  for (let f = 0; f < frames; f++) {
+    if (!kept.frames[f]) continue;
+    const o = f * J * 3;
     for (const leg of LEGS)
       for (const j of leg)
         for (let c = 0; c < 3; c++) planted[o + 3 * j + c] = kept.joints[o + 3 * j + c] - kept.joints[o + c] + planted[o + c];
