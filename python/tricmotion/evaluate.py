@@ -99,6 +99,7 @@ def run(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     trained = load_trained(args.checkpoint)
+    evaluator = Evaluator.from_checkpoint(args.evaluator)     # a wrong file is refused before minutes of sampling
     root, notes = training_data_root(trained, args.data)
     for note in notes:
         print(f"warning: {note}", file=sys.stderr)
@@ -144,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
             "evaluator": str(args.evaluator), "generations": len(clips), "retrieval": args.retrieval,
             "multimodality": [len(mm_jobs), args.mm_repeats], "sampling_seconds": round(sample_s, 1)}
     t1 = time.time()
-    result = evaluate_motions(Evaluator.from_checkpoint(args.evaluator), gen, lengths, captions,
+    result = evaluate_motions(evaluator, gen, lengths, captions,
                               [c.group for c in clips], test, name=name, out=None,
                               repetitions=args.repetitions, seed=args.seed, mm_motions=mm or None, meta=meta,
                               actions=[c.action for c in clips])

@@ -424,6 +424,11 @@ EVAL: list[Case] = [
          setup=lambda e: (e["root"] / "adir.json").mkdir()),
     Case("eval-checkpoint-junk", lambda e: ["eval", "--checkpoint", str(e["keep"]), "--out", str(e["root"] / "o")],
          "error", "unreadable or corrupt"),
+    # a wrong evaluator file is refused when it is opened, before the test split is sampled
+    Case("eval-evaluator-junk", lambda e: eval_cmd("--evaluator", str(e["keep"]))(e), "error",
+         "unreadable or not an evaluator checkpoint"),
+    Case("eval-evaluator-empty-dict", lambda e: eval_cmd("--evaluator", str(e["root"] / "evaluator.pt"))(e), "error",
+         "do not fit an evaluator", setup=evaluator_like),
 ]
 
 

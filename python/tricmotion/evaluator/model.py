@@ -204,9 +204,13 @@ def load_checkpoint(path: str | Path) -> dict:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no evaluator checkpoint at {path}: train it with `tricmotion evaluator train`")
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # not a zip, truncated, pickled objects, ...
+        reason = " ".join(str(err).split())[:120]
+        raise ValueError(f"{path} is unreadable or not an evaluator checkpoint ({type(err).__name__}: {reason})") from None
     for key in ("model", "config"):
-        if key not in ckpt:
+        if not isinstance(ckpt, dict) or key not in ckpt:
             raise ValueError(f"{path} is not an evaluator checkpoint (no {key!r})")
     return ckpt
 
@@ -214,8 +218,11 @@ def load_checkpoint(path: str | Path) -> dict:
 def load_model(path: str | Path) -> TextMotionModel:
     """The whole evaluator (both encoders), frozen, in eval mode."""
     ckpt = load_checkpoint(path)
-    model = TextMotionModel(ckpt["config"]["model"])
-    model.load_state_dict(ckpt["model"])
+    try:
+        model = TextMotionModel(ckpt["config"]["model"])
+        model.load_state_dict(ckpt["model"])
+    except (KeyError, TypeError, ValueError, RuntimeError) as err:
+        raise ValueError(f"{path}: its weights do not fit an evaluator of its config ({str(err)[:160]})") from None
     model.eval().requires_grad_(False)
     return model
 
