@@ -218,3 +218,22 @@ def test_every_edit_keeps_what_it_keeps_in_the_world_alone_and_in_a_chain(tmp_pa
     y = _joints(inner)
     assert np.linalg.norm(y[:100] - x[:100], axis=-1).max() < 0.01
     assert np.linalg.norm(y[140:] - x[140:], axis=-1).max() < 0.01
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda c: {**c, "joints": [[[1e150, 0, 0]] * 22] * 3}, "from the origin (at most 1000 m)"),
+    (lambda c: {**c, "fps": "20"}, 'fps must be a positive number, got "20"'),
+    (lambda c: {**c, "fps": 0}, "fps must be a positive number, got 0"),
+    (lambda c: {**c, "units": "centimetres"}, 'units is "centimetres"'),
+    (lambda c: {**c, "skeleton": {**c["skeleton"], "joint_names": c["skeleton"]["joint_names"][::-1]}}, "not the t2m skeleton's order"),
+    (lambda c: {**c, "joints": c["joints"] * 50}, "a motion to edit is at most 120 s"),
+    (lambda c: {**c, "frames": 7}, "frames says 7 but joints has 60"),
+])
+def test_cli_edit_refuses_a_clip_it_cannot_trust_before_any_work(tmp_path, model_dir, capsys, change, words):
+    src = _clip(tmp_path)
+    clip = json.loads(src.read_text())
+    src.write_text(json.dumps(change({**clip, "frames": len(clip["joints"]), "units": "metres, Y up"})))
+    rc = main(["edit", str(src), "x", "--extend", "2", "--out", str(tmp_path / "o.json"), "--model", str(model_dir)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith("tricmotion edit: error: ") and words in err and "\n" not in err
+    assert not (tmp_path / "o.json").exists()
