@@ -9,6 +9,8 @@ failure of the command's own (anything else: a full disk, a NaN loss, a bug) pri
 `tricmotion CMD: failed: ...` and exits 1. `--debug` (anywhere on the line) shows the traceback instead."""
 import argparse
 import importlib
+import os
+import signal
 import sys
 
 # exceptions that mean "the input is wrong" (exit 2); UnicodeError and json's errors are ValueErrors
@@ -48,21 +50,51 @@ def one_line(err: BaseException, limit: int = 600) -> str:
     return text if len(text) <= limit else text[:limit - 1] + "…"
 
 
+class Terminated(Exception):
+    """SIGTERM, raised where the command is, so that its clean-up (temp files, folders) runs."""
+
+
+def _terminate(signum, frame):
+    raise Terminated()
+
+
+def _quiet_second_interrupt() -> None:
+    """After the first Ctrl-C has been answered, another one (while Python shuts its threads down)
+    ends the process at once, without a traceback."""
+    signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))
+
+
 def main(argv=None) -> int:
+    """Ctrl-C at any moment prints one line and exits 130, SIGTERM 143: the command's clean-up runs,
+    nothing half-written is left (outputs are written atomically: files.write_atomic, replace_folder)."""
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        _quiet_second_interrupt()
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Terminated:
+        _quiet_second_interrupt()
+        print("terminated", file=sys.stderr)
+        return 143
+
+
+def _main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
     argv = [a for a in argv if a != "--debug"]
     command = next((a for a in argv if not a.startswith("-")), None)
-    parser = build_parser(command if command in COMMANDS else None)
+    parser = build_parser(command if command in COMMANDS else None)    # imports the command's module
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
     try:
         return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except (KeyboardInterrupt, Terminated):
+        raise
     except INPUT_ERRORS as err:
         if debug:
             raise

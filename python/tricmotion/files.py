@@ -150,6 +150,19 @@ def _fsync_tree(folder: Path) -> None:
         _fsync_dir(Path(root))
 
 
+def recover_killed(out: Path) -> None:
+    """What a replace_folder killed on the way (kill -9, power) left beside `out`: its temp folders
+    (.OUT.new-*) are removed; the folder it had moved aside (.OUT.old-*) is put back when `out` is
+    missing (the kill came between the two renames), else removed."""
+    for stale in out.parent.glob(f".{out.name}.new-*"):
+        shutil.rmtree(stale, ignore_errors=True)
+    for old in sorted(out.parent.glob(f".{out.name}.old-*"), key=lambda p: p.stat().st_mtime, reverse=True):
+        if not out.exists():
+            os.replace(old, out)
+        else:
+            shutil.rmtree(old, ignore_errors=True)
+
+
 def replace_folder(out: str | Path, fill: Callable[[Path], object], owner: OwnedFolder, flag: str = "--out",
                    inputs: Mapping[str, str | Path | None] | None = None):
     """fill(tmp) writes the new folder into a temp folder next to `out`, which then takes out's place
@@ -158,6 +171,7 @@ def replace_folder(out: str | Path, fill: Callable[[Path], object], owner: Owned
     check_replaceable(Path(out), owner, flag, inputs)
     out = Path(out).resolve()                # "." or "dir/..": a real name, and a parent beside it
     out.parent.mkdir(parents=True, exist_ok=True)
+    recover_killed(out)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
     old = out.parent / f".{out.name}.old-{os.getpid()}"
     try:

@@ -1,5 +1,7 @@
 """`tricmotion sample` and tricmotion.sample: the CLI on the stand-in model (the same motion as the
 browser's pipeline, via tests/golden/pipeline-standin.json), output files, bad input, the checkpoint path."""
+import os
+import signal
 import json
 import re
 import shutil
@@ -430,3 +432,40 @@ def test_eval_and_the_checks_sample_at_the_shipped_guidance_by_default():
     ev = build_parser("eval").parse_args(["eval", "--checkpoint", "c.pt", "--out", "o"])
     ch = build_parser("checks").parse_args(["checks", "run", "--out", "o"])
     assert ev.guidance == ch.guidance == LIMITS["guidance"]["default"] != 4.0
+
+
+@pytest.mark.parametrize("sig, code, word, after", [
+    (signal.SIGINT, 130, "interrupted", 0.15), (signal.SIGINT, 130, "interrupted", 1.5),
+    (signal.SIGTERM, 143, "terminated", 0.15), (signal.SIGTERM, 143, "terminated", 1.5)])
+def test_ctrl_c_and_sigterm_at_any_moment_are_one_line_and_leave_nothing(tmp_path, sig, code, word, after):
+    """While Python imports the command or the model samples: one line, exit 130 / 143, no output file
+    and no temp file beside it."""
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "m.bvh"
+    proc = subprocess.Popen([sys.executable, "-m", "tricmotion", "sample", "a person walks", "--seconds", "9.8",
+                             "--sampler", "ddpm", "--steps", "50", "--out", str(out)], stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "HF_HUB_OFFLINE": "1"})
+    time.sleep(after)
+    proc.send_signal(sig)
+    err = proc.communicate(timeout=120)[1]
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and err.strip().splitlines()[-1] == word, err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_killed_folder_replacement_is_cleaned_up_or_put_back(tmp_path):
+    from tricmotion.files import recover_killed
+
+    out = tmp_path / "models"
+    (tmp_path / ".models.new-abc").mkdir()
+    old = tmp_path / ".models.old-123"
+    old.mkdir()
+    (old / "meta.json").write_text("{}")
+    recover_killed(out)                       # killed between the two renames: the old folder comes back
+    assert (out / "meta.json").read_text() == "{}" and sorted(p.name for p in tmp_path.iterdir()) == ["models"]
+    (tmp_path / ".models.old-7").mkdir()
+    recover_killed(out)                       # out is there: a leftover old folder goes
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["models"]
