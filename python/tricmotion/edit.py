@@ -305,4 +305,11 @@ def read_clip_json(path: Path | str) -> dict:
                          f"is at most {longest:g} s, the longest chain the tools make")
     if "frames" in raw and raw["frames"] != len(joints):
         raise ValueError(f"{path}: frames says {json.dumps(raw['frames'])[:20]} but joints has {len(joints)}")
+    if "title" in raw and not isinstance(raw["title"], str):
+        raise ValueError(f"{path}: title must be text, got {json.dumps(raw['title'])[:40]}")
+    segments = raw.get("segments")
+    if segments is not None and not (isinstance(segments, list) and all(
+            isinstance(g, dict) and isinstance(g.get("kind"), str) and isinstance(g.get("prompt"), str) for g in segments)):
+        raise ValueError(f"{path}: segments must be a list of edits, each with a kind and a prompt (as tricmotion edit "
+                         f"writes them), got {json.dumps(segments)[:60]}")
     return {**raw, "joints": joints}

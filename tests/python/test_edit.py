@@ -228,6 +228,9 @@ def test_every_edit_keeps_what_it_keeps_in_the_world_alone_and_in_a_chain(tmp_pa
     (lambda c: {**c, "skeleton": {**c["skeleton"], "joint_names": c["skeleton"]["joint_names"][::-1]}}, "not the t2m skeleton's order"),
     (lambda c: {**c, "joints": c["joints"] * 50}, "a motion to edit is at most 120 s"),
     (lambda c: {**c, "frames": 7}, "frames says 7 but joints has 60"),
+    (lambda c: {**c, "title": 5}, "title must be text"),
+    (lambda c: {**c, "segments": [{"kind": "extend"}]}, "segments must be a list of edits"),
+    (lambda c: {**c, "segments": "x"}, "segments must be a list of edits"),
 ])
 def test_cli_edit_refuses_a_clip_it_cannot_trust_before_any_work(tmp_path, model_dir, capsys, change, words):
     src = _clip(tmp_path)
