@@ -110,11 +110,11 @@ def run_checks(args: argparse.Namespace) -> int:
         raise ValueError("--seeds must be at least 1")
     if args.first_seed < 0:
         raise ValueError("--first-seed must be at least 0")
-    from tricmotion.files import check_output
+    from tricmotion.files import check_output, report_path
 
     check_number("--guidance", args.guidance, "guidance")
     for suffix in (".json", ".md"):
-        check_output(Path(args.out).with_suffix(suffix))
+        check_output(report_path(args.out, suffix))
     table, version = checks.load_checks(checks.CHECKS_FILE)
     prompts = checks.load_prompts()
     if args.labels:
@@ -184,9 +184,9 @@ def run_checks(args: argparse.Namespace) -> int:
     report["samples"] = samples
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(report, indent=1, default=float))
+    report_path(out, ".json").write_text(json.dumps(report, indent=1, default=float))
     md = markdown(report, table)
-    out.with_suffix(".md").write_text(md)
+    report_path(out, ".md").write_text(md)
     print(md)
     return 0
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from tricmotion import paths
-from tricmotion.files import check_output
+from tricmotion.files import check_output, report_path
 from tricmotion.limits import LIMITS, check_number
 
 
@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     if args.limit is not None and args.limit < DIVERSITY_PAIRS:
         raise ValueError(f"--limit must be at least {DIVERSITY_PAIRS} (Diversity's pairs)")
     for suffix in (".json", ".md"):
-        check_output(Path(args.out).with_suffix(suffix))
+        check_output(report_path(args.out, suffix))
     bank = None
     if args.retrieval:
         from tricmotion.retrieval import load_bank
@@ -154,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
     write_report(result, args.out)
     print(markdown_table(result))
     print(f"sampling {sample_s:.0f} s, scoring {result['meta']['scoring_seconds']:.0f} s; "
-          f"wrote {Path(args.out).with_suffix('.json')} and .md")
+          f"wrote {report_path(args.out, '.json')} and .md")
     return 0
 
 

@@ -83,6 +83,14 @@ def sha256_of(path: str | Path) -> str:
     return h.hexdigest()
 
 
+def report_path(out: str | Path, suffix: str) -> Path:
+    """OUT.json / OUT.md of a report written "without suffix" (checks, eval): the suffix is added,
+    so a name with a dot of its own ("ramp27-0.5") keeps it; an OUT already ending in .json or .md
+    has that ending replaced."""
+    out = Path(out)
+    return out.with_suffix(suffix) if out.suffix in (".json", ".md") else out.parent / (out.name + suffix)
+
+
 def check_output(path: str | Path, folder: bool = False) -> Path:
     """Fail before any work if `path` cannot be written: its parent must be (or become) a writable
     folder, and `path` itself must not be a folder (a file, when `folder`). Creates nothing.

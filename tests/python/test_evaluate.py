@@ -36,3 +36,11 @@ def test_bad_inputs_exit_2_with_a_message(checkpoint, tmp_path, capsys):
     missing_eval = ["--evaluator", str(tmp_path / "eval.pt")]
     assert main(["eval", "--checkpoint", str(ckpt), *missing_eval, "--out", str(tmp_path / "o")]) == 2
     assert "tricmotion evaluator train --name eval" in capsys.readouterr().err
+
+
+def test_report_paths_keep_a_dot_in_the_name():
+    from tricmotion.files import report_path
+
+    assert report_path("runs/checks-ramp27-0-1-0.5", ".json").name == "checks-ramp27-0-1-0.5.json"
+    assert report_path("runs/eval.md", ".json").name == "eval.json"
+    assert report_path("runs/eval", ".md").name == "eval.md"

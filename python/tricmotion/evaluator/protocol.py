@@ -28,6 +28,7 @@ import numpy as np
 
 from tricmotion.data.dataset import FEATURE_DIM, MotionData
 from tricmotion.evaluator import metrics
+from tricmotion.files import report_path
 
 POOL_SIZE = 32
 REPETITIONS = 20
@@ -352,7 +353,7 @@ def write_report(result: dict, out: str | Path) -> tuple[Path, Path]:
     """<out>.json (every repetition's values) and <out>.md (the table)."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    json_path, md_path = out.with_suffix(".json"), out.with_suffix(".md")
+    json_path, md_path = report_path(out, ".json"), report_path(out, ".md")
     json_path.write_text(json.dumps(result, indent=1))
     md_path.write_text(markdown_table(result))
     return json_path, md_path
