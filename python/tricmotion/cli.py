@@ -12,6 +12,7 @@ import importlib
 import os
 import signal
 import sys
+import threading
 
 # exceptions that mean "the input is wrong" (exit 2); UnicodeError and json's errors are ValueErrors
 INPUT_ERRORS = (ValueError, FileNotFoundError, NotADirectoryError, IsADirectoryError)
@@ -67,18 +68,25 @@ def _quiet_second_interrupt() -> None:
 def main(argv=None) -> int:
     """Ctrl-C at any moment prints one line and exits 130, SIGTERM 143: the command's clean-up runs,
     nothing half-written is left (outputs are written atomically: files.write_atomic, replace_folder)."""
-    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+    main_thread = threading.current_thread() is threading.main_thread()   # signals go to the main thread only
+    before = signal.getsignal(signal.SIGTERM) if main_thread else None
+    if main_thread and before is signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _terminate)
     try:
         return _main(argv)
     except KeyboardInterrupt:
-        _quiet_second_interrupt()
+        if main_thread:
+            _quiet_second_interrupt()
         print("interrupted", file=sys.stderr)
         return 130
     except Terminated:
-        _quiet_second_interrupt()
+        if main_thread:
+            _quiet_second_interrupt()
         print("terminated", file=sys.stderr)
         return 143
+    finally:
+        if main_thread and before is signal.SIG_DFL:
+            signal.signal(signal.SIGTERM, before)      # main() called in-process (tests) leaves no handler
 
 
 def _main(argv=None) -> int:
