@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { SfusHistory, cellMean, contrastFor, domainColour, frameWeights, jointWeights, motionAlpha, DOMAIN_COLOURS } from '../../web/src/core/sfus';
+import { SfusHistory, cellMean, contrastFor, domainColour, frameWeights, jointScale, jointWeights, motionAlpha, scaleColour, DOMAIN_COLOURS, SCALE_LOW } from '../../web/src/core/sfus';
 
 /** alpha (B, K, R, J, 3) with a recognisable value in every slot, softmax-normalised per token. */
 function fakeAlpha(B: number, K: number, R: number, J: number): Float32Array {
@@ -76,5 +76,38 @@ describe('S-Fus data reduction', () => {
     expect(values[(1 * 10 + 3) * 3]).toBeCloseTo(cellMean(a, 1)[0], 6);
     expect(Number.isNaN(values[(1 * 10 + 4) * 3])).toBe(true);
     expect(() => h.set(10, a)).toThrow(/out of range/);
+  });
+});
+
+describe('the joint colour scale', () => {
+  it('takes the branch that varies most across joints and stretches it from its lowest to its highest joint', () => {
+    // three joints: temporal and frequency hardly differ, spatial spans 0.40 .. 0.46
+    const w = new Float32Array([0.25, 0.40, 0.35, 0.24, 0.43, 0.33, 0.23, 0.46, 0.31]);
+    const s = jointScale(w);
+    expect(s.domain).toBe(1);
+    expect(s.lo).toBeCloseTo(0.40, 6);
+    expect(s.hi).toBeCloseTo(0.46, 6);
+    const joint = (j: number) => Array.from(s.rgb.subarray(3 * j, 3 * j + 3));
+    joint(0).forEach((v, c) => expect(v).toBeCloseTo(SCALE_LOW[c], 6));
+    joint(2).forEach((v, c) => expect(v).toBeCloseTo(DOMAIN_COLOURS[1][c], 6));
+    joint(1).forEach((v, c) => expect(v).toBeCloseTo((SCALE_LOW[c] + DOMAIN_COLOURS[1][c]) / 2, 5));
+  });
+
+  it('makes joints that differ by a few hundredths far apart in colour (the mix colour kept them alike)', () => {
+    const w = new Float32Array([0.22, 0.42, 0.36, 0.22, 0.44, 0.34]);
+    const s = jointScale(w);
+    const dist = (a: ArrayLike<number>, b: ArrayLike<number>) => Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+    const mix = [0, 1].map((j) => domainColour(w.subarray(3 * j, 3 * j + 3), contrastFor(w)));
+    expect(dist(s.rgb.subarray(0, 3), s.rgb.subarray(3, 6))).toBeGreaterThan(0.5);
+    expect(dist(mix[0], mix[1])).toBeLessThan(0.1);
+  });
+
+  it('puts every joint in the middle when they all have the same weights, and clamps outside the range', () => {
+    const s = jointScale(new Float32Array([0.2, 0.5, 0.3, 0.2, 0.5, 0.3]));
+    expect(s.lo).toBe(s.hi);
+    expect(Array.from(s.rgb.subarray(0, 3))).toEqual(Array.from(s.rgb.subarray(3, 6)));
+    scaleColour(0.5, 0.5, 0.5, 2).forEach((v, c) => expect(v).toBeCloseTo((SCALE_LOW[c] + DOMAIN_COLOURS[2][c]) / 2, 6));
+    expect(scaleColour(0.9, 0.1, 0.2, 0)).toEqual(scaleColour(0.2, 0.1, 0.2, 0));
+    expect(scaleColour(0.0, 0.1, 0.2, 0)).toEqual(scaleColour(0.1, 0.1, 0.2, 0));
   });
 });

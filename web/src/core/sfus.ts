@@ -89,6 +89,47 @@ export function domainColour(w: ArrayLike<number>, contrast = 1): [number, numbe
   return rgb.map((v) => Math.min(1, v)) as [number, number, number];
 }
 
+/** The colour of a joint at the low end of the joint scale (a dim grey; the high end is the branch's colour). */
+export const SCALE_LOW: readonly [number, number, number] = [0.32, 0.34, 0.38];
+
+/** Each joint placed on one branch's weight, stretched to the range those joints span. */
+export interface JointScale {
+  /** the branch (index into DOMAIN_LABELS) whose weight varies most from joint to joint */
+  domain: number;
+  /** the lowest and highest weight of that branch over the joints: the scale's two ends */
+  lo: number;
+  hi: number;
+  /** RGB in [0, 1] per joint (J, 3): SCALE_LOW at lo, the branch's colour at hi */
+  rgb: Float32Array;
+}
+
+/** RGB of `v` on a scale from SCALE_LOW at `lo` to the branch's colour at `hi`; the middle when lo = hi. */
+export function scaleColour(v: number, lo: number, hi: number, domain: number): [number, number, number] {
+  const f = hi - lo > 1e-9 ? Math.min(1, Math.max(0, (v - lo) / (hi - lo))) : 0.5;
+  return [0, 1, 2].map((c) => SCALE_LOW[c] + f * (DOMAIN_COLOURS[domain][c] - SCALE_LOW[c])) as [number, number, number];
+}
+
+/**
+ * A colour per joint that shows how the joints differ: the weights of one cell differ from joint to
+ * joint by a few hundredths, too little to see as a mix of three colours, so each joint is put on
+ * the one branch whose weight varies most across the joints (`w`: jointWeights, (J, 3)), from the
+ * lowest of them to the highest.
+ */
+export function jointScale(w: ArrayLike<number>): JointScale {
+  const J = Math.floor(w.length / 3);
+  const lo = [Infinity, Infinity, Infinity];
+  const hi = [-Infinity, -Infinity, -Infinity];
+  for (let j = 0; j < J; j++) for (let d = 0; d < 3; d++) {
+    lo[d] = Math.min(lo[d], w[3 * j + d]);
+    hi[d] = Math.max(hi[d], w[3 * j + d]);
+  }
+  let domain = 0;
+  for (let d = 1; d < 3; d++) if (hi[d] - lo[d] > hi[domain] - lo[domain]) domain = d;
+  const rgb = new Float32Array(J * 3);
+  for (let j = 0; j < J; j++) rgb.set(scaleColour(w[3 * j + domain], lo[domain], hi[domain], domain), 3 * j);
+  return { domain, lo: lo[domain], hi: hi[domain], rgb };
+}
+
 /** alpha of every step so far, for the heatmap (blocks x steps) and the joint views. */
 export class SfusHistory {
   readonly steps: (StepAlpha | undefined)[];
