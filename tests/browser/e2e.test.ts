@@ -208,6 +208,27 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     await page.mouse.click(box.x + box.width * 0.5, box.y + box.height * 0.3);
     await expect.poll(() => page.locator('#joint-legend').isVisible()).toBe(true);
     expect(await page.locator('#sfus-caption').textContent()).toMatch(/^Step \d+\/8 \(t = \d+\), block \d: temporal/);
+    // the joints are put on the clip's own range: the legend names the branch and the two ends, the
+    // palest and the most coloured joint are far apart (the old mix colour kept them within 0.1)
+    const legend = (await page.locator('#joint-legend').textContent())!;
+    expect(legend).toMatch(/coloured by their (temporal|spatial|frequency) weight at step \d+, block \d/);
+    const [lo, hi] = (await page.locator('#joint-legend .scale-bar').textContent())!.match(/\d\.\d{3}/g)!.map(Number);
+    expect(hi).toBeGreaterThan(lo);
+    const spread = await page.evaluate(() => {
+      const joints = (window as any).tricmotion.viewer.skeleton.joints as { material: { color: { r: number; g: number; b: number } } }[];
+      const c = joints.map((j) => j.material.color);
+      let most = 0;
+      for (const a of c) for (const b of c) most = Math.max(most, Math.hypot(a.r - b.r, a.g - b.g, a.b - b.b));
+      return most;
+    });
+    expect(spread).toBeGreaterThan(0.3);
+    // the terms and the note explain themselves, with the paper's section
+    expect(await page.locator('#sfus-terms').textContent()).toMatch(/block.*step.*t.*α.*temporal.*spatial.*frequency/s);
+    await page.click('#sfus-help summary');
+    expect(await page.locator('#sfus-help-body').isVisible()).toBe(true);
+    expect(await page.locator('#sfus-paper').textContent()).toMatch(/TriC-Motion paper, Sec\. 3\.3.*S-Fus/);
+    await page.click('#sfus-help summary');   // closed again: it lies over the player bar
+    expect(await page.locator('#sfus-help-body').isVisible()).toBe(false);
     expect((await canvasStats(page)).variance).toBeGreaterThan(20);
     await page.screenshot({ path: `${ARTIFACTS}/standin-wasm.png` });
     // the files are named by the prompt's words and the length; the "saved" line goes with the next run

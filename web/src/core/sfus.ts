@@ -89,8 +89,8 @@ export function domainColour(w: ArrayLike<number>, contrast = 1): [number, numbe
   return rgb.map((v) => Math.min(1, v)) as [number, number, number];
 }
 
-/** The colour of a joint at the low end of the joint scale (a dim grey; the high end is the branch's colour). */
-export const SCALE_LOW: readonly [number, number, number] = [0.32, 0.34, 0.38];
+/** The colour of a joint at the low end of the joint scale (a pale grey; the high end is the branch's full colour). */
+export const SCALE_LOW: readonly [number, number, number] = [0.88, 0.88, 0.88];
 
 /** Each joint placed on one branch's weight, stretched to the range those joints span. */
 export interface JointScale {

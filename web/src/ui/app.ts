@@ -16,7 +16,7 @@ import { Exports } from './exports';
 import { GeneratorClient } from './generator-client';
 import { Notices } from './notices';
 import { PlayerBar } from './player-bar';
-import { SfusView } from './sfus-view';
+import { SfusView, type JointLegend } from './sfus-view';
 
 const MODEL_URL = new URL('models/', document.baseURI).href;
 const FALLBACK_EXAMPLES = ['a person walks forward', 'a person runs in a circle', 'a person kicks with the left leg', 'a person dances happily'];
@@ -99,10 +99,10 @@ export class App {
     this.renderChain();
     window.addEventListener('hashchange', () => this.readHash());
     this.sfus = new SfusView(
-      (rgb, label) => {
+      (rgb, legend) => {
         this.viewer.setJointColours(rgb);
-        this.jointLegend.hidden = !label;
-        if (label) this.renderJointLegend(label);
+        this.jointLegend.hidden = !legend;
+        if (legend) this.renderJointLegend(legend);
       },
       (joint) => this.viewer.highlightJoint(joint),
     );
@@ -513,16 +513,22 @@ export class App {
       ` loaded in ${(this.loadMs / 1000).toFixed(1)} s${this.loadCached ? ' from this browser\'s cache' : ''}`);
   }
 
-  private renderJointLegend(label: string): void {
+  private renderJointLegend(legend: JointLegend): void {
     this.jointLegend.replaceChildren();
     const text = document.createElement('div');
-    text.textContent = label;
+    text.textContent = legend.text;
+    const scale = document.createElement('div');
+    scale.className = 'scale-bar';
+    const bar = document.createElement('span');
+    bar.className = 'bar';
+    bar.style.background = `linear-gradient(to right, ${legend.low}, ${legend.high})`;
+    scale.append(legend.lo.toFixed(3), bar, legend.hi.toFixed(3));
     const clear = document.createElement('button');
     clear.type = 'button';
     clear.className = 'small';
     clear.textContent = 'Side colours';
     clear.addEventListener('click', () => this.sfus.clearJointColours());
-    this.jointLegend.append(text, clear);
+    this.jointLegend.append(text, scale, clear);
   }
 
   /** The segments the link lists: the chain being made, the one shown, or the link's own not made yet. */

@@ -1,14 +1,23 @@
 /**
  * The S-Fus view: a heatmap of blocks x denoising steps coloured by the three domain weights (RGB
  * mix), filled live; a click picks a step and block, which colours the skeleton's joints; a
- * per-frame chart of the weights of one picked joint; a legend.
+ * per-frame chart of the weights of one picked joint; a legend of the terms.
  */
 import {
-  DOMAIN_COLOURS, DOMAIN_LABELS, SfusHistory, cellMean, contrastFor, domainColour, frameWeights, jointWeights, type StepAlpha,
+  DOMAIN_COLOURS, DOMAIN_LABELS, SCALE_LOW, SfusHistory, cellMean, contrastFor, domainColour, frameWeights, jointScale, jointWeights, type StepAlpha,
 } from '../core/sfus';
 
 const css = (rgb: readonly number[], a = 1) => `rgba(${rgb.map((v) => Math.round(v * 255)).join(',')},${a})`;
 const MARGIN = { left: 58, right: 10, top: 8, bottom: 22 };
+
+/** What the joint colours mean: a line and the scale's two ends (weights and their colours). */
+export interface JointLegend {
+  text: string;
+  lo: number;
+  hi: number;
+  low: string;
+  high: string;
+}
 
 export interface Selection {
   step: number;
@@ -32,11 +41,15 @@ export class SfusView {
   private block = 0;
   private colourJoints = false;
 
-  constructor(private readonly onJointColours: (rgb: Float32Array | null, label: string | null) => void,
+  constructor(private readonly onJointColours: (rgb: Float32Array | null, legend: JointLegend | null) => void,
               private readonly onJointPicked: (joint: number) => void) {
     this.heat.addEventListener('click', (e) => this.click(e));
     this.jointSelect.addEventListener('change', () => { this.onJointPicked(this.joint); this.draw(); });
     new ResizeObserver(() => this.draw()).observe(this.heat);
+    document.querySelectorAll<HTMLElement>('#sfus-terms .sw').forEach((sw) => {
+      const d = DOMAIN_LABELS.indexOf(sw.className.replace('sw', '').trim() as (typeof DOMAIN_LABELS)[number]);
+      if (d >= 0) sw.style.background = css(DOMAIN_COLOURS[d]);
+    });
     this.renderLegend(1);
     this.draw();
   }
@@ -124,9 +137,10 @@ export class SfusView {
   }
 
   private renderLegend(contrast: number): void {
-    const items = DOMAIN_LABELS.map((l, d) => `<span><i class="sw" style="background:${css(DOMAIN_COLOURS[d])}"></i>${l}</span>`);
-    const note = contrast > 1.01 ? `colour = weight mix, contrast ×${contrast.toFixed(1)} around uniform` : 'colour = weight mix';
-    this.legend.innerHTML = `${items.join('')}<span class="hint">${note}</span>`;
+    const note = contrast > 1.01
+      ? `cell colour = mix of the three weights (grey = even), drawn ×${contrast.toFixed(1)} stronger to show small differences`
+      : 'cell colour = mix of the three weights (grey = even)';
+    this.legend.textContent = note;
   }
 
   draw(): void {
@@ -231,7 +245,7 @@ export class SfusView {
     for (const v of [0, 0.5, 1]) ctx.fillText(v.toFixed(1), m.left - 4, y(v));
     ctx.textAlign = 'center';
     ctx.textBaseline = 'top';
-    ctx.fillText(`frame (${frames} frames, tokens of ${this.patch})`, (m.left + W - m.right) / 2, H - m.bottom + 5);
+    ctx.fillText(`frame (of ${frames}; weights change every ${this.patch} frames)`, (m.left + W - m.right) / 2, H - m.bottom + 5);
     const cf = Math.min(this.frame, frames - 1);
     ctx.strokeStyle = '#ffffff';
     ctx.beginPath();
@@ -243,10 +257,14 @@ export class SfusView {
     const sel = this.selection;
     const a = sel ? this.history?.steps[sel.step] : undefined;
     if (!this.colourJoints || !sel || !a) return;
-    const w = jointWeights(a, sel.block);
-    const contrast = contrastFor(w);
-    const rgb = new Float32Array(a.joints * 3);
-    for (let j = 0; j < a.joints; j++) rgb.set(domainColour(w.subarray(3 * j, 3 * j + 3), contrast), 3 * j);
-    this.onJointColours(rgb, `Joints coloured by S-Fus weights: step ${sel.step + 1}, block ${sel.block + 1}` + (contrast > 1.01 ? ` (contrast ×${contrast.toFixed(1)})` : ''));
+    const scale = jointScale(jointWeights(a, sel.block));
+    this.onJointColours(scale.rgb, {
+      text: `Joints coloured by their ${DOMAIN_LABELS[scale.domain]} weight at step ${sel.step + 1}, block ${sel.block + 1} ` +
+        `(the branch that differs most between joints here), from the lowest joint to the highest:`,
+      lo: scale.lo,
+      hi: scale.hi,
+      low: css(SCALE_LOW),
+      high: css(DOMAIN_COLOURS[scale.domain]),
+    });
   }
 }

@@ -55,14 +55,18 @@ export class SkeletonView {
     }
   }
 
-  /** Colour each joint (and the bone above it) by an RGB triple in [0, 1], or reset to side colours with null. */
+  /**
+   * Colour each joint (and the bone above it) by an RGB triple in [0, 1], as the page's CSS reads it
+   * (sRGB: the legend shows the same colours), or reset to side colours with null.
+   */
   setJointColours(rgb: Float32Array | null): void {
+    const srgb = (o: number) => new THREE.Color().setRGB(rgb![o], rgb![o + 1], rgb![o + 2], THREE.SRGBColorSpace);
     this.joints.forEach((joint, j) => {
-      const colour = rgb ? new THREE.Color(rgb[3 * j], rgb[3 * j + 1], rgb[3 * j + 2]) : this.baseColours[j];
+      const colour = rgb ? srgb(3 * j) : this.baseColours[j];
       (joint.material as THREE.MeshStandardMaterial).color.copy(colour);
     });
     for (const { mesh, child } of this.bones) {
-      const colour = rgb ? new THREE.Color(rgb[3 * child], rgb[3 * child + 1], rgb[3 * child + 2]) : this.baseColours[child];
+      const colour = rgb ? srgb(3 * child) : this.baseColours[child];
       (mesh.material as THREE.MeshStandardMaterial).color.copy(colour).multiplyScalar(0.8);
     }
   }
