@@ -327,6 +327,34 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     await page.close();
   });
 
+  it('says when a prompt has no English word, and still generates; a paste past 2000 characters is cut and said', async () => {
+    const { page } = await openPage(`#prompt=${encodeURIComponent('😀🕺💃')}&steps=2&backend=wasm`, standin);
+    const r = await generateOn(page);
+    expect(r.finite).toBe(true);
+    expect(r.status).toMatch(/^Done/);
+    expect(await page.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/no English word the model knows.*Generated anyway/)]);
+    // Japanese too; one English word takes the notice away
+    for (const [prompt, warned] of [['人が歩く', true], ['a person walks 走る', false]] as const) {
+      await page.fill('#prompt', prompt);
+      await generateOn(page);
+      expect(await page.locator('#notices li.warn', { hasText: 'no English word' }).count(), prompt).toBe(warned ? 1 : 0);
+    }
+    // the issue's 5,439-character paste: cut to 2000 with a notice at once, before any run
+    await page.fill('#prompt', '');
+    await page.locator('#prompt').focus();
+    await page.keyboard.insertText('a person walks forward and then '.repeat(170).slice(0, 5439));
+    expect((await page.inputValue('#prompt')).length).toBe(2000);
+    expect(await page.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/cut to 2000 characters, the most the page takes: the last 3439 characters were left out/)]);
+    const cut = await generateOn(page);   // then the token limit says its part; the cut stays said
+    expect(cut.finite).toBe(true);
+    expect(await page.locator('#notices li.warn').allTextContents()).toEqual([
+      expect.stringMatching(/cut to 2000 characters/), expect.stringMatching(/tokens; the model reads only the first 77/)]);
+    // an edit that fits takes the cut notice away
+    await page.fill('#prompt', 'a person walks');
+    expect(await page.locator('#notices li.warn', { hasText: 'cut to 2000' }).count()).toBe(0);
+    await page.close();
+  });
+
   it('reports corrupt model files by name', async () => {
     const cases: [string, string | Buffer, RegExp][] = [
       ['**/models/meta.json', '{"format": "tricmotion-web-model/1", "model": 3', /meta.json is not valid JSON/],

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import {
-  DEFAULT_LIMITS, DEFAULT_SETTINGS, LIMITS, MAX_LINK_CHARS, MAX_LINK_NOTICES, MAX_PROMPT_CHARS, clampSettings, parseSettings, randomSeed, serializeSettings, typedNumber, type Settings,
+  DEFAULT_LIMITS, DEFAULT_SETTINGS, LIMITS, MAX_LINK_CHARS, MAX_LINK_NOTICES, MAX_PROMPT_CHARS, clampSettings, cutPrompt, parseSettings, randomSeed, serializeSettings, typedNumber, type Settings,
 } from '../../web/src/core/settings';
 
 describe('URL-hash settings', () => {
@@ -142,5 +142,24 @@ describe('a typed number field as the page uses it (typedNumber)', () => {
     expect(steps('abc')).toEqual({ value: 10, notice: 'Steps "abc" is not a number; using 10.' });
     expect(steps('2.5')).toEqual({ value: 10, notice: 'Steps 2.5 is not a whole number; using 10.' });
     for (const t of ['', 'abc', '2.5', '1e999']) expect(steps(t).notice, t).not.toMatch(/NaN|Infinity|undefined/);
+  });
+});
+
+describe('cutPrompt: a prompt past the character limit', () => {
+  it('keeps a prompt that fits as it is', () => {
+    expect(cutPrompt('a person walks')).toEqual({ text: 'a person walks', cut: 0 });
+    expect(cutPrompt('x'.repeat(MAX_PROMPT_CHARS))).toEqual({ text: 'x'.repeat(MAX_PROMPT_CHARS), cut: 0 });
+  });
+
+  it('cuts a long paste to the limit and counts what was left out (the issue\'s 5,439 characters)', () => {
+    const r = cutPrompt('a'.repeat(5439));
+    expect(r.text).toHaveLength(MAX_PROMPT_CHARS);
+    expect(r.cut).toBe(5439 - MAX_PROMPT_CHARS);
+  });
+
+  it('does not split an emoji across the limit', () => {
+    const r = cutPrompt('ab😀c', 3);   // the emoji is two UTF-16 units: 3 would end inside it
+    expect(r).toEqual({ text: 'ab', cut: 2 });
+    expect(cutPrompt('a😀b', 3)).toEqual({ text: 'a😀', cut: 1 });
   });
 });

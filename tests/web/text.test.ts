@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { Tokenizer } from '@huggingface/tokenizers';
-import { nullText, sentenceEmbedding, tokenize, visibleChars } from '../../web/src/core/text';
+import { englishWords, nullText, sentenceEmbedding, tokenize, visibleChars } from '../../web/src/core/text';
 import { readJson } from './fixtures';
 
 const golden = readJson('golden/text.json');
@@ -41,5 +41,28 @@ describe('sentence embedding and null text', () => {
     expect(Array.from(n.mask)).toEqual([1, 0, 0, 0, 0]);
     expect(n.words.every((v) => v === 0) && n.sentence.every((v) => v === 0)).toBe(true);
     expect(n.words).toHaveLength(15);
+  });
+});
+
+describe('whether a prompt has an English word the model can read', () => {
+  const english = (p: string, max = 32) => tokenize(tokenizer, p, max).english;
+
+  it('says no for emoji (all [UNK]), Japanese, Cyrillic and digits: none has a known piece with a Latin letter', () => {
+    expect(tokenizer.encode('😀🕺💃').tokens).toEqual(['[CLS]', '[UNK]', '[SEP]']);
+    for (const p of ['😀🕺💃', '人が歩く', 'Привет мир', '123 456', '!?']) expect(english(p), p).toBe(false);
+  });
+
+  it('says yes when one English word is there, among others or with accents', () => {
+    for (const p of ['a person walks', 'person 走る', '🕺 dance', 'café']) expect(english(p), p).toBe(true);
+  });
+
+  it('counts only the pieces the model reads: an English word past the token limit does not count', () => {
+    expect(english(`${'走'.repeat(40)} walks`, 32)).toBe(false);
+    expect(english(`${'走'.repeat(40)} walks`, 64)).toBe(true);
+  });
+
+  it('leaves out the tokenizer marks and unknown characters', () => {
+    expect(englishWords(['[CLS]', '[UNK]', '[SEP]', '[PAD]'])).toBe(0);
+    expect(englishWords(['[CLS]', 'a', '##b', '7', '[SEP]'])).toBe(2);
   });
 });

@@ -60,6 +60,18 @@ export const DEFAULT_SETTINGS: Settings = {
 export const MAX_SEED = LIMITS.seed.max;
 /** Longest prompt (characters) the page takes; the tokenizer limit is enforced later, in tokens. */
 export const MAX_PROMPT_CHARS = LIMITS.prompt_chars.max;
+/**
+ * A prompt cut to MAX_PROMPT_CHARS (UTF-16 units, as a textarea counts): the text kept and how many
+ * characters were left out (0: it fits). A character made of two units (an emoji) is not split.
+ */
+export function cutPrompt(text: string, max = MAX_PROMPT_CHARS): { text: string; cut: number } {
+  if (text.length <= max) return { text, cut: 0 };
+  let end = max;
+  const last = text.charCodeAt(end - 1);
+  if (last >= 0xd800 && last <= 0xdbff) end--;   // the first half of a pair: keep neither half
+  return { text: text.slice(0, end), cut: [...text.slice(end)].length };
+}
+
 /** Longest link hash the page reads (a link the page writes always fits: the prompt's limit is in characters). */
 export const MAX_LINK_CHARS = LIMITS.link_chars.max;
 /** At most this many notices about one link; the rest are counted. */

@@ -23,7 +23,7 @@ export function visibleChars(prompt: string): string {
 
 /** The part of @huggingface/tokenizers' Tokenizer this module uses. */
 export interface TokenizerLike {
-  encode(text: string): { ids: number[] };
+  encode(text: string): { ids: number[]; tokens: string[] };
 }
 
 export interface Tokens {
@@ -32,16 +32,32 @@ export interface Tokens {
   /** length before truncation ([CLS] and [SEP] included) */
   numTokens: number;
   truncated: boolean;
+  /** whether any word piece is an English one (englishWords) */
+  english: boolean;
+}
+
+/** The tokenizer's own marks: [CLS], [SEP], [UNK] (a character it does not know) and the like. */
+const SPECIAL = /^\[[A-Z]+\]$/;
+
+/**
+ * How many of the word pieces are English ones: a piece the tokenizer knows (not [UNK]) with a
+ * Latin letter in it. An emoji is [UNK]; Japanese, Cyrillic or digits are known pieces without one:
+ * the text encoder was trained on English and the motion model on English captions.
+ */
+export function englishWords(tokens: readonly string[]): number {
+  return tokens.filter((t) => !SPECIAL.test(t) && /[a-z]/i.test(t)).length;
 }
 
 /** Token ids as the Python side's tokenizer(truncation=True, max_length=maxTokens) gives them. */
 export function tokenize(tokenizer: TokenizerLike, prompt: string, maxTokens: number): Tokens {
   if (!Number.isInteger(maxTokens) || maxTokens < 2) throw new Error(`tokenize: maxTokens must be an integer >= 2, got ${maxTokens}`);
-  const ids = Array.from(tokenizer.encode(prompt).ids);
+  const encoded = tokenizer.encode(prompt);
+  const ids = Array.from(encoded.ids);
   if (ids.length < 2) throw new Error(`tokenize: expected [CLS] ... [SEP], got ${ids.length} ids`);
-  if (ids.length <= maxTokens) return { ids, numTokens: ids.length, truncated: false };
+  const english = englishWords(encoded.tokens.slice(0, maxTokens - 1)) > 0;   // the pieces the model reads
+  if (ids.length <= maxTokens) return { ids, numTokens: ids.length, truncated: false, english };
   // keep [CLS] and the first maxTokens - 2 word pieces, then [SEP]
-  return { ids: [...ids.slice(0, maxTokens - 1), ids[ids.length - 1]], numTokens: ids.length, truncated: true };
+  return { ids: [...ids.slice(0, maxTokens - 1), ids[ids.length - 1]], numTokens: ids.length, truncated: true, english };
 }
 
 /** Mean of the L token states (L, dim), L2-normalised: the sentence embedding. */

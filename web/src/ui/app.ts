@@ -78,7 +78,8 @@ export class App {
     this.linkChain = parsedChain.segments;
     this.showHashNotices(notices);
     this.controls = new Controls(settings, (s) => this.writeHash(s),
-      (typed) => typed.length ? this.notices.show('warn', typed.join(' '), 'fields') : this.notices.clear('fields'));
+      (typed) => typed.length ? this.notices.show('warn', typed.join(' '), 'fields') : this.notices.clear('fields'),
+      (cut) => cut ? this.notices.show('warn', cut, 'prompt-cut') : this.notices.clear('prompt-cut'));
     this.controls.setLimits(this.limits);
     if (notices.length) this.writeHash(settings); // the link now says what the page uses
     this.controls.setExamples(FALLBACK_EXAMPLES);
@@ -255,7 +256,7 @@ export class App {
   /** Start one segment: a generation, or an edit of the chain shown (with the chain's sampler, steps, guidance). */
   private run(seg: Segment, s: Settings): void {
     // what was said about the last run, its exports, the link as it was opened or a crash no longer applies
-    for (const key of ['run', 'edit', 'export', 'hash', 'limits', 'crash']) this.notices.clear(key);
+    for (const key of ['run', 'english', 'edit', 'export', 'hash', 'limits', 'crash']) this.notices.clear(key);
     const id = this.nextId++;
     this.sfus.clearJointColours();
     this.job = { id, prompt: seg.prompt, settings: s, started: performance.now(), segment: seg, before: this.viewer.clip };
@@ -373,6 +374,8 @@ export class App {
         this.sfus.reset(m.timesteps, this.model.meta.model.s, m.frames);
         this.job.window = m.window;
         if (m.window && m.window.k > 0) break;   // an edit's next window: said once
+        if (!m.english) this.notices.show('warn', 'The prompt has no English word the model knows: it reads English only, so emoji or ' +
+          'Japanese tell it nothing. Generated anyway: the motion will not follow the prompt.', 'english');
         if (m.truncated) this.notices.show('warn', `The prompt has ${m.numTokens} tokens; the model reads only the first ${m.kept} (the rest was cut off).`, 'run');
         break;
       case 'step': {

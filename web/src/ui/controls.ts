@@ -1,5 +1,5 @@
 /** The settings form: fills it from Settings, reads it back, and reports every change. */
-import { LIMITS, MAX_PROMPT_CHARS, randomSeed, typedNumber, type BackendChoice, type Limits, type SamplerName, type Settings } from '../core/settings';
+import { LIMITS, cutPrompt, randomSeed, typedNumber, type BackendChoice, type Limits, type SamplerName, type Settings } from '../core/settings';
 
 function $(id: string): HTMLElement {
   const el = document.getElementById(id);
@@ -29,10 +29,14 @@ export class Controls {
   private busy = false;
 
   /** `onChange`: every change of the settings; `onTyped`: what a typed field held that the page does not
-   * use as it is, one line each ([] when every field holds the value in use) */
-  constructor(initial: Settings, private readonly onChange: (s: Settings) => void, private readonly onTyped: (notices: string[]) => void) {
+   * use as it is, one line each ([] when every field holds the value in use); `onPromptCut`: what was
+   * left out when a paste (or typing) took the prompt past MAX_PROMPT_CHARS, null when an edit fits */
+  constructor(initial: Settings, private readonly onChange: (s: Settings) => void, private readonly onTyped: (notices: string[]) => void,
+              private readonly onPromptCut: (notice: string | null) => void = () => {}) {
     this.last = initial;
     this.set(initial);
+    // the page cuts a long prompt itself (no maxlength, which cuts a paste without a word) and says so
+    this.prompt.addEventListener('input', () => this.cutPrompt());
     this.form.addEventListener('input', () => this.changed());
     this.form.addEventListener('change', () => this.commit());   // a field left (or Enter, or a spin button)
     this.plant.addEventListener('change', () => this.changed());
@@ -54,7 +58,6 @@ export class Controls {
     this.guidance.step = String(LIMITS.guidance.step);
     this.seed.min = String(LIMITS.seed.min);
     this.seed.max = String(LIMITS.seed.max);
-    this.prompt.maxLength = MAX_PROMPT_CHARS;
     this.set(this.last);   // values set before the ranges were (a 4.3 on a 0.5-step slider) are set again
   }
 
@@ -68,7 +71,7 @@ export class Controls {
       const b = document.createElement('button');
       b.type = 'button';
       b.textContent = p;
-      b.addEventListener('click', () => { this.prompt.value = p; this.changed(); });
+      b.addEventListener('click', () => { this.prompt.value = p; this.onPromptCut(null); this.changed(); });
       return b;
     }));
   }
@@ -134,6 +137,14 @@ export class Controls {
     this.plant.disabled = busy;   // the run's clip is made with the box as it is now
     this.cancel.disabled = !busy;
     if (!busy) this.refresh();   // DDPM keeps its steps field disabled
+  }
+
+  private cutPrompt(): void {
+    const { text, cut } = cutPrompt(this.prompt.value);
+    if (!cut) { this.onPromptCut(null); return; }
+    this.prompt.value = text;
+    this.onPromptCut(`The prompt was cut to ${text.length} characters, the most the page takes: ` +
+      `the last ${cut} character${cut === 1 ? ' was' : 's were'} left out.`);
   }
 
   private changed(): void {

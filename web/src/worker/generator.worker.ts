@@ -258,7 +258,7 @@ async function runJob(id: number, prompt: string, request: { sampler: GenerateRe
   const t0 = performance.now();
   const tokens = tokenize(loaded.tokenizer, prompt, loaded.meta.meta.text.max_tokens);
   const timesteps = samplerTimesteps(request.sampler, loaded.meta.schedule.T, request.steps);
-  const started = (k: number, f: number) => post({ type: 'started', id, numTokens: tokens.numTokens, kept: tokens.ids.length, truncated: tokens.truncated,
+  const started = (k: number, f: number) => post({ type: 'started', id, numTokens: tokens.numTokens, kept: tokens.ids.length, truncated: tokens.truncated, english: tokens.english,
     frames: f, timesteps, window: windows > 1 ? { k, of: windows } : undefined });
   started(0, frames);
   performance.mark(JOB_STARTED_MARK, { detail: id });

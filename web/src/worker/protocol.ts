@@ -44,9 +44,10 @@ export type FromWorker =
       /** the actions the model was trained on, in words (the motion bank's), when the bundle has a bank */
       actions?: string[] }
   | { type: 'load-error'; kind: LoadFailure; message: string }
-  /** a generation began: its prompt's token count (before/after truncation), frames and timesteps;
+  /** a generation began: its prompt's token count (before/after truncation), whether it has an English
+   * word for the model to read, frames and timesteps;
    * an edit posts one per window (window k of windows, frames of that window) */
-  | { type: 'started'; id: number; numTokens: number; kept: number; truncated: boolean; frames: number; timesteps: number[]; window?: { k: number; of: number } }
+  | { type: 'started'; id: number; numTokens: number; kept: number; truncated: boolean; english: boolean; frames: number; timesteps: number[]; window?: { k: number; of: number } }
   | { type: 'step'; id: number; i: number; total: number; t: number; joints: Float32Array; alpha: StepAlpha; ms: number }
   /** x2d: the motion's normalised 2D layout (frames, J, 12), what an edit of it starts from; joints: as asked
    * (plantFeet on or off); planted: with planted and locked feet either way (the chain keeps them); windows: an edit's */
