@@ -355,6 +355,41 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     await page.close();
   });
 
+  it('Follow keeps a fast run in a circle in view over the whole clip', async () => {
+    const { page } = await openPage('#prompt=a%20person%20runs&duration=2&steps=2&backend=wasm', standin);
+    await generateOn(page);
+    // the clip's first pose carried round a 5 m circle at 6 m/s for 9.8 s, played at 2x
+    const most = await page.evaluate(async () => {
+      const app = (window as any).tricmotion;
+      const clip = app.viewer.clip;
+      const J = clip.skeleton.parents.length, frames = 196, fps = clip.fps;
+      const joints = new Float32Array(frames * J * 3);
+      for (let f = 0; f < frames; f++) {
+        const a = (6 * f / fps) / 5;
+        const [cx, cz] = [5 * Math.cos(a) - 5, 5 * Math.sin(a)];
+        for (let j = 0; j < J; j++) {
+          joints[(f * J + j) * 3] = clip.joints[j * 3] - clip.joints[0] + cx;
+          joints[(f * J + j) * 3 + 1] = clip.joints[j * 3 + 1];
+          joints[(f * J + j) * 3 + 2] = clip.joints[j * 3 + 2] - clip.joints[2] + cz;
+        }
+      }
+      app.viewer.setClip({ ...clip, joints, frames, title: 'a run in a circle' });
+      app.viewer.playback = { ...app.viewer.playback, speed: 2, playing: true, loop: false };
+      const { camera } = app.viewer.stage;
+      const root = camera.position.clone();
+      let worst = 0;
+      while (app.viewer.playback.playing) {
+        await new Promise((r) => setTimeout(r, 50));
+        const f = app.viewer.frame;
+        root.set(joints[f * J * 3], joints[f * J * 3 + 1], joints[f * J * 3 + 2]).project(camera);
+        worst = Math.max(worst, Math.abs(root.x), Math.abs(root.y));
+      }
+      return worst;
+    });
+    expect(most).toBeLessThan(0.8);   // the root never nears the picture's edge (1)
+    await page.close();
+  });
+
   it('reports corrupt model files by name', async () => {
     const cases: [string, string | Buffer, RegExp][] = [
       ['**/models/meta.json', '{"format": "tricmotion-web-model/1", "model": 3', /meta.json is not valid JSON/],

@@ -1,5 +1,6 @@
 /** A clip on the stage: skeleton, root trail, playback clock and camera follow. */
 import type { Clip } from '../core/clip';
+import { followStep } from '../core/follow';
 import { advance, displayFrame, newPlayback, type Playback } from '../core/playback';
 import { SkeletonView } from './skeleton-view';
 import { Stage } from './stage';
@@ -67,8 +68,8 @@ export class MotionViewer {
       this.showFrame(this.frame);
       const [x, z] = this.rootXZ(this.frame);
       if (this.follow) {
-        const k = 1 - Math.exp(-4 * Math.min(dt, 0.1));
-        this.stage.pan((x - this.stage.controls.target.x) * k, (z - this.stage.controls.target.z) * k);
+        const { target } = this.stage.controls;
+        this.stage.pan(...followStep([target.x, target.z], [x, z], dt));
       }
       this.stage.setShadowCentre(x, z);
     }
