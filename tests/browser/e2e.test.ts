@@ -208,6 +208,27 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     await page.mouse.click(box.x + box.width * 0.5, box.y + box.height * 0.3);
     await expect.poll(() => page.locator('#joint-legend').isVisible()).toBe(true);
     expect(await page.locator('#sfus-caption').textContent()).toMatch(/^Step \d+\/8 \(t = \d+\), block \d: temporal/);
+    // the joints are put on the clip's own range: the legend names the branch and the two ends, the
+    // palest and the most coloured joint are far apart (the old mix colour kept them within 0.1)
+    const legend = (await page.locator('#joint-legend').textContent())!;
+    expect(legend).toMatch(/coloured by their (temporal|spatial|frequency) weight at step \d+, block \d/);
+    const [lo, hi] = (await page.locator('#joint-legend .scale-bar').textContent())!.match(/\d\.\d{3}/g)!.map(Number);
+    expect(hi).toBeGreaterThan(lo);
+    const spread = await page.evaluate(() => {
+      const joints = (window as any).tricmotion.viewer.skeleton.joints as { material: { color: { r: number; g: number; b: number } } }[];
+      const c = joints.map((j) => j.material.color);
+      let most = 0;
+      for (const a of c) for (const b of c) most = Math.max(most, Math.hypot(a.r - b.r, a.g - b.g, a.b - b.b));
+      return most;
+    });
+    expect(spread).toBeGreaterThan(0.3);
+    // the terms and the note explain themselves, with the paper's section
+    expect(await page.locator('#sfus-terms').textContent()).toMatch(/block.*step.*t.*α.*temporal.*spatial.*frequency/s);
+    await page.click('#sfus-help summary');
+    expect(await page.locator('#sfus-help-body').isVisible()).toBe(true);
+    expect(await page.locator('#sfus-paper').textContent()).toMatch(/TriC-Motion paper, Sec\. 3\.3.*S-Fus/);
+    await page.click('#sfus-help summary');   // closed again: it lies over the player bar
+    expect(await page.locator('#sfus-help-body').isVisible()).toBe(false);
     expect((await canvasStats(page)).variance).toBeGreaterThan(20);
     await page.screenshot({ path: `${ARTIFACTS}/standin-wasm.png` });
     // the files are named by the prompt's words and the length; the "saved" line goes with the next run
@@ -303,6 +324,69 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     const r = await generateOn(page);
     expect(r.finite).toBe(true);
     expect(await page.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/has 1\d\d tokens; the model reads only the first 77/)]);
+    await page.close();
+  });
+
+  it('says when a prompt has no English word, and still generates; a paste past 2000 characters is cut and said', async () => {
+    const { page } = await openPage(`#prompt=${encodeURIComponent('😀🕺💃')}&steps=2&backend=wasm`, standin);
+    const r = await generateOn(page);
+    expect(r.finite).toBe(true);
+    expect(r.status).toMatch(/^Done/);
+    expect(await page.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/no English word the model knows.*Generated anyway/)]);
+    // Japanese too; one English word takes the notice away
+    for (const [prompt, warned] of [['人が歩く', true], ['a person walks 走る', false]] as const) {
+      await page.fill('#prompt', prompt);
+      await generateOn(page);
+      expect(await page.locator('#notices li.warn', { hasText: 'no English word' }).count(), prompt).toBe(warned ? 1 : 0);
+    }
+    // the issue's 5,439-character paste: cut to 2000 with a notice at once, before any run
+    await page.fill('#prompt', '');
+    await page.locator('#prompt').focus();
+    await page.keyboard.insertText('a person walks forward and then '.repeat(170).slice(0, 5439));
+    expect((await page.inputValue('#prompt')).length).toBe(2000);
+    expect(await page.locator('#notices li.warn').allTextContents()).toEqual([expect.stringMatching(/cut to 2000 characters, the most the page takes: the last 3439 characters were left out/)]);
+    const cut = await generateOn(page);   // then the token limit says its part; the cut stays said
+    expect(cut.finite).toBe(true);
+    expect(await page.locator('#notices li.warn').allTextContents()).toEqual([
+      expect.stringMatching(/cut to 2000 characters/), expect.stringMatching(/tokens; the model reads only the first 77/)]);
+    // an edit that fits takes the cut notice away
+    await page.fill('#prompt', 'a person walks');
+    expect(await page.locator('#notices li.warn', { hasText: 'cut to 2000' }).count()).toBe(0);
+    await page.close();
+  });
+
+  it('Follow keeps a fast run in a circle in view over the whole clip', async () => {
+    const { page } = await openPage('#prompt=a%20person%20runs&duration=2&steps=2&backend=wasm', standin);
+    await generateOn(page);
+    // the clip's first pose carried round a 5 m circle at 6 m/s for 9.8 s, played at 2x
+    const most = await page.evaluate(async () => {
+      const app = (window as any).tricmotion;
+      const clip = app.viewer.clip;
+      const J = clip.skeleton.parents.length, frames = 196, fps = clip.fps;
+      const joints = new Float32Array(frames * J * 3);
+      for (let f = 0; f < frames; f++) {
+        const a = (6 * f / fps) / 5;
+        const [cx, cz] = [5 * Math.cos(a) - 5, 5 * Math.sin(a)];
+        for (let j = 0; j < J; j++) {
+          joints[(f * J + j) * 3] = clip.joints[j * 3] - clip.joints[0] + cx;
+          joints[(f * J + j) * 3 + 1] = clip.joints[j * 3 + 1];
+          joints[(f * J + j) * 3 + 2] = clip.joints[j * 3 + 2] - clip.joints[2] + cz;
+        }
+      }
+      app.viewer.setClip({ ...clip, joints, frames, title: 'a run in a circle' });
+      app.viewer.playback = { ...app.viewer.playback, speed: 2, playing: true, loop: false };
+      const { camera } = app.viewer.stage;
+      const root = camera.position.clone();
+      let worst = 0;
+      while (app.viewer.playback.playing) {
+        await new Promise((r) => setTimeout(r, 50));
+        const f = app.viewer.frame;
+        root.set(joints[f * J * 3], joints[f * J * 3 + 1], joints[f * J * 3 + 2]).project(camera);
+        worst = Math.max(worst, Math.abs(root.x), Math.abs(root.y));
+      }
+      return worst;
+    });
+    expect(most).toBeLessThan(0.8);   // the root never nears the picture's edge (1)
     await page.close();
   });
 

@@ -16,7 +16,7 @@ import { Exports } from './exports';
 import { GeneratorClient } from './generator-client';
 import { Notices } from './notices';
 import { PlayerBar } from './player-bar';
-import { SfusView } from './sfus-view';
+import { SfusView, type JointLegend } from './sfus-view';
 
 const MODEL_URL = new URL('models/', document.baseURI).href;
 const FALLBACK_EXAMPLES = ['a person walks forward', 'a person runs in a circle', 'a person kicks with the left leg', 'a person dances happily'];
@@ -78,7 +78,8 @@ export class App {
     this.linkChain = parsedChain.segments;
     this.showHashNotices(notices);
     this.controls = new Controls(settings, (s) => this.writeHash(s),
-      (typed) => typed.length ? this.notices.show('warn', typed.join(' '), 'fields') : this.notices.clear('fields'));
+      (typed) => typed.length ? this.notices.show('warn', typed.join(' '), 'fields') : this.notices.clear('fields'),
+      (cut) => cut ? this.notices.show('warn', cut, 'prompt-cut') : this.notices.clear('prompt-cut'));
     this.controls.setLimits(this.limits);
     if (notices.length) this.writeHash(settings); // the link now says what the page uses
     this.controls.setExamples(FALLBACK_EXAMPLES);
@@ -99,10 +100,10 @@ export class App {
     this.renderChain();
     window.addEventListener('hashchange', () => this.readHash());
     this.sfus = new SfusView(
-      (rgb, label) => {
+      (rgb, legend) => {
         this.viewer.setJointColours(rgb);
-        this.jointLegend.hidden = !label;
-        if (label) this.renderJointLegend(label);
+        this.jointLegend.hidden = !legend;
+        if (legend) this.renderJointLegend(legend);
       },
       (joint) => this.viewer.highlightJoint(joint),
     );
@@ -255,7 +256,7 @@ export class App {
   /** Start one segment: a generation, or an edit of the chain shown (with the chain's sampler, steps, guidance). */
   private run(seg: Segment, s: Settings): void {
     // what was said about the last run, its exports, the link as it was opened or a crash no longer applies
-    for (const key of ['run', 'edit', 'export', 'hash', 'limits', 'crash']) this.notices.clear(key);
+    for (const key of ['run', 'english', 'edit', 'export', 'hash', 'limits', 'crash']) this.notices.clear(key);
     const id = this.nextId++;
     this.sfus.clearJointColours();
     this.job = { id, prompt: seg.prompt, settings: s, started: performance.now(), segment: seg, before: this.viewer.clip };
@@ -373,6 +374,8 @@ export class App {
         this.sfus.reset(m.timesteps, this.model.meta.model.s, m.frames);
         this.job.window = m.window;
         if (m.window && m.window.k > 0) break;   // an edit's next window: said once
+        if (!m.english) this.notices.show('warn', 'The prompt has no English word the model knows: it reads English only, so emoji or ' +
+          'Japanese tell it nothing. Generated anyway: the motion will not follow the prompt.', 'english');
         if (m.truncated) this.notices.show('warn', `The prompt has ${m.numTokens} tokens; the model reads only the first ${m.kept} (the rest was cut off).`, 'run');
         break;
       case 'step': {
@@ -513,16 +516,22 @@ export class App {
       ` loaded in ${(this.loadMs / 1000).toFixed(1)} s${this.loadCached ? ' from this browser\'s cache' : ''}`);
   }
 
-  private renderJointLegend(label: string): void {
+  private renderJointLegend(legend: JointLegend): void {
     this.jointLegend.replaceChildren();
     const text = document.createElement('div');
-    text.textContent = label;
+    text.textContent = legend.text;
+    const scale = document.createElement('div');
+    scale.className = 'scale-bar';
+    const bar = document.createElement('span');
+    bar.className = 'bar';
+    bar.style.background = `linear-gradient(to right, ${legend.low}, ${legend.high})`;
+    scale.append(legend.lo.toFixed(3), bar, legend.hi.toFixed(3));
     const clear = document.createElement('button');
     clear.type = 'button';
     clear.className = 'small';
     clear.textContent = 'Side colours';
     clear.addEventListener('click', () => this.sfus.clearJointColours());
-    this.jointLegend.append(text, clear);
+    this.jointLegend.append(text, scale, clear);
   }
 
   /** The segments the link lists: the chain being made, the one shown, or the link's own not made yet. */
