@@ -95,8 +95,8 @@ def run(args: argparse.Namespace) -> int:
     steps = steps_of(args, model)
     check_settings(spec, LIMITS["seconds"]["min"], args.sampler, steps, guidance, args.seed)
     tokens = tokens_of(model, prompt)
+    bank = retrieval_bank(args, model)          # read and checked before any sampling
     t0 = time.perf_counter()
-    bank = retrieval_bank(args, model)
     result = edit.run_edit(model, tokens.ids, x, mask, args.sampler, steps, guidance, args.seed,
                            anchor=not args.no_anchor, progress=True, bank=bank, prompt_side=side(prompt))
     took = time.perf_counter() - t0

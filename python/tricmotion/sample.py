@@ -42,8 +42,8 @@ def run(args: argparse.Namespace) -> int:
     steps = steps_of(args, model)
     check_settings(model.spec, seconds, args.sampler, steps, guidance, args.seed)
     tokens = tokens_of(model, prompt)
+    bank = retrieval_bank(args, model)          # read and checked before any sampling
     t0 = time.perf_counter()
-    bank = retrieval_bank(args, model)
     gen = generate(model, tokens.ids, seconds, args.sampler, steps, guidance, args.seed, progress=True,
                    plant=not args.no_plant_feet, bank=bank, prompt_side=side(prompt))
     took = time.perf_counter() - t0

@@ -66,15 +66,22 @@ class OnnxModel:
         self.denoiser = _session(model_dir / "denoiser.onnx", list(self.den_in.values()),
                                  list(self.den_out.values()), threads)
         self.dim = int(self.meta["text"]["dim"])
-        self.bank = None
-        if self.spec.retrieval:
+        self._bank = None
+
+    @property
+    def bank(self):
+        """The bundle's motion bank (retrieval.Bank), read and checked against meta.json on first use;
+        None when the bundle has none (`sample --no-retrieval` never reads it)."""
+        if self._bank is None and self.spec.retrieval:
             from tricmotion.retrieval import BANK_FILES, load_bank
 
             for name in BANK_FILES:
-                if not (model_dir / name).is_file():
-                    raise FileNotFoundError(f"the model in {model_dir} is incomplete: {name} missing (re-run tricmotion export)")
-                check_file(model_dir, name, self.meta)
-            self.bank = load_bank(model_dir)
+                if not (self.model_dir / name).is_file():
+                    raise FileNotFoundError(f"the model in {self.model_dir} is incomplete: {name} missing "
+                                            f"(re-run tricmotion export)")
+                check_file(self.model_dir, name, self.meta)
+            self._bank = load_bank(self.model_dir)
+        return self._bank
 
     def tokenize(self, prompt: str) -> Tokens:
         if self.tokenizer is None:
