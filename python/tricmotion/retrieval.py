@@ -268,7 +268,8 @@ def load_bank(folder: Path) -> Bank:
     folder = Path(folder)
     for name in BANK_FILES:
         if not (folder / name).is_file():
-            raise FileNotFoundError(f"the motion bank {folder / name} is missing (re-run tricmotion export)")
+            raise FileNotFoundError(f"the motion bank {folder / name} is missing (a bank folder holds bank.json and "
+                                    f"bank.bin; tricmotion export writes them into a model folder)")
     try:
         doc = json.loads((folder / "bank.json").read_text(encoding="utf-8"))
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
