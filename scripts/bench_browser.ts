@@ -12,14 +12,20 @@
  * threads as a user's browser would.
  *
  * Per model, in one fresh page: the worker's load time (meta.json, tokenizer, both ONNX sessions) and
- * the page's (open -> model ready); then three clicks on Generate for a 9.8 s clip (T = 196, B = 2):
- * DPM-Solver++ 10 steps twice (the first click is cold), DDPM 50 steps once; then a second visit (a
+ * the page's (open -> model ready); then clicks on Generate for a 9.8 s clip (T = 196, B = 2, a
+ * guidance-distilled model B = 1): the model's own sampler twice (the first click is cold; a few-step
+ * student's DDIM-4, else DPM-Solver++ 10 steps), DPM-Solver++ 10 steps when that is another, DDPM 50
+ * steps once; then a second visit (a
  * new page in the same profile: the models from Cache Storage, the bundles and the .wasm from the
  * HTTP cache) and its load. Click -> motion is the
  * click to the moment the page shows the finished clip ("Done" in #status). Text encode ms comes from
  * the worker's `done` message, denoiser ms per call from its User Timing measures (protocol.ts). Then
  * onnxruntime-node runs the same denoiser.onnx through the same adapter (web/src/worker/ort-model.ts)
- * at the same B, T, L and thread count.
+ * at the same B, T, L and thread count. The page runs at the viewport a user's laptop shows it
+ * (tests/browser/browser.ts: 1400x900). During each click the page main thread's long tasks (> 50 ms)
+ * are split by who ran them, from the page's User Timing measures (web/src/ui/timing.ts): the three.js
+ * render (pose, trail and the WebGL draw: software rendering here), the x0 previews, the S-Fus view,
+ * the worker's messages, and the rest (what no measure covers: GC, layout, structured clones).
  *
  * A benchmark, not a test: run it by hand, read the load it prints.
  */
@@ -31,6 +37,7 @@ import { join } from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { parseArgs } from 'node:util';
 import type { Page, Worker } from 'playwright-core';
+import { PAGE_MEASURES, type PageSource } from '../web/src/ui/timing';
 import { launch, type Browser } from '../tests/browser/browser';
 import { serve } from '../tests/browser/server';
 import type { DenoiserBatch } from '../web/src/core/generate';
@@ -50,7 +57,7 @@ const NODE_CALLS = 20;
 /** One Generate click: which sampler, and what the page and the worker said about it. */
 interface Click {
   label: string;
-  sampler: 'dpm' | 'ddpm';
+  sampler: 'dpm' | 'ddpm' | 'ddim';
   steps: number;
   clickToMotionMs: number;
   /** click -> the worker's "started" message, and -> its first step message (the first x0 preview) */
@@ -62,6 +69,8 @@ interface Click {
   split: { toWorkerMs: number; tokenizeMs: number; startedBackMs: number; doneBackMs: number; doneHandlerMs: number };
   /** the page main thread's long tasks between the click and Done: how many, their sum and the longest */
   longTasks: { count: number; ms: number; maxMs: number };
+  /** the long tasks' time by who ran it (PAGE_MEASURES), and what no measure covers */
+  longTaskMs: Record<PageSource | 'other', number>;
   textMs: number;
   denoiseMs: number[];
   tokens: number;
@@ -198,7 +207,7 @@ async function openPage(browser: Browser, url: string) {
   page.on('pageerror', (e) => errors.push(String(e)));
   await page.addInitScript(recordWorkerMessages);
   const opened = Date.now();
-  await page.goto(`${url}#prompt=${encodeURIComponent(PROMPT)}&duration=${SECONDS}&sampler=dpm&steps=10&seed=${SEED}&backend=wasm`);
+  await page.goto(`${url}#prompt=${encodeURIComponent(PROMPT)}&duration=${SECONDS}&seed=${SEED}&backend=wasm`);   // the model's own sampler and steps
   await page.waitForFunction(() => ['ready', 'missing', 'failed'].includes((window as any).tricmotion?.model?.state), null, { timeout: 300_000 });
   const pageLoadMs = Date.now() - opened;
   const state = await page.evaluate(() => (window as any).tricmotion.model.state as string);
@@ -226,8 +235,15 @@ async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'n
   const { page, worker, errors, loaded, sessions, pageLoadMs } = await openPage(browser, url);
 
   const clicks: Click[] = [];
-  for (const [label, sampler] of [['dpm-10 first click', 'dpm'], ['dpm-10', 'dpm'], ['ddpm-50', 'ddpm']] as const) {   // DPM at the URL's 10 steps; DDPM runs all 50
+  const own = await page.evaluate(() => ({ sampler: (document.getElementById('sampler') as HTMLSelectElement).value, steps: Number((document.getElementById('steps') as HTMLInputElement).value) }));
+  const name = `${own.sampler}-${own.steps}`;
+  const runs: Array<[string, string, number]> = [[`${name} first click`, own.sampler, own.steps], [name, own.sampler, own.steps]];
+  if (name !== 'dpm-10') runs.push(['dpm-10', 'dpm', 10]);
+  runs.push(['ddpm-50', 'ddpm', 50]);   // DDPM runs the whole chain
+  for (const [label, sampler, steps] of runs) {
     await page.selectOption('#sampler', sampler);
+    if (sampler !== 'ddpm') await page.fill('#steps', String(steps));
+    await page.evaluate(() => performance.clearMeasures());
     const { clickAt, doneAt } = await clickGenerate(page);
     const denoiseMs = await worker.evaluate((name) => performance.getEntriesByName(name).map((e) => e.duration), DENOISE_MEASURE);
     const started = (await messages(page, 'started')).at(-1)!;
@@ -239,7 +255,10 @@ async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'n
     const tasks = (await page.evaluate(() => (window as unknown as { benchLongTasks: Array<{ start: number; ms: number }> }).benchLongTasks))
       .filter((t) => t.start + t.ms > clickAt && t.start < doneAt);
     const longTasks = { count: tasks.length, ms: tasks.reduce((a, t) => a + t.ms, 0), maxMs: Math.max(0, ...tasks.map((t) => t.ms)) };
-    clicks.push({ label, sampler, steps: done.stepMs.length, clickToMotionMs: doneAt - clickAt, clickToStartedMs: started.at - clickAt, clickToFirstPreviewMs: firstStep.at - clickAt, split, longTasks,
+    const measures = await page.evaluate((names) => Object.fromEntries(Object.entries(names).map(([k, n]) =>
+      [k, performance.getEntriesByName(n).map((e) => ({ start: e.startTime, ms: e.duration }))])), PAGE_MEASURES);
+    clicks.push({ label, sampler: sampler as Click['sampler'], steps: done.stepMs.length, clickToMotionMs: doneAt - clickAt, clickToStartedMs: started.at - clickAt, clickToFirstPreviewMs: firstStep.at - clickAt, split, longTasks,
+      longTaskMs: bySource(tasks, measures as Record<PageSource, Array<{ start: number; ms: number }>>),
       textMs: done.textMs, denoiseMs, tokens: started.kept, frames: done.frames });
   }
   const coi = await page.evaluate(() => self.crossOriginIsolated);
@@ -247,6 +266,23 @@ async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'n
   if (errors.length) throw new Error(`page errors: ${errors.join(' | ')}`);
   await page.close();
   return { model: model.name, params: `D=${model.D}, ${model.blocks} blocks`, workerLoadMs: loaded.loadMs, stages: loaded.stages, sessionMs: sessions.ms, pageLoadMs, wasmThreads: sessions.wasmThreads, crossOriginIsolated: coi, clicks };
+}
+
+/** The long tasks' time split by the measures inside them (a measure's overlap with a task counts
+ * for its source; what is left of the task is "other"). */
+function bySource(tasks: Array<{ start: number; ms: number }>, measures: Record<PageSource, Array<{ start: number; ms: number }>>): Record<PageSource | 'other', number> {
+  const out = { render: 0, preview: 0, sfus: 0, message: 0, other: 0 };
+  for (const t of tasks) {
+    let covered = 0;
+    for (const [source, list] of Object.entries(measures) as Array<[PageSource, Array<{ start: number; ms: number }>]>) {
+      for (const m of list) {
+        const overlap = Math.min(t.start + t.ms, m.start + m.ms) - Math.max(t.start, m.start);
+        if (overlap > 0) { out[source] += overlap; covered += overlap; }
+      }
+    }
+    out.other += Math.max(0, t.ms - covered);
+  }
+  return out;
 }
 
 /** onnxruntime-node on the same denoiser.onnx, B as the page runs it (2, or 1 for a guidance-distilled
@@ -282,12 +318,16 @@ async function benchNode(dir: string, tokens: number, threads: number): Promise<
 const f0 = (x: number) => x.toFixed(0);
 
 function report(results: Result[]): void {
-  const head = ['config', 'load ms (worker / page)', 'second visit load ms (worker / page)', 'text encode ms', 'denoiser ms/step (T=196; B=2, distilled B=1)', 'click->motion dpm-10 (9.8 s)', 'click->motion ddpm-50 (9.8 s)', 'onnxruntime-node ms/step (same model, same T)'];
+  const head = ['config', 'load ms (worker / page)', 'second visit load ms (worker / page)', 'text encode ms', 'denoiser ms/step (T=196; B=2, distilled B=1)',
+    'steps (the model\'s own sampler)', 'click->motion, own sampler (9.8 s; 1400x900)', 'page long tasks in a warm click, ms (all / the page\'s own: all but render)', 'click->motion dpm-10 (9.8 s)', 'click->motion ddpm-50 (9.8 s)', 'onnxruntime-node ms/step (same model, same T)'];
   const rows = results.map((r) => {
-    const [cold, dpm, ddpm] = r.clicks;
+    const [cold, own] = r.clicks;
+    const dpm = r.clicks.find((c) => c.label === 'dpm-10') ?? own;
+    const ddpm = r.clicks.find((c) => c.sampler === 'ddpm')!;
+    const l = own.longTaskMs;
     return [`${r.name} (${r.params})`, `${f0(r.workerLoadMs)} / ${f0(r.pageLoadMs)}`, `${f0(r.revisit.workerLoadMs)} / ${f0(r.revisit.pageLoadMs)}`, f0(median(r.clicks.map((c) => c.textMs))),
-      f0(median([...dpm.denoiseMs, ...ddpm.denoiseMs])), `${f0(dpm.clickToMotionMs)} (first click ${f0(cold.clickToMotionMs)})`,
-      f0(ddpm.clickToMotionMs), `${f0(median(r.nodeMs))} (${r.nodeThreads} threads)`];
+      f0(median(r.clicks.slice(1).flatMap((c) => c.denoiseMs))), `${own.steps} (${own.label})`, `${f0(own.clickToMotionMs)} (first click ${f0(cold.clickToMotionMs)})`,
+      `${f0(own.longTasks.ms)} / ${f0(l.preview + l.sfus + l.message + l.other)}`, f0(dpm.clickToMotionMs), f0(ddpm.clickToMotionMs), `${f0(median(r.nodeMs))} (${r.nodeThreads} threads)`];
   });
   console.log(`\n| ${head.join(' | ')} |\n|${head.map(() => '---').join('|')}|`);
   for (const row of rows) console.log(`| ${row.join(' | ')} |`);
@@ -301,11 +341,13 @@ function report(results: Result[]): void {
       console.log(`  ${c.label.padEnd(18)} ${c.steps} steps, ${c.frames} frames, ${c.tokens} tokens: click->motion ${f0(c.clickToMotionMs)} ms, click->worker started ${f0(c.clickToStartedMs)} ms, click->first preview ${f0(c.clickToFirstPreviewMs)} ms, ` +
         `text ${f0(c.textMs)} ms, denoiser median ${f0(median(c.denoiseMs))} ms (min ${f0(Math.min(...c.denoiseMs))}, max ${f0(Math.max(...c.denoiseMs))})`);
       console.log(`  ${''.padEnd(18)} click->worker has it ${f0(c.split.toWorkerMs)} ms, tokenize ${f0(c.split.tokenizeMs)} ms, "started" back to the page ${f0(c.split.startedBackMs)} ms, "done" back to the page ${f0(c.split.doneBackMs)} ms, page: done -> Done ${f0(c.split.doneHandlerMs)} ms; ` +
-        `page main thread: ${c.longTasks.count} long tasks, ${f0(c.longTasks.ms)} ms in all, longest ${f0(c.longTasks.maxMs)} ms`);
+        `page main thread: ${c.longTasks.count} long tasks, ${f0(c.longTasks.ms)} ms in all, longest ${f0(c.longTasks.maxMs)} ms: ` +
+        Object.entries(c.longTaskMs).map(([k, v]) => `${k} ${f0(v)}`).join(', ') + ' ms');
     }
     console.log(`  onnxruntime-node   ${NODE_CALLS} calls after ${NODE_WARMUP} warm-up: median ${f0(median(r.nodeMs))} ms (min ${f0(Math.min(...r.nodeMs))}, max ${f0(Math.max(...r.nodeMs))}), ${r.nodeThreads} intra-op threads`);
   }
-  console.log('denoiser ms/step: median over the warm DPM and the DDPM runs of the worker\'s timed denoiser calls (tensors in and out included)');
+  console.log('denoiser ms/step: median over the warm clicks\' timed denoiser calls in the worker (tensors in and out included)');
+  console.log('long tasks: render = three.js (pose, trail, the WebGL draw: software GL here), once per displayed frame; the page\'s own = previews, S-Fus view, messages and the rest');
 }
 
 async function main(): Promise<void> {

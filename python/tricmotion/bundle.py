@@ -39,6 +39,7 @@ DENOISER_OUTPUTS = ("x0", "alpha")
 GUIDANCE_INPUT = "guidance"               # only in a guidance-distilled model (ModelSpec.guidance_input)
 TEXT_INPUTS = ("input_ids", "attention_mask")
 TEXT_OUTPUT = "last_hidden_state"
+SAMPLER_NAMES = ("ddpm", "ddim", "dpm")   # diffusion.sampler: the step functions of diffusion/sampling.py and core/samplers.ts
 
 
 def spec() -> dict:
@@ -46,7 +47,8 @@ def spec() -> dict:
     return {"format": FORMAT, "model_files": list(MODEL_FILES), "null_text": NULL_TEXT,
             "denoiser": {"inputs": list(DENOISER_INPUTS), "outputs": list(DENOISER_OUTPUTS),
                          "guidance_input": GUIDANCE_INPUT},
-            "text_encoder": {"inputs": list(TEXT_INPUTS), "output": TEXT_OUTPUT}}
+            "text_encoder": {"inputs": list(TEXT_INPUTS), "output": TEXT_OUTPUT},
+            "samplers": list(SAMPLER_NAMES)}
 
 
 def denoiser_inputs(guidance_input: bool) -> tuple[str, ...]:
@@ -84,6 +86,9 @@ class ModelSpec:
     guidance_input: bool = False        # guidance-distilled: one row per step, the scale as an input
     max_guidance: float | None = None   # a student's top scale (the range it learned); None: limits.json's
     retrieval: bool = False             # the bundle has a motion bank (meta.json's retrieval section)
+    # the sampler and steps the model was made for (a few-step student's ddim-4: meta.json's
+    # diffusion.sampler, diffusion.sampler_steps; docs/fewstep.md); None: limits.json's default (dpm-10)
+    sampling: tuple[str, int] | None = None
     guidance_source: str = "meta.json diffusion.guidance_max"   # where max_guidance comes from, for messages
 
 
@@ -94,11 +99,14 @@ def build_meta(*, name: str, width: int, n_blocks: int, s: int, max_frames: int,
                alpha_bar: np.ndarray, mean: np.ndarray, std: np.ndarray, max_tokens: int, text_dim: int,
                examples: list[str], provenance: dict, model_config: dict | None = None,
                offsets: list[list[float]] | None = None, files: dict | None = None,
-               guidance_input: bool = False, guidance_max: float | None = None) -> dict:
+               guidance_input: bool = False, guidance_max: float | None = None,
+               sampling: tuple[str, int] | None = None) -> dict:
     """meta.json as a dict, keys in the order of the file. model_config (the full ModelConfig),
     offsets and files (`file_digests`) are left out when None (the Vitest fixture has none of them).
     guidance_max: a guidance-distilled student's top scale (it learned w in [0, guidance_max]):
-    diffusion.guidance_max, which the page's and the CLI's guidance may not pass."""
+    diffusion.guidance_max, which the page's and the CLI's guidance may not pass. sampling: a few-step
+    student's (sampler, steps), diffusion.sampler and diffusion.sampler_steps: the defaults of the page
+    and the CLI for this model."""
     model = {"name": name, "D": width, "blocks": n_blocks, "s": s, "max_frames": max_frames, "domains": list(domains)}
     if model_config is not None:
         model["config"] = model_config
@@ -112,6 +120,7 @@ def build_meta(*, name: str, width: int, n_blocks: int, s: int, max_frames: int,
         "skeleton": skeleton,
         "diffusion": {"steps": chain, "schedule": "cosine", "prediction": "x0", "guidance": float(guidance),
                       **({} if guidance_max is None else {"guidance_max": float(guidance_max)}),
+                      **({} if sampling is None else {"sampler": sampling[0], "sampler_steps": int(sampling[1])}),
                       "alpha_bar": [float(v) for v in alpha_bar]},
         "normalisation": {"mean": [float(v) for v in mean], "std": [float(v) for v in std]},
         "text": {"max_tokens": max_tokens, "dim": text_dim, "null": NULL_TEXT},
@@ -274,6 +283,10 @@ def read_meta(path: Path) -> tuple[dict, ModelSpec]:
             raise ValueError(f"meta.json: diffusion.guidance ({meta['diffusion']['guidance']}) must not pass "
                              f"diffusion.guidance_max ({top})")
         spec = replace(spec, max_guidance=float(top))
+    if "sampler" in meta["diffusion"] or "sampler_steps" in meta["diffusion"]:
+        kind = _field(meta, "diffusion.sampler", str, lambda v: v in SAMPLER_NAMES, " or ".join(SAMPLER_NAMES))
+        n = _field(meta, "diffusion.sampler_steps", int, lambda v: 1 <= v <= chain, f"an integer in 1..{chain}")
+        spec = replace(spec, sampling=(kind, n))
     _field(meta, "text.dim", int, pos_int, "an integer >= 1")
     _check_parents(parents)
     if "files" in meta:                 # absent: a bundle exported before the table existed (OnnxModel notes it)

@@ -51,8 +51,10 @@ def one_line(err: BaseException, limit: int = 600) -> str:
     return text if len(text) <= limit else text[:limit - 1] + "…"
 
 
-class Terminated(Exception):
-    """SIGTERM, raised where the command is, so that its clean-up (temp files, folders) runs."""
+class Terminated(BaseException):
+    """SIGTERM, raised where the command is, so that its clean-up (temp files, folders) runs. A
+    BaseException, as KeyboardInterrupt is: the `except Exception` that turns a library's failure into
+    a clear error (onnx_model.session's, say) must not catch it (it did, during session creation)."""
 
 
 def _terminate(signum, frame):

@@ -91,6 +91,9 @@ class TrainConfig:
     # guided x0 for w ~ U[guidance_range] instead of the data's x0; None: ordinary training
     teacher: str | None = None
     guidance_range: tuple[float, float] = (0.0, 10.0)
+    # Step distillation (train/fewstep.py, docs/fewstep.md): (K, N), the model learns to take K DDIM
+    # steps where train.teacher (itself guidance-distilled) takes N DPM-Solver++ steps; None: off
+    fewstep: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "checkpoint_every", "keep_checkpoints", "length_window"):
@@ -145,6 +148,15 @@ class TrainConfig:
             raise ValueError(f"TrainConfig.guidance_range must be [lo, hi] with 0 <= lo <= hi <= "
                              f"{LIMITS['guidance']['max']}, got {self.guidance_range!r}")
         object.__setattr__(self, "guidance_range", tuple(float(v) for v in lo_hi))
+        if self.fewstep is not None:
+            ks = tuple(self.fewstep)
+            if len(ks) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) for v in ks) \
+                    or not 2 <= ks[0] < ks[1] or (ks[1] - 1) % (ks[0] - 1):
+                raise ValueError(f"TrainConfig.fewstep must be [K, N] with 2 <= K < N and K - 1 dividing N - 1 "
+                                 f"(e.g. [4, 10]), got {self.fewstep!r}")
+            if self.teacher is None:
+                raise ValueError("TrainConfig.fewstep needs train.teacher: the model whose N steps it learns")
+            object.__setattr__(self, "fewstep", ks)
         if self.teacher is not None:
             used = [n for n in ("lambda_fcf", "lambda_p", "lambda_bone", "lambda_foot", "lambda_vel") if getattr(self, n)]
             if used or self.perceptual_encoder:
@@ -162,6 +174,7 @@ class TrainConfig:
         d["fcf_weights"] = None if self.fcf_weights is None else list(self.fcf_weights)
         d["block_lr_scale"] = None if self.block_lr_scale is None else list(self.block_lr_scale)
         d["guidance_range"] = list(self.guidance_range)
+        d["fewstep"] = None if self.fewstep is None else list(self.fewstep)
         return d
 
 

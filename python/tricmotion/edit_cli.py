@@ -27,7 +27,7 @@ from tricmotion.pipeline import check_settings, joints_of
 from tricmotion.runtime import load_model
 from tricmotion.retrieval import side
 from tricmotion.sample import (add_run_options, check_model_args, checked_prompt, gridded, retrieval_bank,
-                               say_what_retrieval_found, steps_of, tokens_of)
+                               say_what_retrieval_found, sampling_of, tokens_of)
 
 
 def parse_range(text: str) -> tuple[float, float]:
@@ -92,12 +92,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.clip} is at {clip['fps']} fps; the model makes {spec.fps:g} fps")
     x2d = edit.clip_to_x2d(clip["joints"], spec)
     x, mask, segment = plan(args, x2d, spec)
-    steps = steps_of(args, model)
-    check_settings(spec, LIMITS["seconds"]["min"], args.sampler, steps, guidance, args.seed)
+    sampler, steps = sampling_of(args, model)
+    check_settings(spec, LIMITS["seconds"]["min"], sampler, steps, guidance, args.seed)
     tokens = tokens_of(model, prompt)
     bank = retrieval_bank(args, model)          # read and checked before any sampling
     t0 = time.perf_counter()
-    result = edit.run_edit(model, tokens.ids, x, mask, args.sampler, steps, guidance, args.seed,
+    result = edit.run_edit(model, tokens.ids, x, mask, sampler, steps, guidance, args.seed,
                            anchor=not args.no_anchor, progress=True, bank=bank, prompt_side=side(prompt))
     took = time.perf_counter() - t0
     say_what_retrieval_found(bank, result["hit"])
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     edited = joints_of(result["x2d"], spec, plant=not args.no_plant_feet, keep=legs_kept).astype(np.float64)
     joints = (edit.turn_y(edited, theta) + shift).astype(np.float32)
     kept = edit_figures(joints, clip["joints"], mask)
-    segments.append({**segment, "prompt": prompt, "seed": args.seed, "sampler": args.sampler, "steps": steps,
+    segments.append({**segment, "prompt": prompt, "seed": args.seed, "sampler": sampler, "steps": steps,
                      "guidance": guidance})
     data, note = encode_output(kind, joints, spec, " / ".join(s["prompt"] for s in segments), segments)
     write_atomic(out, data)

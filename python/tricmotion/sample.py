@@ -39,19 +39,19 @@ def run(args: argparse.Namespace) -> int:
     check_number("--seed", args.seed, "seed", integer=True)
     check_number("--threads", args.threads, "threads", integer=True)
     model = load_model(args.model, args.checkpoint, args.data, args.threads)
-    steps = steps_of(args, model)
-    check_settings(model.spec, seconds, args.sampler, steps, guidance, args.seed)
+    sampler, steps = sampling_of(args, model)
+    check_settings(model.spec, seconds, sampler, steps, guidance, args.seed)
     tokens = tokens_of(model, prompt)
     bank = retrieval_bank(args, model)          # read and checked before any sampling
     t0 = time.perf_counter()
-    gen = generate(model, tokens.ids, seconds, args.sampler, steps, guidance, args.seed, progress=True,
+    gen = generate(model, tokens.ids, seconds, sampler, steps, guidance, args.seed, progress=True,
                    plant=not args.no_plant_feet, bank=bank, prompt_side=side(prompt))
     took = time.perf_counter() - t0
     say_what_retrieval_found(bank, gen.hit)
     data, note = encode_output(kind, gen.joints, model.spec, prompt)
     write_atomic(out, data)
     print(f"wrote {out}: {gen.frames} frames ({gen.frames / model.spec.fps:g} s at {model.spec.fps:g} fps), "
-          f"{args.sampler}-{steps}, guidance {guidance:g}, seed {args.seed}, {model.spec.name}; "
+          f"{sampler}-{steps}, guidance {guidance:g}, seed {args.seed}, {model.spec.name}; "
           f"sampled in {took:.2f} s; {note}", file=sys.stderr)
     return 0
 
@@ -134,10 +134,17 @@ def gridded(name: str, value: float, key: str, unit: str = "") -> float:
     return out
 
 
-def steps_of(args: argparse.Namespace, model) -> int:
+def sampling_of(args: argparse.Namespace, model) -> tuple[str, int]:
+    """(sampler, steps): --sampler and --steps as given; what is not given, the model's own (a few-step
+    student's ddim-4: meta.json diffusion.sampler, docs/fewstep.md) when --sampler names none or the
+    model's sampler, else the defaults (dpm-10; ddpm: the whole chain)."""
+    own = model.spec.sampling
+    sampler = args.sampler or (own[0] if own else DEFAULTS["sampler"])
     if args.steps is not None:
-        return args.steps
-    return model.spec.chain if args.sampler == "ddpm" else DEFAULTS["steps"]
+        return sampler, args.steps
+    if sampler == "ddpm":
+        return sampler, model.spec.chain
+    return sampler, own[1] if own and own[0] == sampler else DEFAULTS["steps"]
 
 
 def tokens_of(model, prompt: str):
@@ -154,10 +161,12 @@ def tokens_of(model, prompt: str):
 def add_run_options(p) -> None:
     """--seed, --sampler, --steps, --guidance, --model, --checkpoint, --data, --threads (sample and edit)."""
     p.add_argument("--seed", type=int, default=DEFAULTS["seed"], help=f"0..{MAX_SEED} (default %(default)s)")
-    p.add_argument("--sampler", choices=tuple(SAMPLERS), default=DEFAULTS["sampler"],
-                   help="dpm = DPM-Solver++(2M), ddim, ddpm (default %(default)s)")
+    p.add_argument("--sampler", choices=tuple(SAMPLERS),
+                   help=f"dpm = DPM-Solver++(2M), ddim, ddpm (default: the model's own, a few-step student's "
+                        f"ddim; else {DEFAULTS['sampler']})")
     p.add_argument("--steps", type=int,
-                   help=f"denoising steps (default {DEFAULTS['steps']}; ddpm: always the whole chain)")
+                   help=f"denoising steps (default: the model's own, a few-step student's 4; else "
+                        f"{DEFAULTS['steps']}; ddpm: always the whole chain)")
     p.add_argument("--guidance", type=float, default=DEFAULTS["guidance"],
                    help=f"classifier-free guidance g, 0..{MAX_GUIDANCE:g} (default %(default)s)")
     p.add_argument("--model", help="exported model folder (default public/models)")

@@ -46,6 +46,14 @@ def max_guidance(trained: Trained) -> float | None:
     return float(trained.cfg.train.guidance_range[1]) if trained.cfg.model.guidance_input else None
 
 
+def own_sampling(trained: Trained) -> tuple[str, int] | None:
+    """The sampler a step-distilled student was made for (train.fewstep (K, N): DDIM over K steps,
+    train/fewstep.py); None for any other model (the defaults, dpm-10). What meta.json's
+    diffusion.sampler / sampler_steps and a checkpoint's ModelSpec.sampling say."""
+    fewstep = trained.cfg.train.fewstep
+    return ("ddim", int(fewstep[0])) if fewstep else None
+
+
 def check_guidance(trained: Trained, guidance: float, flag: str = "--guidance") -> None:
     """A scale past a student's max_guidance is refused by name."""
     top = max_guidance(trained)

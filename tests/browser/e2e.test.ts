@@ -15,7 +15,9 @@
  */
 import { afterAll, beforeAll, describe, expect, it } from 'vitest';
 import { execFileSync } from 'node:child_process';
-import { existsSync, mkdirSync, readFileSync } from 'node:fs';
+import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
 import { fileStem } from '../../web/src/core/filename';
 import { MODEL_FILES } from '../../web/src/core/meta';
 import { fileURLToPath } from 'node:url';
@@ -292,8 +294,15 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
   it('cancels, and generates again afterwards', async () => {
     const { page } = await openPage('#sampler=ddpm&backend=wasm&duration=9.8', standin);
     await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
-    await page.evaluate(() => { const app = (window as any).tricmotion; app.generate(); app.cancel(); });
-    await page.waitForFunction(() => document.getElementById('status')!.textContent === 'Cancelled.', null, { timeout: 30_000 });
+    // Cancel takes effect at once (the page does not wait for the worker's step to end)
+    const atOnce = await page.evaluate(() => {
+      const app = (window as any).tricmotion;
+      app.generate();
+      const running = app.job !== null;
+      app.cancel();
+      return { running, job: app.job, status: document.getElementById('status')!.textContent, generate: (document.getElementById('generate') as HTMLButtonElement).disabled };
+    });
+    expect(atOnce).toEqual({ running: true, job: null, status: 'Cancelled.', generate: false });
     expect(await page.isEnabled('#generate')).toBe(true);
     const r = await generateOn(page);
     expect(r.frames).toBe(196);
@@ -304,18 +313,65 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     await page.fill('#seed', '9');
     await page.evaluate(() => {
       const app = (window as any).tricmotion;
-      const onWorker = app.onWorker.bind(app);
-      app.onWorker = (m: any) => {   // cancel once the preview has drawn the third step's estimate
-        onWorker(m);
-        if (m.type === 'step' && m.i === 2) { (window as any).previewTitle = app.viewer.clip.title; app.cancel(); }
-      };
       app.generate();
+      const watch = () => {   // cancel once the stage shows a step's x0 estimate (previews are drawn at a displayed frame)
+        const title = app.viewer.clip.title as string;
+        if (/x0 estimate/.test(title)) { (window as any).previewTitle = title; app.cancel(); }
+        else if (app.job) requestAnimationFrame(watch);
+      };
+      requestAnimationFrame(watch);
     });
     await page.waitForFunction(() => document.getElementById('status')!.textContent === 'Cancelled.', null, { timeout: 60_000 });
     expect(await page.evaluate(() => (window as any).previewTitle)).toMatch(/x0 estimate/);   // the preview was on screen
     expect(maxAbsDiff(await shown(), before)).toBe(0);
     expect(await page.evaluate(() => (window as any).tricmotion.viewer.clip.title)).not.toMatch(/x0 estimate/);
     await page.close();
+  });
+
+  it('queues a click made while the model loads and runs it once the model is ready', async () => {
+    const { page, errors } = await openPage('#steps=3&backend=wasm', standin);
+    await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
+    const atClick = await page.evaluate(() => {
+      const app = (window as any).tricmotion;
+      app.loadModel();   // what choosing another backend does: the sessions are made again
+      app.generate();
+      return { state: app.model.state, queued: app.queued, notice: document.querySelector('#notices li.info')?.textContent ?? null };
+    });
+    expect(atClick).toEqual({ state: 'loading', queued: true, notice: expect.stringMatching(/^Queued: “a person walks forward and waves with the right hand” is made as soon as the model has loaded\./) });
+    await page.waitForFunction(() => /^Done/.test(document.getElementById('status')!.textContent!), null, { timeout: 60_000 });
+    expect(await page.evaluate(() => (window as any).tricmotion.queued)).toBe(false);
+    expect(await page.locator('#notices li').allTextContents()).toEqual([]);
+    // a preview is put on the stage at a displayed frame, once per step that came since the last frame
+    // (none when the steps and the finished clip came in one burst), never again for the same step
+    const previews = await page.evaluate(() => performance.getEntriesByName('tricmotion:page:preview').length);
+    expect(previews).toBeLessThanOrEqual(3);
+    expect(await page.evaluate(() => (window as any).tricmotion.viewer.clip.title)).not.toMatch(/x0 estimate/);
+    expect(errors).toEqual([]);
+    await page.close();
+  });
+
+  it('samples a few-step student with its own sampler and steps unless the link names others', async () => {
+    const dir = mkdtempSync(join(tmpdir(), 'tricmotion-fewstep-'));
+    const meta = JSON.parse(readFileSync(`${STANDIN[0]}/meta.json`, 'utf8'));
+    meta.diffusion.sampler = 'ddim';      // what `tricmotion export` writes for train.fewstep (4, 10)
+    meta.diffusion.sampler_steps = 4;
+    writeFileSync(join(dir, 'meta.json'), JSON.stringify(meta));
+    const few = await serve(DIST, { '/models/': [dir, ...STANDIN] });
+    try {
+      const { page, errors } = await openPage('#backend=wasm&duration=2', few);
+      const r = await generateOn(page);
+      expect(await page.evaluate(() => [(document.getElementById('sampler') as HTMLSelectElement).value, (document.getElementById('steps') as HTMLInputElement).value])).toEqual(['ddim', '4']);
+      expect(r.sfusTotal).toBe(4);
+      expect(await page.evaluate(() => (window as any).tricmotion.viewer.clip.title)).toMatch(/DDIM 4 steps/);
+      expect(errors).toEqual([]);
+      await page.close();
+      const linked = await openPage('#backend=wasm&duration=2&sampler=dpm&steps=10', few);   // a link's own choice stays
+      expect((await generateOn(linked.page)).sfusTotal).toBe(10);
+      await linked.page.close();
+    } finally {
+      await few.close();
+      rmSync(dir, { recursive: true, force: true });
+    }
   });
 
   it('truncates a prompt over the token limit and says so', async () => {

@@ -436,7 +436,9 @@ def test_eval_and_the_checks_sample_at_the_shipped_guidance_by_default():
 
 @pytest.mark.parametrize("sig, code, word, after", [
     (signal.SIGINT, 130, "interrupted", 0.15), (signal.SIGINT, 130, "interrupted", 1.5),
-    (signal.SIGTERM, 143, "terminated", 0.15), (signal.SIGTERM, 143, "terminated", 1.5)])
+    (signal.SIGTERM, 143, "terminated", 0.15), (signal.SIGTERM, 143, "terminated", 1.5),
+    # 0.6 s: inside onnxruntime's session creation, whose `except Exception` once caught SIGTERM's exception
+    (signal.SIGINT, 130, "interrupted", 0.6), (signal.SIGTERM, 143, "terminated", 0.6)])
 def test_ctrl_c_and_sigterm_at_any_moment_are_one_line_and_leave_nothing(tmp_path, sig, code, word, after):
     """While Python imports the command or the model samples: one line, exit 130 / 143, no output file
     and no temp file beside it."""

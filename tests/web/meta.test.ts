@@ -6,6 +6,7 @@ import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { describe, expect, it } from 'vitest';
 import { checkDigest } from '../../web/src/core/integrity';
+import { SAMPLER_KINDS } from '../../web/src/core/samplers';
 import { DENOISER_INPUTS, DENOISER_OUTPUTS, GUIDANCE_INPUT, HASHED_FILES, META_FORMAT, MODEL_FILES, NULL_TEXT, TEXT_INPUTS, modelLine, parseMeta } from '../../web/src/core/meta';
 
 const REPO = fileURLToPath(new URL('../..', import.meta.url));
@@ -20,6 +21,7 @@ describe('the model bundle contract', () => {
     expect([...DENOISER_OUTPUTS]).toEqual(spec.denoiser.outputs);
     expect(GUIDANCE_INPUT).toBe(spec.denoiser.guidance_input);
     expect([...TEXT_INPUTS]).toEqual(spec.text_encoder.inputs);
+    expect([...SAMPLER_KINDS]).toEqual(spec.samplers);   // what diffusion.sampler may name
   });
 
   it('accepts the meta.json that tricmotion.bundle built for the fixture, and refuses a missing role', () => {

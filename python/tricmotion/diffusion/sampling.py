@@ -66,13 +66,12 @@ def ddpm_step(schedule: dict, x, x0, t: int, noise=None):
     return mean + std * noise
 
 
-def ddim_step(schedule: dict, x, x0, t: int, t_prev: int, noise=None, eta: float = 0.0):
-    """DDIM step t -> t_prev (any t_prev < t; -1 = clean), Song et al. 2021 eq. 12:
-    eps = (x_t - sqrt(ab) x0) / sqrt(1 - ab),
+def ddim_coefficients(schedule: dict, t: int, t_prev: int, eta: float = 0.0) -> tuple[float, float, float]:
+    """(c_x0, c_x, sigma) of the DDIM step t -> t_prev (any t_prev < t; -1 = clean), Song et al. 2021
+    eq. 12: eps = (x_t - sqrt(ab) x0) / sqrt(1 - ab),
     sigma = eta sqrt((1 - ab_prev) / (1 - ab)) sqrt(1 - ab / ab_prev),
-    x_prev = sqrt(ab_prev) x0 + sqrt(max(0, 1 - ab_prev - sigma^2)) eps + sigma noise,
-    written as c_x0 x0 + c_x x_t + sigma noise. eta = 0 is deterministic; eta = 1 with t_prev = t-1 is
-    the DDPM posterior."""
+    x_prev = sqrt(ab_prev) x0 + sqrt(max(0, 1 - ab_prev - sigma^2)) eps + sigma noise
+           = c_x0 x0 + c_x x_t + sigma noise."""
     if not t_prev < t:
         raise ValueError(f"ddim_step: t_prev must be < t, got t = {t}, t_prev = {t_prev}")
     ab = float(schedule["alpha_bar"][t])
@@ -81,6 +80,13 @@ def ddim_step(schedule: dict, x, x0, t: int, t_prev: int, noise=None, eta: float
     c_eps = math.sqrt(max(0.0, 1.0 - ab_prev - sigma * sigma))
     c_x = c_eps / math.sqrt(1.0 - ab)
     c_x0 = math.sqrt(ab_prev) - c_x * math.sqrt(ab)
+    return c_x0, c_x, sigma
+
+
+def ddim_step(schedule: dict, x, x0, t: int, t_prev: int, noise=None, eta: float = 0.0):
+    """DDIM step t -> t_prev: c_x0 x0 + c_x x_t + sigma noise (ddim_coefficients). eta = 0 is
+    deterministic; eta = 1 with t_prev = t-1 is the DDPM posterior."""
+    c_x0, c_x, sigma = ddim_coefficients(schedule, t, t_prev, eta)
     out = c_x0 * x0 + c_x * x
     if sigma > 0.0:
         if noise is None:

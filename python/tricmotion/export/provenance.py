@@ -19,7 +19,7 @@ from tricmotion.model import DOMAINS
 from tricmotion.motion import target_bone_lengths
 from tricmotion.text import DIM, TEXT_MAX_TOKENS, text_encoder_id
 from tricmotion.data.dataset import data_version, load_data
-from tricmotion.trained import Trained, check_guidance, max_guidance, training_data_root
+from tricmotion.trained import Trained, check_guidance, max_guidance, own_sampling, training_data_root
 from tricmotion.data.version import same_data
 
 EXAMPLES_PER_SOURCE = 3
@@ -152,4 +152,4 @@ def make_meta(trained: Trained, data: MotionData, examples: list[str], checks: d
         alpha_bar=cosine_schedule(d.steps)["alpha_bar"], mean=data.mean, std=data.std,
         max_tokens=TEXT_MAX_TOKENS, text_dim=DIM, examples=examples, provenance=provenance, files=files,
         guidance_input=m.guidance_input,
-        guidance_max=max_guidance(trained))
+        guidance_max=max_guidance(trained), sampling=own_sampling(trained))

@@ -33,6 +33,16 @@ CASES = [
     ("parent a string", [{"path": ["skeleton", "parents", 3], "value": "0"}], 'skeleton.parents[3] = "0"'),
     ("parent 1.5", [{"path": ["skeleton", "parents", 3], "value": 1.5}], "skeleton.parents[3] = 1.5"),
     ("parent a later joint", [{"path": ["skeleton", "parents", 2], "value": 5}], "skeleton.parents[2] = 5"),
+    # a few-step student's own sampler (docs/fewstep.md)
+    ("sampler ddim, 4 steps", [{"path": ["diffusion", "sampler"], "value": "ddim"},
+                               {"path": ["diffusion", "sampler_steps"], "value": 4}], None),
+    ("sampler unknown", [{"path": ["diffusion", "sampler"], "value": "euler"},
+                         {"path": ["diffusion", "sampler_steps"], "value": 4}], "diffusion.sampler must be"),
+    ("sampler without its steps", [{"path": ["diffusion", "sampler"], "value": "ddim"}], "diffusion.sampler_steps"),
+    ("sampler steps past the chain", [{"path": ["diffusion", "sampler"], "value": "ddim"},
+                                      {"path": ["diffusion", "sampler_steps"], "value": 51}], "diffusion.sampler_steps must be"),
+    ("sampler steps 4.5", [{"path": ["diffusion", "sampler"], "value": "ddim"},
+                           {"path": ["diffusion", "sampler_steps"], "value": 4.5}], "diffusion.sampler_steps must be"),
 ]
 
 

@@ -17,7 +17,7 @@ class CheckpointModel:
         from tricmotion.motion import target_bone_lengths
         from tricmotion.skeleton import JOINT_NAMES, PARENTS, RAW_OFFSETS
         from tricmotion.text import TEXT_MAX_TOKENS, TextEncoder
-        from tricmotion.trained import load_stats, load_trained, max_guidance, torch_denoiser, training_data_root
+        from tricmotion.trained import load_stats, load_trained, max_guidance, own_sampling, torch_denoiser, training_data_root
 
         self.torch = torch
         trained = load_trained(path)
@@ -33,7 +33,8 @@ class CheckpointModel:
                               max_tokens=TEXT_MAX_TOKENS, joint_names=JOINT_NAMES,
                               parents=tuple(int(p) for p in PARENTS),
                               offsets=RAW_OFFSETS * target_bone_lengths()[:, None], guidance_input=m.guidance_input,
-                              max_guidance=max_guidance(trained), guidance_source="its config's train.guidance_range")
+                              max_guidance=max_guidance(trained), guidance_source="its config's train.guidance_range",
+                              sampling=own_sampling(trained))
         self.trained = trained
         self.denoise = torch_denoiser(trained.model)
         self.bank = None        # a checkpoint carries no motion bank: --retrieval DIR gives one

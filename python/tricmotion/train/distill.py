@@ -23,15 +23,19 @@ from tricmotion.train.losses import drop_text, masked_mse
 from tricmotion.data.version import same_data
 
 
-def load_teacher(path, data_version: str, device: torch.device) -> torch.nn.Module:
-    """The teacher's EMA weights (raw ones when it kept no EMA), frozen, in eval mode."""
+def load_teacher(path, data_version: str, device: torch.device, fewstep: bool = False) -> torch.nn.Module:
+    """The teacher's EMA weights (raw ones when it kept no EMA), frozen, in eval mode. Guidance
+    distillation wants a guided teacher; step distillation (fewstep.py) a guidance-distilled one."""
     from tricmotion.trained import load_trained
 
     teacher = load_trained(path, ema=True, device=str(device))
     if teacher.data_version is not None and not same_data(teacher.data_version, data_version):
         raise ValueError(f"train.teacher {path} was trained on data {teacher.data_version}, this data is {data_version}")
-    if teacher.cfg.model.guidance_input:
+    if teacher.cfg.model.guidance_input and not fewstep:
         raise ValueError(f"train.teacher {path} is itself a distilled model: give the guided model it came from")
+    if fewstep and not teacher.cfg.model.guidance_input:
+        raise ValueError(f"train.fewstep: train.teacher {path} must be a guidance-distilled model "
+                         "(model.guidance_input), one call per step: distil the guidance first (configs/demo-distill.json)")
     model = teacher.model.eval()
     for p in model.parameters():
         p.requires_grad_(False)

@@ -31,6 +31,7 @@ from tricmotion.train import dist
 from tricmotion.train.log import RunLog
 from tricmotion.train.precision import WorkingCopy, autocast
 from tricmotion.train.distill import distillation_losses, load_teacher
+from tricmotion.train.fewstep import chains, fewstep_losses
 from tricmotion.train.losses import MotionEncoder, diffusion_losses, drop_text, fcf_layer_weights, freeze
 from tricmotion.train.sampler import batch_indices, crop_rng, label_shares, label_weights
 from tricmotion.train.text_cache import CaptionBank, cache_path, load_or_build
@@ -167,6 +168,7 @@ class TrainStep:
                  teacher: torch.nn.Module | None = None):
         tc = cfg.train
         self.teacher, self.guidance_range = teacher, tc.guidance_range
+        self.segments = (chains(cfg.diffusion.steps, *tc.fewstep)[1] if tc.fewstep is not None else None)
         self.net, self.model, self.opt, self.sched, self.schedule, self.ema = net, model, opt, sched, schedule, ema
         self.working, self.precision = working, tc.precision
         if (tc.precision == "bf16-pure") != (working is not None):
@@ -180,7 +182,11 @@ class TrainStep:
 
     def __call__(self, batch: dict, step: int) -> dict[str, float]:
         batch = dict(batch)
-        if self.teacher is not None:     # guidance distillation (distill.py): the teacher's guided x0
+        if self.segments is not None:    # step distillation (fewstep.py): K steps for the teacher's N
+            with autocast(self.precision, self.device_type):
+                terms = fewstep_losses(self.net, self.teacher, batch, self.schedule, self.null, self.guidance_range,
+                                       self.segments)
+        elif self.teacher is not None:   # guidance distillation (distill.py): the teacher's guided x0
             with autocast(self.precision, self.device_type):
                 terms = distillation_losses(self.net, self.teacher, batch, self.schedule, self.null, self.guidance_range)
         else:
@@ -349,7 +355,8 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool | str | Path, progress: b
     bank = caption_bank(data, version, d)
     null = tuple(t.to(d.device) for t in null_text())
     encoder = perceptual_encoder(tc, d.device)
-    teacher = load_teacher(repo_path(tc.teacher), version, d.device) if tc.teacher else None
+    teacher = (load_teacher(repo_path(tc.teacher), version, d.device, fewstep=tc.fewstep is not None)
+               if tc.teacher else None)
     actions = [c.action for c in data.clips]
     weights = label_weights(actions, tc.group_tau) if tc.group_tau < 1 else None
 

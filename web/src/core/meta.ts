@@ -34,6 +34,7 @@ import { parseSkeleton, type Skeleton } from './clip';
 import { featureBlocks } from './motion';
 import { BANK_FILES } from './retrieval';
 import { cosineSchedule, type Schedule } from './schedule';
+import { SAMPLER_KINDS, type SamplerKind } from './samplers';
 import { LIMITS } from './settings';
 
 // The bundle's names, as python/tricmotion/bundle.py defines them (tests/web/meta.test.ts checks
@@ -80,6 +81,10 @@ export interface ModelMeta {
     guidance: number;
     /** a guidance-distilled student's top scale (it learned w in [0, guidance_max]); absent: limits.json's max */
     guidance_max?: number;
+    /** the sampler and steps the model was made for (a few-step student: "ddim", 4; docs/fewstep.md):
+     * the page's defaults for it; absent: limits.json's (DPM-Solver++, 10 steps) */
+    sampler?: SamplerKind;
+    sampler_steps?: number;
     /** alpha_bar[t], t = 0..steps-1: checked against the page's own cosine schedule */
     alpha_bar: number[];
   };
@@ -199,6 +204,11 @@ export function parseMeta(raw: unknown): LoadedMeta {
     if (typeof top !== 'number' || !Number.isFinite(top) || top <= LIMITS.guidance.min || top > LIMITS.guidance.max)
       throw new MetaError('diffusion.guidance_max', `must be a number in (${LIMITS.guidance.min}, ${LIMITS.guidance.max}], got ${JSON.stringify(top)}`);
     if (d.guidance > top) throw new MetaError('diffusion.guidance', `(${d.guidance}) must not pass diffusion.guidance_max (${top})`);
+  }
+  if (d.sampler !== undefined || d.sampler_steps !== undefined) {   // python bundle.read_meta says the same
+    if (!(SAMPLER_KINDS as readonly unknown[]).includes(d.sampler)) throw new MetaError('diffusion.sampler', `must be ${SAMPLER_KINDS.join(' or ')}, got ${JSON.stringify(d.sampler)}`);
+    const n = d.sampler_steps;
+    if (typeof n !== 'number' || !Number.isInteger(n) || n < 1 || n > steps) throw new MetaError('diffusion.sampler_steps', `must be an integer in 1..${steps}, got ${JSON.stringify(n)}`);
   }
   const alphaBar = numbers(d.alpha_bar, 'diffusion.alpha_bar', steps, true);
   const schedule = cosineSchedule(steps);

@@ -12,7 +12,8 @@
  */
 import type { Schedule } from './schedule';
 
-export type SamplerKind = 'ddpm' | 'ddim' | 'dpm';
+export const SAMPLER_KINDS = ['ddpm', 'ddim', 'dpm'] as const;   // python bundle.SAMPLER_NAMES (bundle-spec.json)
+export type SamplerKind = (typeof SAMPLER_KINDS)[number];
 
 /** K timesteps from T-1 down to 0, evenly spaced, both ends included, rounded half up. */
 export function timestepSubsequence(T: number, K: number): number[] {

@@ -17,6 +17,7 @@ import { GeneratorClient } from './generator-client';
 import { Notices } from './notices';
 import { PlayerBar } from './player-bar';
 import { SfusView, type JointLegend } from './sfus-view';
+import { timed } from './timing';
 
 const MODEL_URL = new URL('models/', document.baseURI).href;
 const FALLBACK_EXAMPLES = ['a person walks forward', 'a person runs in a circle', 'a person kicks with the left leg', 'a person dances happily'];
@@ -51,9 +52,17 @@ export class App {
   linkChain: Segment[] = [];
   /** segments still to run while a chain is remade */
   private pending: Segment[] = [];
+  /** a Generate click was made while the model loaded: it runs, with the form as it is then (the model's
+   * own sampler and steps applied), once the model is ready */
+  queued = false;
+  /** the newest denoising step's x0 preview, put on the stage at the next displayed frame (tick): the
+   * worker may post steps faster than the page draws, and only the newest is worth drawing */
+  private preview: Clip | null = null;
   /** the last finished run: what the user waited (click to clip), the model's time, an edit's windows */
   lastRun: { kind: Segment['kind']; waitedMs: number; modelMs: number; frames: number; windows: number } | null = null;
   private nextId = 1;
+  /** the link the page was opened with names a sampler or steps (the model's own defaults then do not apply) */
+  private readonly linkNamesSampling = /(^#|&)(sampler|steps)=/.test(location.hash);
   private loadMs = 0;
   /** the model files came from this browser's cache (worker/model-files.ts) */
   private loadCached = false;
@@ -108,7 +117,7 @@ export class App {
       (joint) => this.viewer.highlightJoint(joint),
     );
     this.client = new GeneratorClient({
-      message: (m) => this.onWorker(m),
+      message: (m) => timed('message', () => this.onWorker(m)),
       crashed: (reason) => this.onCrash(reason),
     });
   }
@@ -118,10 +127,15 @@ export class App {
     await this.showIntro();
   }
 
+  /** One displayed frame: the newest preview (if a step came since the last frame), the S-Fus view
+   * (if it changed), then the stage. */
   tick(dt: number): void {
-    this.viewer.tick(dt);
+    const preview = this.preview;
+    this.preview = null;
+    if (preview) timed('preview', () => this.showClip(preview, true));
+    timed('sfus', () => { this.sfus.setFrame(this.viewer.frame); this.sfus.flush(); });
+    timed('render', () => this.viewer.tick(dt));
     this.player.update();
-    this.sfus.setFrame(this.viewer.frame);
   }
 
   /** The clip shown before the user generates one: public/intro.json, made by the shipped model
@@ -173,10 +187,16 @@ export class App {
 
   generate(): void {
     const s = this.controls.commit();
-    if (!this.canRun(s.prompt)) return;
+    if (!this.canRun(s.prompt, true)) return;
     this.pending = [];
     this.linkChain = [];   // a new motion: the link's chain (if any) is not what is shown
-    this.run({ kind: 'gen', prompt: s.prompt.trim(), seed: s.seed, seconds: s.duration, run: { sampler: s.sampler, steps: s.steps, guidance: s.guidance } }, s);
+    const seg: Extract<Segment, { kind: 'gen' }> = { kind: 'gen', prompt: s.prompt.trim(), seed: s.seed, seconds: s.duration, run: { sampler: s.sampler, steps: s.steps, guidance: s.guidance } };
+    if (this.model.state === 'loading') {   // made as soon as the sessions are up (onWorker 'loaded')
+      this.queued = true;
+      this.notices.show('info', `Queued: “${seg.prompt}” is made as soon as the model has loaded.`, 'model');
+      return;
+    }
+    this.run(seg, s);
   }
 
   /** In-between: keep the rest, regenerate the range selected on the player bar with the prompt. */
@@ -234,7 +254,7 @@ export class App {
   /** No run is going, the prompt and the model are there; else a message, and false. Every way to
    * start a run passes here (the button, Enter, form.requestSubmit(), an edit, the link's Remake):
    * one run at a time, whether or not the button was disabled in time. */
-  private canRun(prompt: string): boolean {
+  private canRun(prompt: string, queueable = false): boolean {
     if (this.job) {
       this.notices.show('info', 'A motion is being made: wait for it to finish, or press Cancel, before starting another.', 'busy');
       return false;
@@ -245,7 +265,7 @@ export class App {
       return false;
     }
     this.notices.clear('prompt');
-    if (this.model.state !== 'ready') {
+    if (this.model.state !== 'ready' && !(this.model.state === 'loading' && queueable)) {
       const why = this.model.state === 'loading' ? 'The model is still loading; try again in a moment.' : this.model.message;
       this.notices.show('error', `Cannot generate: ${why}`, 'model');
       return false;
@@ -298,12 +318,24 @@ export class App {
     }
   }
 
+  /** Cancel at once: the page shows what it showed before the click and is free for the next run;
+   * the worker stops at its next step (its late messages for this job are ignored). A queued click
+   * (the model still loading) is dropped. */
   cancel(): void {
-    if (this.job) this.client.cancel(this.job.id);
+    if (this.queued) {
+      this.queued = false;
+      this.notices.clear('model');
+    }
+    if (!this.job) return;
+    this.client.cancel(this.job.id);
+    this.pending = [];
+    this.setStatus('Cancelled.');
+    this.showBefore();
   }
 
   private finishJob(): void {
     this.job = null;
+    this.preview = null;   // a step's preview not drawn yet must not replace what the run ends with
     this.notices.clear('busy');
     this.controls.setBusy(false);
   }
@@ -354,6 +386,10 @@ export class App {
         this.renderBadge();
         this.setStatus('Ready.');
         this.settle();
+        if (this.queued) {   // a click made while the model loaded
+          this.queued = false;
+          this.generate();
+        }
         break;
       }
       case 'load-error': {
@@ -361,6 +397,7 @@ export class App {
           ? `No model: ${m.message}. The demo needs ${MODEL_FILES.map((f) => `models/${f}`).join(', ')} (make one with \`tricmotion export --checkpoint CKPT --out public/models\`). Meanwhile the viewer shows the example clip.`
           : m.kind === 'corrupt' ? `The model files are broken: ${m.message}.` : `The model could not be started: ${m.message}.`;
         this.model = { state: m.kind === 'missing' ? 'missing' : 'failed', message };
+        this.queued = false;   // the error below says why the click cannot run
         this.notices.show('error', message, 'model');
         this.download.hide();
         this.setStatus(m.kind === 'missing' ? 'No model loaded.' : 'Model failed to load.');
@@ -385,8 +422,8 @@ export class App {
         const w = this.job.window ? ` · window ${this.job.window.k + 1}/${this.job.window.of}` : '';
         this.setStatus(`Step ${m.i + 1}/${m.total}${w} · t = ${m.t} · ${m.ms.toFixed(0)} ms`);
         const what = this.job.segment.kind === 'gen' ? 'Denoising' : `Editing (${this.job.segment.kind})`;
-        this.showClip(this.clipOf(m.joints, frames, `${what} “${this.job.prompt}” — step ${m.i + 1}/${m.total}${w} (x0 estimate)`), true);
-        this.sfus.addStep(m.i, m.alpha);
+        this.preview = this.clipOf(m.joints, frames, `${what} “${this.job.prompt}” — step ${m.i + 1}/${m.total}${w} (x0 estimate)`);
+        this.sfus.addStep(m.i, m.alpha);   // drawn at the next displayed frame (tick)
         break;
       }
       case 'done': {
@@ -484,8 +521,12 @@ export class App {
     // a guidance-distilled student says up to which scale it learned (diffusion.guidance_max)
     this.limits = { ...DEFAULT_LIMITS, maxSteps: meta.diffusion.steps, maxDuration: Math.min(DEFAULT_LIMITS.maxDuration, meta.model.max_frames / meta.fps),
       maxGuidance: Math.min(DEFAULT_LIMITS.maxGuidance, meta.diffusion.guidance_max ?? DEFAULT_LIMITS.maxGuidance) };
-    this.defaults = { ...DEFAULT_SETTINGS, guidance: meta.diffusion.guidance };
-    const asked = this.controls.get();   // before the new limits: a range input clamps its value to its max silently
+    // a few-step student samples with its own sampler and steps (diffusion.sampler, docs/fewstep.md)
+    const sampling = meta.diffusion.sampler ? { sampler: meta.diffusion.sampler, steps: meta.diffusion.sampler_steps! } : {};
+    this.defaults = { ...DEFAULT_SETTINGS, guidance: meta.diffusion.guidance, ...sampling };
+    let asked = this.controls.get();   // before the new limits: a range input clamps its value to its max silently
+    // ... unless the link or the user chose them: the form still holds the page's defaults
+    if (!this.linkNamesSampling && asked.sampler === DEFAULT_SETTINGS.sampler && asked.steps === DEFAULT_SETTINGS.steps) asked = { ...asked, ...sampling };
     this.controls.setLimits(this.limits);
     this.controls.setFps(meta.fps);
     if (meta.examples?.length) this.controls.setExamples(meta.examples);

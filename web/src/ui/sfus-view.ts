@@ -36,6 +36,8 @@ export class SfusView {
   private frames = 0;
   private frame = 0;
   private latest = -1;
+  /** addStep changed what the view shows since its last draw */
+  private dirty = false;
   /** null: follow the newest step */
   private pinned: Selection | null = null;
   private block = 0;
@@ -75,12 +77,19 @@ export class SfusView {
     this.draw();
   }
 
+  /** A step's weights; drawn at the next flush() (the page calls it once per displayed frame), so a
+   * burst of steps costs one draw. */
   addStep(i: number, a: StepAlpha): void {
     if (!this.history) return;
     this.history.set(i, a);
     this.latest = i;
     if (this.block >= a.blocks) this.block = a.blocks - 1;
-    this.draw();
+    this.dirty = true;
+  }
+
+  /** Draw what addStep changed since the last flush, if anything. */
+  flush(): void {
+    if (this.dirty) this.draw();
   }
 
   /** The current playback frame (cursor of the per-frame chart). */
@@ -144,6 +153,7 @@ export class SfusView {
   }
 
   draw(): void {
+    this.dirty = false;
     this.drawHeatmap();
     this.drawChart();
     this.updateJoints();
