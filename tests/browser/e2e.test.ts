@@ -543,7 +543,11 @@ describe('edits with the stand-in model', () => {
     const { page: again } = await openPage(hash, standin);
     await again.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
     expect(await again.locator('#chain-info').textContent()).toMatch(/link holds a chain of 4 segments \(14.8 s\)/);
-    await again.click('#chain-replay');
+    // the message area (in sight at any size) offers the remake too; the button with the edits is the same
+    expect(await again.locator('#notices li[data-key="link-chain"]').textContent()).toMatch(/^This link holds a chain of 4 segments \(14\.8 s\)\. Remake the chain/);
+    expect(await again.isVisible('#chain-replay')).toBe(true);
+    await again.click('#notices li[data-key="link-chain"] button.action');
+    expect(await again.locator('#notices li[data-key="link-chain"]').count()).toBe(0);
     await again.waitForFunction(() => (window as any).tricmotion.job === null && (window as any).tricmotion.chain?.segments.length === 4, null, { timeout: 480_000 });
     const remade = await again.evaluate(() => Array.from((window as any).tricmotion.viewer.clip.joints as Float32Array));
     expect(maxAbsDiff(remade, e3.joints)).toBe(0);

@@ -228,6 +228,7 @@ export class App {
     const s: Settings = { ...this.controls.get(), prompt: gen.prompt, duration: gen.seconds, ...gen.run, seed: gen.seed };
     this.controls.set(s);
     this.notices.clear('fields');   // the fields now hold the chain's settings
+    this.notices.clear('link-chain');
     this.pending = rest;
     this.run(gen, s);
   }
@@ -307,6 +308,11 @@ export class App {
     if (this.linkChain.length) text += ` The link holds a chain of ${this.linkChain.length} segments (${chainSeconds(this.linkChain).toFixed(1)} s).`;
     this.chainInfo.textContent = text;
     this.chainReplay.hidden = this.linkChain.length === 0;
+    // the button sits with the edits, often below the fold: the message area (always in sight) offers it too
+    if (this.linkChain.length && !this.job)
+      this.notices.show('info', `This link holds a chain of ${this.linkChain.length} segments (${chainSeconds(this.linkChain).toFixed(1)} s).`, 'link-chain',
+        { label: 'Remake the chain', run: () => this.remakeChain() });
+    else this.notices.clear('link-chain');
   }
 
   private segmentLabel(seg: Segment): string {
