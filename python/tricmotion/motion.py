@@ -242,7 +242,7 @@ def edit_shift(step: np.ndarray, keep: np.ndarray, target: np.ndarray | None = N
 
 LEGS = ((1, 4, 7, 10), (2, 5, 8, 11))   # (hip, knee, ankle, toe) of the left and the right leg
 # m: no swing of a toe peaks lower than this: the data's 10th percentile swing peak (toe, train
-# split, swings between two stances as lock_feet finds them; python scripts/measure_foot_lock.py).
+# split, swings between two stances as lock_feet finds them; python scripts/experiments/measure_foot_lock.py).
 SWING_CLEARANCE = 0.062
 
 

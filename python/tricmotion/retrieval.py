@@ -1,7 +1,7 @@
 """Retrieval-augmented sampling: a training clip of the prompt's action guides the noisiest steps.
 
 The model fails the rare actions (6-16 training windows for a jump) because it cannot start them
-from noise, though it finishes them from a noised real one (scripts/denoise_probe.py). So the
+from noise, though it finishes them from a noised real one (scripts/experiments/denoise_probe.py). So the
 prompt's sentence embedding (the shipped text encoder's) looks up the nearest training caption in the
 motion bank; one clip of that caption's action, chosen by the seed, becomes a reference r, and at
 step t the sampler's x0 estimate is pulled toward it (docs/design.md, "Retrieval"):

@@ -588,7 +588,7 @@ def test_bf16_pure_updates_fp32_masters_and_keeps_the_bf16_copy_equal_to_them():
 
 def test_bf16_gradients_are_close_to_fp32():
     """The same weights, batch, timesteps and noise: the gradient under bf16 and bf16-pure points
-    where fp32's does (scripts/grad_fidelity.py prints these figures for real checkpoints)."""
+    where fp32's does (scripts/experiments/grad_fidelity.py prints these figures for real checkpoints)."""
     grads = {}
     for precision in ("fp32", "bf16", "bf16-pure"):
         step, model, working = _tiny_step(precision)

@@ -221,7 +221,7 @@ class TrainStep:
 
 # Fields that may change between a run and its resumption: they do not change what is computed
 # (the data itself is checked by its version; threads may change the last bits of CPU sums, the
-# precision its rounding: scripts/grad_fidelity.py measures by how much; init only acts at step 0).
+# precision its rounding: scripts/experiments/grad_fidelity.py measures by how much; init only acts at step 0).
 RESUME_MAY_CHANGE = {"train": ("steps", "checkpoint_every", "keep_checkpoints", "threads", "precision", "init"),
                      "data": ("root",)}
 

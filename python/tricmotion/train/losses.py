@@ -135,7 +135,7 @@ def joint_velocity_loss(x0_hat: torch.Tensor, x0: torch.Tensor, frame_mask: torc
                         std: torch.Tensor) -> torch.Tensor:
     """L_vel (MDM's velocity term): mean |v_hat(t) - v(t)|^2 (cm^2) of every joint's frame-to-frame
     displacement, the x0 estimate's against x0's, over pairs of real frames. It sees what the
-    per-token output head leaves between one temporal patch and the next (scripts/patch_seams.py).
+    per-token output head leaves between one temporal patch and the next (scripts/experiments/patch_seams.py).
     x0_hat, x0 (B,T,22,12) normalised; mean, std (263,)."""
     def velocity(x):
         joints = features_to_joints_torch(features_from_2d(x.float()) * std + mean)       # (B,T,22,3)

@@ -10,7 +10,7 @@
                   masters' (fp32), AdamW updates the masters, the working copy is refreshed from
                   them. What FSDP's MixedPrecision(param_dtype=bf16) does, on one process.
 On the 2-core AMX CPU "bf16-pure" saves autocast's per-call casts: 4-6% of the step over
-"bf16" (`scripts/bench_train_step.py --ladder` times each); `scripts/grad_fidelity.py` compares
+"bf16" (`scripts/bench_train_step.py --ladder` times each); `scripts/experiments/grad_fidelity.py` compares
 their gradients with fp32's.
 """
 from __future__ import annotations

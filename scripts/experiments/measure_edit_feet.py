@@ -1,6 +1,7 @@
+# One-off measurement behind how far the old re-lock moved a kept clip's legs (5.4 cm): docs/editing.md, "In the page".
 """How far re-locking a whole chain moves the feet of a clip it extends (docs/design.md, "Locked feet"):
 
-    python scripts/measure_edit_feet.py [--model public/models] [--seeds 4] [--keep 6] [--seconds 9.8]
+    python scripts/experiments/measure_edit_feet.py [--model public/models] [--seeds 4] [--keep 6] [--seconds 9.8]
 
 lock_feet's result for a clip's last swing depends on what follows it (it eases to the next landing
 and is lifted once there is one), so an edit that locks the whole chain again moves the legs of the

@@ -1,9 +1,10 @@
+# One-off measurement behind the added blocks' norms of legs 10-12: docs/experiments/training-legs.md, "How the release was made".
 """How far each block's output maps are from zero: the Frobenius norm of S-Fus's fused-feature half
 of its output map and of TIJ's cross-attention output map, per block, for the raw and the EMA
 weights of a checkpoint. Blocks added by growing a model (docs/design.md, "Growing by depth") start
 at 0 in both; trained blocks sit at about 4.5-5.8 in the demo model.
 
-    python scripts/block_norms.py runs/leg11-deep-lr/checkpoints/step_000001000.pt
+    python scripts/experiments/block_norms.py runs/leg11-deep-lr/checkpoints/step_000001000.pt
 """
 import argparse
 import sys

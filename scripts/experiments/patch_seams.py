@@ -1,8 +1,9 @@
+# One-off measurement behind joint acceleration at the temporal patch seams: docs/experiments/feet.md, "Patch seams".
 """Does the motion jump where one temporal patch (s = 7 frames) meets the next? Joint acceleration
 (the largest change of a joint's frame-to-frame displacement, mm/frame^2) by frame index mod s, on
 motions from the shipped model, next to the same on GT clips of the test split.
 
-    python scripts/patch_seams.py [--model public/models | --checkpoint CKPT] [--seeds 2] [--seconds 6] [--smooth W]
+    python scripts/experiments/patch_seams.py [--model public/models | --checkpoint CKPT] [--seeds 2] [--seconds 6] [--smooth W]
 
 A model whose output head writes each token's s frames independently shows large values at the
 seams (frames 0 and s-1 mod s) and small ones inside a patch; GT has no such pattern. The second

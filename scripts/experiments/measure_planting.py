@@ -1,7 +1,8 @@
+# One-off measurement behind the share of skating toe frames the model did not mark in contact: docs/model-card.md, "Locked feet: what is shown".
 """The figures behind planted feet (docs/design.md, "Planted feet"), from the built dataset and,
 with --checkpoint, from the model's samples of the action checks' prompts:
 
-    python scripts/measure_planting.py [--data cache/dataset] [--checkpoint checkpoints/demo/release.pt --guidance 4]
+    python scripts/experiments/measure_planting.py [--data cache/dataset] [--checkpoint checkpoints/demo/release.pt --guidance 4]
 
 - the heights of the foot joints in the data's contact frames (val split): where PLANT_HEIGHTS come from;
 - how much of their distance GT test clips keep when planted (clips that move more than 1 m);

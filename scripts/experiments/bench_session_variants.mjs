@@ -1,7 +1,8 @@
+// One-off measurement behind both sessions side by side, and the session options: docs/performance.md, "Static shapes and other levers, tried and not kept".
 // Two questions about the page's model load (web/src/worker/generator.worker.ts createSessions), on
 // onnxruntime-web's WASM build in Node; a benchmark, not a test (run it on an idle machine):
-//     node scripts/bench_session_variants.mjs options  [--repeats 5]   session options, interleaved
-//     node scripts/bench_session_variants.mjs parallel [--repeats 3]   both sessions in one thread vs two
+//     node scripts/experiments/bench_session_variants.mjs options  [--repeats 5]   session options, interleaved
+//     node scripts/experiments/bench_session_variants.mjs parallel [--repeats 3]   both sessions in one thread vs two
 // "options": the shipped denoiser's session created with each SessionOptions variant below, round
 // robin after one warm session (so the wasm code is warm: in the browser the first session is cold),
 // every time in ms, sorted. "parallel": each repeat in a fresh process image (a worker thread) that
@@ -14,8 +15,8 @@ import { loadavg } from 'node:os';
 import { fileURLToPath } from 'node:url';
 import { Worker, isMainThread, parentPort, workerData } from 'node:worker_threads';
 
-const dist = new URL('../node_modules/onnxruntime-web/dist/', import.meta.url);
-const models = new URL('../public/models/', import.meta.url);
+const dist = new URL('../../node_modules/onnxruntime-web/dist/', import.meta.url);
+const models = new URL('../../public/models/', import.meta.url);
 const DENOISER = fileURLToPath(new URL('denoiser.onnx', models)), TEXT = fileURLToPath(new URL('text_encoder.onnx', models));
 // the page keeps the text encoder's DequantizeLinear nodes (docs/design.md, "Text")
 const optionsFor = (file) => ({ executionProviders: ['wasm'], graphOptimizationLevel: 'all',
@@ -36,7 +37,7 @@ if (!isMainThread) {                       // one "parallel" worker: start onnxr
 } else {
   const { values, positionals } = parseArgs({ allowPositionals: true, options: { repeats: { type: 'string' } } });
   const mode = positionals[0];
-  if (mode !== 'options' && mode !== 'parallel') throw new Error('usage: node scripts/bench_session_variants.mjs options|parallel [--repeats N]');
+  if (mode !== 'options' && mode !== 'parallel') throw new Error('usage: node scripts/experiments/bench_session_variants.mjs options|parallel [--repeats N]');
   const repeats = Number(values.repeats ?? (mode === 'options' ? 5 : 3));
   if (!Number.isInteger(repeats) || repeats < 1) throw new Error(`--repeats ${values.repeats}: want a whole number, 1 or more`);
   for (const f of [DENOISER, TEXT]) if (!existsSync(f)) throw new Error(`${f}: no such file (the shipped model; run from a checkout with public/models)`);

@@ -1,9 +1,10 @@
+# One-off measurement behind guidance along the chain (4 then 2, 1 then 2, 2 then 3): docs/experiments/guidance.md, "Along the chain, and the sampler".
 """The action checks with a guidance scale that changes along the chain: g = HIGH at the noisy steps
 (t >= SPLIT) and LOW after them, to ask whether the shipped constant g = 2 should rise (or fall)
 where the motion's gross shape is decided. A measurement, not a feature: it wraps
 diffusion.guided.guided_model_fn for this process and then runs `tricmotion checks run` as given.
 
-    python scripts/guidance_split_checks.py --high 4 --split 25 --low 2 -- \\
+    python scripts/experiments/guidance_split_checks.py --high 4 --split 25 --low 2 -- \\
         checks run --checkpoint checkpoints/demo/student.pt --threads 1 --out runs/checks-g4to2
 
 DPM-10 visits t = 49, 44, 38, 33, 27 | 22, 16, 11, 5, 0, so SPLIT 25 splits it in halves. The

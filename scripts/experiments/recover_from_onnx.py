@@ -1,6 +1,7 @@
+# One-off measurement behind the step-5,000 weights read back from the shipped denoiser.onnx: docs/training-state.md, "Where the step-5,000 weights came from".
 """Rebuild a denoiser's PyTorch weights from its exported denoiser.onnx (the inference path).
 
-    python scripts/recover_from_onnx.py public/models --out checkpoints/demo/recovered-step5000.pt
+    python scripts/experiments/recover_from_onnx.py public/models --out checkpoints/demo/recovered-step5000.pt
 
 Why: the step-5,000 training checkpoint of the shipped model lived in an ignored folder (runs/) and
 was lost with the machine that trained it; its inference weights survive in public/models. This

@@ -1,6 +1,7 @@
+# One-off measurement behind the table of the edits: docs/editing.md, "Figures".
 """Figures of the edits (tricmotion.edit) on the shipped model, printed as the README's table.
 
-    PYTHONPATH=python HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1 .venv/bin/python scripts/measure_edits.py [--labels 12]
+    PYTHONPATH=python HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1 .venv/bin/python scripts/experiments/measure_edits.py [--labels 12]
 
 For each action label that has a check and user prompts (evaluator/action_checks.json, action_prompts.json),
 a 6 s "a person walks forward" clip (seed k) goes through the CLI's path (clip JSON joints -> features ->

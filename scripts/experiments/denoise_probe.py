@@ -1,6 +1,7 @@
+# One-off measurement behind the cmu/jump probe table (where the failing labels are lost): docs/experiments/training-legs.md, "How the release was made".
 """Where in the denoising chain a label's action is lost: one model call per noise level on its GT clips.
 
-    python scripts/denoise_probe.py --checkpoint checkpoints/demo/release.pt --label "cmu/jump"
+    python scripts/experiments/denoise_probe.py --checkpoint checkpoints/demo/release.pt --label "cmu/jump"
         [--split train] [--guidance 2] [--prompt "a man jumps in place"] [--timesteps 2,5,10,...]
 
 For every GT clip of the label (first 196 frames): x_t = q_sample(x0, t, noise) at each t of

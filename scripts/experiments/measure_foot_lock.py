@@ -1,6 +1,7 @@
+# One-off measurement behind the locked-feet skating on the exported model, and docs/foot-lock.png: docs/model-card.md, "Locked feet: what is shown".
 """The figures and the picture behind locked feet (docs/design.md, "Locked feet"; motion.lock_feet):
 
-    python scripts/measure_foot_lock.py [--data cache/dataset] [--model public/models] [--out docs/foot-lock.png]
+    python scripts/experiments/measure_foot_lock.py [--data cache/dataset] [--model public/models] [--out docs/foot-lock.png]
 
 - SWING_CLEARANCE: the toe's swing peaks of the data (train split; swings between two stances as
   lock_feet finds them: the data's contact or the toe low and slow) and their percentiles;

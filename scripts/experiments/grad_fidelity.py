@@ -1,7 +1,8 @@
+# One-off measurement behind bf16-pure's cosine to the fp32 gradient: docs/performance.md, "Training step".
 """How close the bf16 training steps' gradients are to fp32's: the check behind train.precision.
 
-    python scripts/grad_fidelity.py --config demo                         # fresh weights (seed 0)
-    python scripts/grad_fidelity.py --checkpoint runs/demo/checkpoints/step_000003500.pt
+    python scripts/experiments/grad_fidelity.py --config demo                         # fresh weights (seed 0)
+    python scripts/experiments/grad_fidelity.py --checkpoint runs/demo/checkpoints/step_000003500.pt
 
 For each batch (real training batches, length-bucketed, as in bench_train_step.py), the same
 weights, timesteps, noise and CFG drop (dropout off) run under each precision of
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # scripts/, for bench_train_step
 from bench_train_step import make_batches  # noqa: E402  (the bench's real batches)
 
 from tricmotion import paths  # noqa: E402

@@ -1,8 +1,9 @@
+# One-off measurement behind the offline-optimised graph's rows: docs/performance.md, "Roofline: where a denoiser call goes", "Model load".
 """Save onnxruntime's offline graph optimisation of an ONNX file (what a session does at load), to
 measure what shipping a pre-optimised graph would change (scripts/bench_session_create.mjs for the
 load, scripts/bench_denoiser_wasm.mjs for the call):
 
-    python scripts/optimise_onnx.py public/models/denoiser.onnx --level extended --out /tmp/denoiser-extended.onnx
+    python scripts/experiments/optimise_onnx.py public/models/denoiser.onnx --level extended --out /tmp/denoiser-extended.onnx
 
 Prints the node counts before and after and the operators outside the ONNX domain the optimisation
 brought in (onnxruntime's contrib ops: the WASM build has them, a WebGPU path has to be checked).

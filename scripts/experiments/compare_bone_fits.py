@@ -1,6 +1,7 @@
+# One-off measurement behind the table of three joint readings (fit_bones): docs/experiments/feet.md, "Stable bones".
 """Which joints to show: three readings of the same generated motions, side by side.
 
-    python scripts/compare_bone_fits.py --checkpoint checkpoints/demo/release.pt [--clips 128]
+    python scripts/experiments/compare_bone_fits.py --checkpoint checkpoints/demo/release.pt [--clips 128]
 
 For --clips random test clips (seeded; a caption and the clip's length each) the model generates
 one motion (DPM-Solver++ 10 steps, the config's guidance), read three ways:

@@ -1,7 +1,8 @@
+// One-off measurement behind the operator-by-operator table: docs/performance.md, "Roofline: where a denoiser call goes".
 // Where a denoiser call's time goes, operator by operator, on onnxruntime-web's WASM build (in Node)
 // and on onnxruntime-node, both with onnxruntime's own profiler, at the page's shapes (B = 1 and the
 // scale 2 for a guidance-distilled denoiser, else B = 2; T = 196, L = 8):
-//     node scripts/profile_denoiser_ops.mjs [public/models/denoiser.onnx] [--threads 1] [--calls 12] [--top 16]
+//     node scripts/experiments/profile_denoiser_ops.mjs [public/models/denoiser.onnx] [--threads 1] [--calls 12] [--top 16]
 // Prints, per operator type, ms per call on each runtime and their ratio (README, "roofline"). The
 // profiler adds its own cost, so the totals are above bench_denoiser_wasm.mjs's; the first call is
 // left out. A benchmark, not a test: run it on an idle machine.
@@ -15,7 +16,7 @@ import { parseArgs } from 'node:util';
 
 const { values, positionals } = parseArgs({ allowPositionals: true, options: {
   threads: { type: 'string', default: '1' }, calls: { type: 'string', default: '12' }, top: { type: 'string', default: '16' }, child: { type: 'boolean', default: false } } });
-const file = positionals[0] ?? fileURLToPath(new URL('../public/models/denoiser.onnx', import.meta.url));
+const file = positionals[0] ?? fileURLToPath(new URL('../../public/models/denoiser.onnx', import.meta.url));
 const threads = Number(values.threads), calls = Number(values.calls);
 for (const [name, v] of [['threads', threads], ['calls', calls], ['top', Number(values.top)]])
   if (!Number.isInteger(v) || v < 1) { console.error(`--${name} ${values[name]}: want a whole number, 1 or more`); process.exit(2); }
@@ -54,7 +55,7 @@ function perOp(events) {
 
 if (values.child) {
   // onnxruntime-web writes its trace to stdout; the parent reads it
-  const dist = new URL('../node_modules/onnxruntime-web/dist/', import.meta.url);
+  const dist = new URL('../../node_modules/onnxruntime-web/dist/', import.meta.url);
   const ort = await import(new URL('ort.wasm.min.mjs', dist).href);
   ort.env.wasm.wasmPaths = fileURLToPath(dist);
   ort.env.wasm.numThreads = threads;
