@@ -4,7 +4,7 @@
 
 Shapes come from onnxruntime's symbolic shape inference with B, T, L fixed; a MatMul whose shape
 it cannot resolve is counted as unknown (printed). With a per-call time (scripts/bench_denoiser_wasm.mjs)
-this gives the achieved GFLOP/s of the README's roofline.
+this gives the achieved GFLOP/s of the roofline (docs/performance.md, "Roofline").
 """
 import argparse
 

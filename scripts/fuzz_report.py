@@ -1,4 +1,4 @@
-"""Count the fuzz suite's cases by verdict (the README's table). The CLI's cases are
+"""Count the fuzz suite's cases by verdict (docs/testing.md, "The fuzz suite"). The CLI's cases are
 tests/python/test_fuzz.py CASES; the page's are the LINK_CASES, FILE_CASES and the three single
 cases of the "fuzz: the page" block in tests/browser/e2e.test.ts. The tests hold every case to its
 verdict, so a green CI run means these counts are what the commands do.

@@ -4,12 +4,12 @@
 #     scripts/release.sh CHECKPOINT NAME      e.g. scripts/release.sh checkpoints/demo/release.pt release-step9000
 #
 # Sampling at the shipped default guidance, limits.json's guidance.default (the CLI's and, through
-# meta.json, the page's; chosen by the action checks: README, "The model").
+# meta.json, the page's; chosen by the action checks: docs/experiments/guidance.md, "The scale").
 # 1. the test-split evaluation (docs/evals/NAME-dpm10), the fixed subset a fresh clone reproduces
 #    (docs/evals/release-subset300, tests/python/test_committed_state.py; only for release.pt), the action checks
 #    (docs/evals/checks-NAME); 2. the export to public/models; 3. what the page and the tests take
 #    from the shipped model: the pipeline golden, the intro clip, the gallery. About 15 minutes on the
-#    2-core machine. The README's tables are not rewritten: copy the figures from the reports.
+#    2-core machine. docs/model-card.md's tables are not rewritten: copy the figures from the reports.
 set -euo pipefail
 if [ $# -ne 2 ]; then sed -n 2,9p "$0"; exit 2; fi
 ckpt=$1 name=$2
@@ -36,4 +36,4 @@ step "the shipped model's pipeline golden, intro clip and gallery"
 $py -m tricmotion.goldens pipeline public/models tests/golden/pipeline-shipped.json
 $py -m tricmotion.goldens intro
 $py scripts/render_gallery.py
-echo; echo "done: update README.md's tables from docs/evals/$name-dpm10.md and docs/evals/checks-$name.md"
+echo; echo "done: update docs/model-card.md's tables from docs/evals/$name-dpm10.md and docs/evals/checks-$name.md"

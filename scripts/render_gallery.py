@@ -1,4 +1,4 @@
-"""Render one prompt per label family to a PNG sheet (the README's gallery), to check a model by eye.
+"""Render one prompt per label family to a PNG sheet (docs/model-card.md, "Gallery"), to check a model by eye.
 
     python scripts/render_gallery.py [--model public/models | --checkpoint CKPT] [--out docs/gallery.png]
         [--sampler dpm --steps 10 --guidance G --seed 0 --seconds 4]

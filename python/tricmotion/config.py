@@ -73,7 +73,8 @@ class TrainConfig:
     root_weight: float = 1.0
     # which noise levels a step trains on: t = floor(T * u ** timestep_power), u ~ U(0, 1); 1 draws them
     # alike (as before), below 1 favours the noisiest steps (0.5: half the draws in the top 30%), where
-    # the rare labels' jumps and hops are lost (scripts/experiments/denoise_probe.py, README "The model")
+    # the rare labels' jumps and hops are lost (scripts/experiments/denoise_probe.py;
+    # docs/experiments/training-legs.md, "How the release was made")
     timestep_power: float = 1.0
     fcf_weights: tuple[float, ...] | None = None  # None: w_j = j / (1 + ... + J), {.1,.2,.3,.4} for J=4
     # one LR multiplier per block (None: all 1): blocks that train.init added start at zero in their

@@ -421,7 +421,7 @@ def root_yaw(pos: np.ndarray) -> np.ndarray:
     across = _unit((pos[:, l_hip] - pos[:, r_hip]) + (pos[:, r_shoulder] - pos[:, l_shoulder]),
                    "hip/shoulder axis")
     # imported here: scipy.ndimage takes about 0.5 s to import, and sampling (features -> joints) never
-    # needs it, only making features from joints does (README, "tricmotion sample" timing)
+    # needs it, only making features from joints does (docs/performance.md, "The command line")
     from scipy.ndimage import gaussian_filter1d
     forward = gaussian_filter1d(_forward(across), FACING_SMOOTH_SIGMA, axis=0, mode="nearest")
     yaw = _yaw_to_face_z(forward)                                                  # (T, 4)

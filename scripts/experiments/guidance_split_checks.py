@@ -9,7 +9,7 @@ diffusion.guided.guided_model_fn for this process and then runs `tricmotion chec
 
 DPM-10 visits t = 49, 44, 38, 33, 27 | 22, 16, 11, 5, 0, so SPLIT 25 splits it in halves. The
 report's header still says the --guidance the checks were given (their default 2), not the split.
-Figures: README, "The model" (guidance along the chain).
+Figures: docs/experiments/guidance.md, "Along the chain, and the sampler".
 """
 import argparse
 import sys

@@ -1,5 +1,5 @@
 # One-off measurement behind the table of the edits: docs/editing.md, "Figures".
-"""Figures of the edits (tricmotion.edit) on the shipped model, printed as the README's table.
+"""Figures of the edits (tricmotion.edit) on the shipped model, printed as docs/editing.md's table.
 
     PYTHONPATH=python HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1 .venv/bin/python scripts/experiments/measure_edits.py [--labels 12]
 

@@ -3,7 +3,7 @@
 // and on onnxruntime-node, both with onnxruntime's own profiler, at the page's shapes (B = 1 and the
 // scale 2 for a guidance-distilled denoiser, else B = 2; T = 196, L = 8):
 //     node scripts/experiments/profile_denoiser_ops.mjs [public/models/denoiser.onnx] [--threads 1] [--calls 12] [--top 16]
-// Prints, per operator type, ms per call on each runtime and their ratio (README, "roofline"). The
+// Prints, per operator type, ms per call on each runtime and their ratio (docs/performance.md, "Roofline"). The
 // profiler adds its own cost, so the totals are above bench_denoiser_wasm.mjs's; the first call is
 // left out. A benchmark, not a test: run it on an idle machine.
 import * as ortNode from 'onnxruntime-node';

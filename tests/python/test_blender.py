@@ -6,7 +6,7 @@ $TRICMOTION_BLENDER_PYTHON) the way the README says; Blender's joints must be th
 fit error at whole frames, near the neighbouring frames' midpoint at half frames (no flips), at the
 clip's frame rate and frame count. Without that Python the test is skipped, unless
 TRICMOTION_REQUIRE_BLENDER=1 (CI: .ci/run makes .venv-blender). The same Blender run renders the walk
-with Workbench; TRICMOTION_WRITE_DOCS=1 writes it to docs/blender.png (the README's picture).
+with Workbench; TRICMOTION_WRITE_DOCS=1 writes it to docs/blender.png (docs/blender.md's picture).
 """
 import os
 import shutil

@@ -13,10 +13,10 @@ from tricmotion import paths
 from tricmotion import checkpoint as ckpt
 
 # `tricmotion eval` of the release checkpoint on a fixed subset; its report is committed, and a clone
-# must reproduce it (the full table's command is in the README; it takes ~5 min on 2 cores)
+# must reproduce it (the full table's command is in docs/model-card.md, "Test split"; it takes ~5 min on 2 cores)
 SUBSET_ARGS = ["--limit", "300", "--mm-captions", "0", "--repetitions", "2", "--seed", "0"]
 SUBSET_REPORT = paths.REPO_ROOT / "docs" / "evals" / "release-subset300.json"
-# the shipped leg, and every newer leg committed to resume from (checkpoints/demo/legs.md)
+# the shipped leg, and every newer leg committed to resume from (docs/experiments/training-legs.md, "Leg by leg")
 LEGS = [paths.RELEASE_CHECKPOINT, *sorted((paths.REPO_ROOT / "checkpoints" / "demo").glob("leg*-step*.pt"))]
 
 

@@ -8,7 +8,7 @@ Each case states its verdict and the test holds the command to it:
 and for every verdict: no traceback, and nothing lost (the files that existed before, an earlier
 output and the run's checkpoints, are byte for byte the same unless the case is meant to add to
 them). The page's cases are in tests/browser/e2e.test.ts ("fuzz"). `python scripts/fuzz_report.py`
-counts the cases by verdict (the README's table).
+counts the cases by verdict (docs/testing.md, "The fuzz suite").
 """
 from __future__ import annotations
 

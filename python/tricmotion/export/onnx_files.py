@@ -32,7 +32,7 @@ def pre_optimise(path: Path) -> tuple[int, int]:
     """Replace the ONNX file at `path` by onnxruntime's basic graph optimisation of it (constant
     folding, redundant nodes removed: standard ONNX ops only, so every execution provider, WebGPU
     included, runs it). The page's session then starts from about half the nodes and loads faster
-    (README, "Model load"). Returns the node counts before and after."""
+    (docs/performance.md, "Model load"). Returns the node counts before and after."""
     opts = ort.SessionOptions()
     opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_BASIC
     with tempfile.TemporaryDirectory() as tmp:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 DOMAINS = ("temp", "spa", "freq")  # TME, STM, HFA: the order of alpha's last axis everywhere
 FUSIONS = ("sfus", "concat")
-LEGACY_KEYS = {"J": "n_blocks"}    # older configs and checkpoints (before 2026-12-17) name it J
+LEGACY_KEYS = {"J": "n_blocks"}    # older configs and checkpoints name it J
 
 
 def _domain_tuple(value, name: str) -> tuple[str, ...]:
@@ -45,7 +45,8 @@ class ModelConfig:
     # Table 4: CCMD on these domains (must be enabled domains); () = "w/o CCMD".
     ccmd_domains: tuple[str, ...] = DOMAINS
     # Output head: how many motion rows on each side a token's frames see (patch.OutputHead); 0 is
-    # the paper's head. Ours: 1 in configs/demo.json from leg 3 on (checkpoints/demo/legs.md).
+    # the paper's head, and every config in configs/ (1 was tried, not adopted: docs/experiments/feet.md,
+    # "Patch seams").
     head_context: int = 0
     # Guidance distillation (Meng et al. 2023): the model takes the guidance scale w (B,) as an input
     # and gives the guided x0 in one batch row (train.teacher; docs/design.md, "Guidance distillation").
