@@ -142,3 +142,14 @@ def test_readme_is_short_and_has_the_two_commands():
     assert re.search(r"^make demo\s+#", readme, re.M) and re.search(r"^make test\s+#", readme, re.M)
     makefile = (REPO / "Makefile").read_text(encoding="utf-8")
     assert re.search(r"^demo:", makefile, re.M) and re.search(r"^test:", makefile, re.M)
+
+
+def test_markdown_links_resolve():
+    """Every relative link and picture in README.md and docs/ names a file that exists."""
+    broken = []
+    for md in [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md")), *sorted((REPO / "checkpoints").rglob("*.md"))]:
+        for m in re.finditer(r"\]\(([^)\s]+)\)", md.read_text(encoding="utf-8")):
+            link = m.group(1).split("#")[0]
+            if link and not re.match(r"[a-z]+:", link) and not (md.parent / link).exists():
+                broken.append(f"{md.relative_to(REPO)}: {m.group(1)}")
+    assert not broken, "links to files that do not exist:\n" + "\n".join(broken)
