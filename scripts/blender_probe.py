@@ -15,7 +15,7 @@ OUT.json, per clip and format: {"fps": the scene's frame rate after the import, 
 (the action's frame range), "whole": bone heads at every keyed frame (F, J, 3), "half": at every
 half frame between (F-1, J, 3)}, in the project's axes (Y up, metres: Blender's (X, Y, Z) is the
 project's (x, -z, y)). "render": a Workbench picture of the clip's BVH in Blender (the skeleton at a
-few frames, drawn as sticks), for the README.
+few frames, drawn as sticks), for docs/blender.md.
 """
 import json
 import sys
