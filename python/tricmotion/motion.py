@@ -242,7 +242,7 @@ def edit_shift(step: np.ndarray, keep: np.ndarray, target: np.ndarray | None = N
 
 LEGS = ((1, 4, 7, 10), (2, 5, 8, 11))   # (hip, knee, ankle, toe) of the left and the right leg
 # m: no swing of a toe peaks lower than this: the data's 10th percentile swing peak (toe, train
-# split, swings between two stances as lock_feet finds them; python scripts/measure_foot_lock.py).
+# split, swings between two stances as lock_feet finds them; python scripts/experiments/measure_foot_lock.py).
 SWING_CLEARANCE = 0.062
 
 
@@ -421,7 +421,7 @@ def root_yaw(pos: np.ndarray) -> np.ndarray:
     across = _unit((pos[:, l_hip] - pos[:, r_hip]) + (pos[:, r_shoulder] - pos[:, l_shoulder]),
                    "hip/shoulder axis")
     # imported here: scipy.ndimage takes about 0.5 s to import, and sampling (features -> joints) never
-    # needs it, only making features from joints does (README, "tricmotion sample" timing)
+    # needs it, only making features from joints does (docs/performance.md, "The command line")
     from scipy.ndimage import gaussian_filter1d
     forward = gaussian_filter1d(_forward(across), FACING_SMOOTH_SIGMA, axis=0, mode="nearest")
     yaw = _yaw_to_face_z(forward)                                                  # (T, 4)
