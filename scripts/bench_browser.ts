@@ -101,6 +101,9 @@ interface Result {
   crossOriginIsolated: boolean;
   clicks: Click[];
   revisit: Revisit;
+  /** a DDPM-50 run cancelled at its 5th step's message: click Cancel -> #status says "Cancelled.", ms; and the
+   * worker's step time then (the target: at most one step plus 100 ms) */
+  cancel: { ms: number; stepMs: number };
   nodeMs: number[];
   nodeThreads: number;
   loadBefore: string;
@@ -187,6 +190,27 @@ async function clickGenerate(page: Page): Promise<{ clickAt: number; doneAt: num
   }));
 }
 
+/** A DDPM-50 generation cancelled (the #cancel button) when its 5th step message reaches the page. */
+async function cancelRun(page: Page): Promise<{ ms: number; stepMs: number }> {
+  await page.selectOption('#sampler', 'ddpm');
+  return page.evaluate(() => new Promise<{ ms: number; stepMs: number }>((resolve, reject) => {
+    const app = (window as any).tricmotion;
+    const status = document.getElementById('status')!;
+    const onWorker = app.onWorker.bind(app);
+    app.onWorker = (m: { type: string; i: number; ms: number }) => {
+      onWorker(m);
+      if (m.type !== 'step' || m.i !== 4) return;
+      app.onWorker = onWorker;
+      const at = performance.now();
+      (document.getElementById('cancel') as HTMLButtonElement).click();
+      const check = () => status.textContent === 'Cancelled.' ? resolve({ ms: performance.now() - at, stepMs: m.ms })
+        : performance.now() - at > 30_000 ? reject(new Error(`cancel: the status says "${status.textContent}"`)) : setTimeout(check, 1);
+      check();
+    };
+    (document.getElementById('generate') as HTMLButtonElement).click();
+  }));
+}
+
 /** A job's worker marks (JOB_*_MARK) as page-clock times. */
 async function jobMarks(page: Page, worker: Worker, id: number): Promise<{ received: number; started: number; done: number }> {
   const pageOrigin = await page.evaluate(() => performance.timeOrigin);
@@ -261,11 +285,12 @@ async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'n
       longTaskMs: bySource(tasks, measures as Record<PageSource, Array<{ start: number; ms: number }>>),
       textMs: done.textMs, denoiseMs, tokens: started.kept, frames: done.frames });
   }
+  const cancel = await cancelRun(page);
   const coi = await page.evaluate(() => self.crossOriginIsolated);
   const model = await page.evaluate(() => (window as any).tricmotion.model.meta.model as { name: string; D: number; blocks: number });
   if (errors.length) throw new Error(`page errors: ${errors.join(' | ')}`);
   await page.close();
-  return { model: model.name, params: `D=${model.D}, ${model.blocks} blocks`, workerLoadMs: loaded.loadMs, stages: loaded.stages, sessionMs: sessions.ms, pageLoadMs, wasmThreads: sessions.wasmThreads, crossOriginIsolated: coi, clicks };
+  return { model: model.name, params: `D=${model.D}, ${model.blocks} blocks`, cancel, workerLoadMs: loaded.loadMs, stages: loaded.stages, sessionMs: sessions.ms, pageLoadMs, wasmThreads: sessions.wasmThreads, crossOriginIsolated: coi, clicks };
 }
 
 /** The long tasks' time split by the measures inside them (a measure's overlap with a task counts
@@ -344,6 +369,7 @@ function report(results: Result[]): void {
         `page main thread: ${c.longTasks.count} long tasks, ${f0(c.longTasks.ms)} ms in all, longest ${f0(c.longTasks.maxMs)} ms: ` +
         Object.entries(c.longTaskMs).map(([k, v]) => `${k} ${f0(v)}`).join(', ') + ' ms');
     }
+    console.log(`  cancel             a DDPM-50 run at its 5th step: Cancel -> "Cancelled." ${f0(r.cancel.ms)} ms (a step took ${f0(r.cancel.stepMs)} ms)`);
     console.log(`  onnxruntime-node   ${NODE_CALLS} calls after ${NODE_WARMUP} warm-up: median ${f0(median(r.nodeMs))} ms (min ${f0(Math.min(...r.nodeMs))}, max ${f0(Math.max(...r.nodeMs))}), ${r.nodeThreads} intra-op threads`);
   }
   console.log('denoiser ms/step: median over the warm clicks\' timed denoiser calls in the worker (tensors in and out included)');

@@ -155,6 +155,9 @@ def tokens_of(model, prompt: str):
     if tokens.truncated:
         print(f"warning: the prompt has {tokens.num_tokens} tokens; the model reads only the first "
               f"{len(tokens.ids)} (the rest was cut off)", file=sys.stderr)
+    if not tokens.english:     # the page says the same (web/src/ui/app.ts, notice 'english')
+        print("warning: the prompt has no English word the model knows: it reads English only, so emoji or "
+              "Japanese tell it nothing. Sampled anyway: the motion will not follow the prompt.", file=sys.stderr)
     return tokens
 
 

@@ -161,6 +161,15 @@ def test_long_prompts_are_truncated_and_said_so(model_dir, tmp_path, capsys):
     assert "the model reads only the first 77" in capsys.readouterr().err
 
 
+def test_a_prompt_with_no_english_word_is_said_and_still_sampled(model_dir, tmp_path, capsys):
+    """Emoji only, or Japanese: one warning, as the page's notice says, and the motion is written."""
+    for prompt in ("一个人在跳舞", "👋🙂"):
+        assert cli(model_dir, tmp_path / "m.npy", "--steps", 2, prompt=prompt) == 0
+        assert "warning: the prompt has no English word the model knows" in capsys.readouterr().err
+    assert cli(model_dir, tmp_path / "m.npy", "--steps", 2, prompt="a person waves 👋") == 0
+    assert "no English word" not in capsys.readouterr().err
+
+
 def test_write_is_atomic(model_dir, tmp_path, monkeypatch, capsys):
     out = tmp_path / "m.npy"
     out.write_bytes(b"old")

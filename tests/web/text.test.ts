@@ -13,6 +13,7 @@ describe('prompt tokens against tests/golden/text.json (Python transformers)', (
       expect(t.ids).toEqual(c.ids);
       expect(t.numTokens).toBe(c.num_tokens);
       expect(t.truncated).toBe(c.num_tokens > golden.max_tokens);
+      expect(t.english).toBe(c.english);   // Python runtime.tokens.english_words: the CLI's and the page's notice
     });
   }
 });

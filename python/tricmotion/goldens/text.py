@@ -8,7 +8,8 @@ Writes
   tests/golden/text.json  {"format": "tricmotion-golden-text/1", "max_tokens": 77,
       "cases": [{"prompt": str, "num_tokens": int (before truncation, [CLS]/[SEP] included),
                  "ids": [ints] (truncation=True, max_length=max_tokens, as tricmotion.text does),
-                 "visible": str (sample.visible_chars: "" means the prompt is refused as empty)}]}
+                 "visible": str (sample.visible_chars: "" means the prompt is refused as empty),
+                 "english": bool (runtime.tokens.english_words of the pieces the model reads > 0)}]}
 """
 import sys
 import json
@@ -16,6 +17,7 @@ import os
 import shutil
 
 from tricmotion.paths import FIXTURES, REPO_ROOT
+from tricmotion.runtime.tokens import english_words
 from tricmotion.sample import visible_chars
 
 MAX_TOKENS = 77  # tricmotion.text.TextEncoder's default
@@ -53,9 +55,11 @@ def main(argv: list[str]) -> None:
     tok = AutoTokenizer.from_pretrained(src)
     full = tok(PROMPTS, truncation=False)["input_ids"]
     cut = tok(PROMPTS, truncation=True, max_length=MAX_TOKENS)["input_ids"]
+    pieces = [tok.convert_ids_to_tokens(ids) for ids in cut]
     golden = {"format": "tricmotion-golden-text/1", "max_tokens": MAX_TOKENS,
-              "cases": [{"prompt": p, "num_tokens": len(f), "ids": list(c), "visible": visible_chars(p)}
-                        for p, f, c in zip(PROMPTS, full, cut)]}
+              "cases": [{"prompt": p, "num_tokens": len(f), "ids": list(c), "visible": visible_chars(p),
+                         "english": english_words(w) > 0}
+                        for p, f, c, w in zip(PROMPTS, full, cut, pieces)]}
     out = REPO_ROOT / "tests" / "golden" / "text.json"
     out.write_text(json.dumps(golden, ensure_ascii=False, separators=(",", ":")) + "\n")
     print(f"wrote {out.relative_to(REPO_ROOT)} and {out_dir.relative_to(REPO_ROOT)}/")

@@ -40,7 +40,8 @@ class CheckpointModel:
         self.bank = None        # a checkpoint carries no motion bank: --retrieval DIR gives one
 
     def tokenize(self, prompt: str) -> Tokens:
-        return truncate(self.tokenizer.encode(prompt).ids, self.spec.max_tokens)
+        encoded = self.tokenizer.encode(prompt)
+        return truncate(encoded.ids, self.spec.max_tokens, encoded.tokens)
 
     def encode(self, ids: list[int]) -> np.ndarray:
         """MiniLM's last hidden states on the ids (one prompt, no padding: TextEncoder.encode's numbers)."""

@@ -91,7 +91,8 @@ class OnnxModel:
                                         f"(re-run tricmotion export)")
             check_file(self.model_dir, "tokenizer.json", self.meta)
             self.tokenizer = load_tokenizer(path)
-        return truncate(self.tokenizer.encode(prompt).ids, self.spec.max_tokens)
+        encoded = self.tokenizer.encode(prompt)
+        return truncate(encoded.ids, self.spec.max_tokens, encoded.tokens)
 
     def encode(self, ids: list[int]) -> np.ndarray:
         """Token states of one prompt, (1, L, C) float32."""
