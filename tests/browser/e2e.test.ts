@@ -363,6 +363,15 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
       expect(await page.evaluate(() => [(document.getElementById('sampler') as HTMLSelectElement).value, (document.getElementById('steps') as HTMLInputElement).value])).toEqual(['ddim', '4']);
       expect(r.sfusTotal).toBe(4);
       expect(await page.evaluate(() => (window as any).tricmotion.viewer.clip.title)).toMatch(/DDIM 4 steps/);
+      // the 10-step path is one setting away: DPM-Solver++ starts at its 10 steps, the model's DDIM at its 4
+      const form = () => page.evaluate(() => [(document.getElementById('sampler') as HTMLSelectElement).value, (document.getElementById('steps') as HTMLInputElement).value]);
+      await page.selectOption('#sampler', 'dpm');
+      expect(await form()).toEqual(['dpm', '10']);
+      await page.selectOption('#sampler', 'ddim');
+      expect(await form()).toEqual(['ddim', '4']);
+      await page.fill('#steps', '6');   // a count the user typed stays
+      await page.selectOption('#sampler', 'dpm');
+      expect(await form()).toEqual(['dpm', '6']);
       expect(errors).toEqual([]);
       await page.close();
       const linked = await openPage('#backend=wasm&duration=2&sampler=dpm&steps=10', few);   // a link's own choice stays

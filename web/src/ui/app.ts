@@ -530,6 +530,7 @@ export class App {
     // a few-step student samples with its own sampler and steps (diffusion.sampler, docs/fewstep.md)
     const sampling = meta.diffusion.sampler ? { sampler: meta.diffusion.sampler, steps: meta.diffusion.sampler_steps! } : {};
     this.defaults = { ...DEFAULT_SETTINGS, guidance: meta.diffusion.guidance, ...sampling };
+    this.controls.setOwnSampling(meta.diffusion.sampler ? { sampler: meta.diffusion.sampler, steps: meta.diffusion.sampler_steps! } : null);
     let asked = this.controls.get();   // before the new limits: a range input clamps its value to its max silently
     // ... unless the link or the user chose them: the form still holds the page's defaults
     if (!this.linkNamesSampling && asked.sampler === DEFAULT_SETTINGS.sampler && asked.steps === DEFAULT_SETTINGS.steps) asked = { ...asked, ...sampling };

@@ -27,6 +27,10 @@ export class Controls {
   /** frames per second of the loaded model (null before meta.json is read) */
   private fps: number | null = null;
   private busy = false;
+  /** the loaded model's own sampler and steps (a few-step student's ddim 4; meta.json diffusion.sampler), null: none */
+  private own: { sampler: SamplerName; steps: number } | null = null;
+  /** the sampler the form showed before the last change of the select */
+  private shownSampler: SamplerName;
 
   /** `onChange`: every change of the settings; `onTyped`: what a typed field held that the page does not
    * use as it is, one line each ([] when every field holds the value in use); `onPromptCut`: what was
@@ -34,7 +38,11 @@ export class Controls {
   constructor(initial: Settings, private readonly onChange: (s: Settings) => void, private readonly onTyped: (notices: string[]) => void,
               private readonly onPromptCut: (notice: string | null) => void = () => {}) {
     this.last = initial;
+    this.shownSampler = initial.sampler;
     this.set(initial);
+    // before the form's own listener (the target's listeners run first): a step count that was the
+    // last sampler's default becomes the new one's (ddim 4 on a few-step student -> dpm 10, and back)
+    this.sampler.addEventListener('input', () => this.samplerChanged());
     // the page cuts a long prompt itself (no maxlength, which cuts a paste without a word) and says so
     this.prompt.addEventListener('input', () => this.cutPrompt());
     this.form.addEventListener('input', () => this.changed());
@@ -61,6 +69,22 @@ export class Controls {
     this.set(this.last);   // values set before the ranges were (a 4.3 on a 0.5-step slider) are set again
   }
 
+  /** The loaded model's own sampler and steps, or null (every sampler starts at limits.json's steps). */
+  setOwnSampling(own: { sampler: SamplerName; steps: number } | null): void {
+    this.own = own;
+  }
+
+  /** The steps a sampler starts at: the model's own for its sampler, else limits.json's default. */
+  stepsFor(sampler: SamplerName): number {
+    return this.own && this.own.sampler === sampler ? this.own.steps : LIMITS.steps.default;
+  }
+
+  private samplerChanged(): void {
+    const next = this.sampler.value as SamplerName;
+    if (next !== 'ddpm' && Number(this.steps.value) === this.stepsFor(this.shownSampler)) this.steps.value = String(this.stepsFor(next));
+    this.shownSampler = next;
+  }
+
   setFps(fps: number): void {
     this.fps = fps;
     this.refresh();
@@ -80,6 +104,7 @@ export class Controls {
     this.prompt.value = s.prompt;
     this.duration.value = String(s.duration);
     this.sampler.value = s.sampler;
+    this.shownSampler = s.sampler;
     this.steps.value = String(s.steps);
     this.guidance.value = String(s.guidance);
     this.seed.value = String(s.seed);
