@@ -47,7 +47,7 @@ def main() -> None:
 def samples(args) -> None:
     import torch
 
-    from tricmotion.action_check import generate
+    from tricmotion.commands.checks import generate
     from tricmotion.data.dataset import load_split
     from tricmotion.evaluator import checks
     from tricmotion.text import TextEncoder

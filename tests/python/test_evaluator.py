@@ -264,11 +264,11 @@ def test_motion_set_rejects_bad_input():
 def test_cli_registers_evaluator_train():
     import argparse
 
-    from tricmotion.evaluator import train as train_module
+    from tricmotion.commands import evaluator as command
     parser = argparse.ArgumentParser()
-    train_module.register(parser.add_subparsers())
+    command.register(parser.add_subparsers())
     args = parser.parse_args(["evaluator", "train", "--name", "percep", "--threads", "1"])
-    assert args.func is train_module.run and args.name == "percep" and args.threads == 1
+    assert args.func is command.run and args.name == "percep" and args.threads == 1
     with pytest.raises(SystemExit):
         parser.parse_args(["evaluator", "train", "--name", "both"])
 

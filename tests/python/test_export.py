@@ -378,9 +378,10 @@ def test_export_refuses_an_out_that_holds_what_it_reads(tmp_path, capsys):
 
 def test_cli_registers_export():
     from tricmotion.cli import build_parser
+    from tricmotion.commands import export as command
 
     args = build_parser("export").parse_args(["export", "--checkpoint", "a.pt", "--out", "b"])
-    assert (args.checkpoint, args.out, args.data, args.func) == ("a.pt", "b", None, export.run)
+    assert (args.checkpoint, args.out, args.data, args.func) == ("a.pt", "b", None, command.run)
 
 
 # ---- the committed Node fixture ----------------------------------------------------------------

@@ -145,7 +145,7 @@ def test_a_few_step_bundle_says_its_sampler_and_the_cli_uses_it(runs, tmp_path):
     sample then runs 4 denoiser calls by default, and --sampler / --steps still choose."""
     from tricmotion import export
     from tricmotion.runtime import load_model
-    from tricmotion.sample import sampling_of
+    from tricmotion.commands.sample import sampling_of
 
     out = runs["base"] / "few-bundle"
     export.export(runs["few"], out)

@@ -1,9 +1,12 @@
 """Each layer of the package imports only from the layers below it (docs/design.md, "Layers and where
 each contract lives"). Every `import tricmotion...` in every module, lazy ones inside functions
-included, is read with ast and checked against the table below; a new module must be placed in it."""
+included, is read with ast and checked against the table below; a new module must be placed in it.
+The commands live in tricmotion/commands/, one module per verb of cli.py's table; no library module
+registers a command."""
 import ast
 from pathlib import Path
 
+from tricmotion.commands import COMMANDS
 from tricmotion.paths import REPO_ROOT
 
 PACKAGE = REPO_ROOT / "python" / "tricmotion"
@@ -15,17 +18,13 @@ LAYERS = {
     2: ["diffusion", "model", "config", "text", "bundle"],
     3: ["trained"],
     4: ["runtime", "pipeline", "outputs", "edit"],
-    5: ["train", "evaluator"],
-    6: ["sample", "edit_cli", "export", "evaluate", "action_check", "cli", "__main__", "blender_check"],
+    5: ["train", "evaluator", "export"],
+    6: ["commands", "cli", "__main__", "blender_check"],
     7: ["goldens"],
 }
-# commands that register themselves from inside a lower layer's package (cli.py's table names them)
-COMMAND_MODULES = {"data.build": 6, "train.cli": 6, "evaluator.train": 6}
 
 
 def layer_of(module: str) -> int:
-    if module in COMMAND_MODULES:
-        return COMMAND_MODULES[module]
     for layer, names in LAYERS.items():
         if any(module == n or module.startswith(n + ".") for n in names):
             return layer
@@ -74,3 +73,21 @@ def test_the_check_sees_an_upward_import(tmp_path):
     fake = PACKAGE / "motion.py"
     tree = imports_of(fake) | {"cli"}
     assert any(layer_of(m) > layer_of("motion") for m in tree)
+
+
+def defines_register(path: Path) -> bool:
+    return any(isinstance(node, ast.FunctionDef) and node.name == "register" for node in ast.parse(path.read_text()).body)
+
+
+def test_commands_live_in_the_commands_package_one_module_per_verb():
+    """cli.py's table names tricmotion.commands.<verb> for every verb, each module there registers
+    its verb, and no module outside tricmotion/commands/ defines a `register` (a command)."""
+    assert {verb: module for verb, (module, _) in COMMANDS.items()} == {v: f"tricmotion.commands.{v}" for v in COMMANDS}
+    here = {p.stem for p in (PACKAGE / "commands").glob("*.py")} - {"__init__"}
+    assert here == set(COMMANDS)
+    for verb in COMMANDS:
+        assert defines_register(PACKAGE / "commands" / f"{verb}.py"), verb
+    elsewhere = [module_name(p) for p in sorted(PACKAGE.rglob("*.py"))
+                 if "commands" not in p.relative_to(PACKAGE).parts and defines_register(p)]
+    assert not elsewhere, f"commands outside tricmotion/commands/: {elsewhere}"
+

@@ -359,7 +359,7 @@ def test_check_prompts_are_not_training_captions(full_dataset):
 @pytest.mark.fulldata
 def test_caption_prompts_are_each_labels_own_training_captions(full_dataset):
     """`checks run --prompts captions` (the diagnostic): 3 captions per label, each one of that label's."""
-    from tricmotion.action_check import caption_prompts, gt_clips
+    from tricmotion.commands.checks import caption_prompts, gt_clips
     table, _ = checks.load_checks(checks.CHECKS_FILE)
     got = caption_prompts(full_dataset, set(table))
     own: dict[str, set] = {}

@@ -1,4 +1,4 @@
-"""`tricmotion sample` and tricmotion.sample: the CLI on the stand-in model (the same motion as the
+"""`tricmotion sample` and tricmotion.commands.sample: the CLI on the stand-in model (the same motion as the
 browser's pipeline, via tests/golden/pipeline-standin.json), output files, bad input, the checkpoint path."""
 import os
 import signal
@@ -212,7 +212,7 @@ def test_bad_settings(model_dir, tmp_path, capsys, bad, message):
 def test_visible_chars_is_the_golden_the_page_checks_too():
     """tests/golden/text.json's `visible` is what Vitest holds web/src/core/text.ts visibleChars to."""
     from tricmotion.goldens.text import PROMPTS
-    from tricmotion.sample import visible_chars
+    from tricmotion.commands.sample import visible_chars
 
     cases = json.loads((REPO_ROOT / "tests" / "golden" / "text.json").read_text())["cases"]
     assert [c["prompt"] for c in cases] == PROMPTS
@@ -307,8 +307,8 @@ def test_bad_model_folders(model_dir, tmp_path, capsys, change, message):
 
 
 def test_sample_module_imports_without_torch():
-    """`tricmotion.sample` itself pulls in no torch (only --checkpoint does)."""
-    code = "import sys; sys.modules['torch'] = None; import tricmotion.sample, tricmotion.cli"
+    """`tricmotion.commands.sample` and `.edit` pull in no torch (only --checkpoint does)."""
+    code = "import sys; sys.modules['torch'] = None; import tricmotion.commands.sample, tricmotion.commands.edit, tricmotion.cli"
     subprocess.run([sys.executable, "-c", code], check=True)
 
 

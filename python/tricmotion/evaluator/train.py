@@ -23,10 +23,9 @@ from tricmotion.evaluator.embed import Evaluator
 from tricmotion.evaluator.model import TextMotionModel, load_checkpoint, save_checkpoint
 from tricmotion.evaluator.protocol import same_label_keys
 from tricmotion.evaluator.text_features import CaptionFeatures
-from tricmotion.paths import REPO_ROOT, cache_dir
+from tricmotion.paths import REPO_ROOT
 from tricmotion.data.version import same_data
 
-NAMES = ("eval", "percep")
 
 
 @dataclass(frozen=True)
@@ -224,31 +223,3 @@ def train(cfg: dict, data_root: str | Path, out_dir: str | Path, texts: CaptionF
         " | motion->text " + " ".join(f"{k} {v:.3f}" for k, v in t["m2t"].items()) +
         " | chance " + " ".join(f"{k} {v:.3f}" for k, v in t["chance"].items()))
     return report
-
-
-def run(args) -> int:
-    cfg = load_config(args.config or config_path(args.name))
-    if cfg["name"] != args.name:
-        raise ValueError(f"config {args.config} is for {cfg['name']!r}, not {args.name!r}")
-    if args.max_epochs is not None:
-        cfg["train"] = {**cfg["train"], "max_epochs": args.max_epochs}
-    data = Path(args.data) if args.data else cache_dir() / "dataset"
-    out = Path(args.out) if args.out else cache_dir() / "evaluators" / args.name
-    if args.threads < 1:
-        raise ValueError(f"--threads must be >= 1, got {args.threads}")
-    train(cfg, data, out, progress=not args.quiet, log=lambda msg: print(msg, flush=True), threads=args.threads)
-    return 0
-
-
-def register(sub) -> None:
-    p = sub.add_parser("evaluator", help="text-motion evaluators (TMR-style retrieval models)")
-    inner = p.add_subparsers(dest="evaluator_command", metavar="SUBCOMMAND", required=True)
-    t = inner.add_parser("train", help="train `eval` (scores the metrics) or `percep` (the motion encoder of L_p)")
-    t.add_argument("--name", choices=NAMES, required=True)
-    t.add_argument("--config", help="config JSON (default configs/evaluator_<name>.json)")
-    t.add_argument("--data", help="dataset in HumanML3D layout (default cache/dataset)")
-    t.add_argument("--out", help="output folder (default cache/evaluators/<name>)")
-    t.add_argument("--max-epochs", type=int, help="override the config's max_epochs")
-    t.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
-    t.add_argument("--quiet", action="store_true", help="no progress bars")
-    t.set_defaults(func=run)

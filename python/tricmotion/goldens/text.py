@@ -16,7 +16,7 @@ import os
 import shutil
 
 from tricmotion.paths import FIXTURES, REPO_ROOT
-from tricmotion.sample import visible_chars
+from tricmotion.commands.sample import visible_chars
 
 MAX_TOKENS = 77  # tricmotion.text.TextEncoder's default
 PROMPTS = [

@@ -15,7 +15,7 @@ export const PARTS = BODY_PARTS.parts as Record<string, string[]>;
 export type PartName = keyof typeof BODY_PARTS.parts;
 
 /** Frames whose legs (every channel of LEGS' joints) an edit's mask (frames, J, 12) keeps -> (frames,) 0/1;
- * the page's shownJoints keeps what it showed of them (python/tricmotion/edit_cli.py legs_kept). */
+ * the page's shownJoints keeps what it showed of them (python/tricmotion/commands/edit.py legs_kept). */
 export function keptLegFrames(mask: ArrayLike<number>, frames: number, J: number): Uint8Array {
   if (mask.length !== frames * J * CHANNELS_2D) throw new Error(`keptLegFrames: a mask of ${mask.length} values for ${frames} frames`);
   const out = new Uint8Array(frames);

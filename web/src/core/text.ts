@@ -7,7 +7,7 @@
 
 /**
  * Default_Ignorable_Code_Point characters that are not Cf (those are caught by their category), as in
- * python/tricmotion/sample.py IGNORABLE_RANGES: combining grapheme joiner, Hangul fillers, Khmer
+ * python/tricmotion/commands/sample.py IGNORABLE_RANGES: combining grapheme joiner, Hangul fillers, Khmer
  * inherent vowels, Mongolian variation selectors, variation selectors, unassigned ignorables.
  */
 const INVISIBLE = /[\s\p{Cc}\p{Cf}\p{Z}\u034F\u115F\u1160\u17B4\u17B5\u180B-\u180F\u3164\uFE00-\uFE0F\uFFA0\uFFF0-\uFFF8\u{E0000}-\u{E0FFF}]/gu;

@@ -26,8 +26,8 @@ from tricmotion.outputs import OUTPUT_KINDS, encode_output
 from tricmotion.pipeline import check_settings, joints_of
 from tricmotion.runtime import load_model
 from tricmotion.retrieval import side
-from tricmotion.sample import (add_run_options, check_model_args, checked_prompt, gridded, retrieval_bank,
-                               say_what_retrieval_found, sampling_of, tokens_of)
+from tricmotion.commands.sample import (add_run_options, check_model_args, checked_prompt, gridded,
+                                       retrieval_bank, say_what_retrieval_found, sampling_of, tokens_of)
 
 
 def parse_range(text: str) -> tuple[float, float]:
