@@ -1,5 +1,6 @@
 # The two commands a new user types:  `make demo`  and  `make test`.
-# Both install what is missing first (Python venv in .venv, npm packages in node_modules).
+# Both install what is missing first: `make demo` the npm packages only (node_modules; the page needs
+# no Python), `make test` those and a Python venv in .venv with everything (pip install -e '.[train,dev]').
 PY := .venv/bin/python
 export ONNXRUNTIME_NODE_INSTALL := skip
 export HF_HUB_OFFLINE := 1
@@ -11,15 +12,16 @@ deps: .venv/.stamp node_modules/.stamp
 
 .venv/.stamp: pyproject.toml
 	test -x $(PY) || python3.11 -m venv .venv
-	$(PY) -m pip install -q -e '.[dev]'
+	@echo "installing the Python packages into .venv (pip install -e '.[train,dev]': PyTorch from PyPI, ~3 GB of wheels; minutes)"
+	$(PY) -m pip install -q -e '.[train,dev]'
 	touch $@
 
 node_modules/.stamp: package.json package-lock.json
 	npm ci --no-audit --no-fund
 	touch $@
 
-## Start the demo on the shipped model (public/models).
-demo: deps
+## Start the demo on the shipped model (public/models): Node only.
+demo: node_modules/.stamp
 	./scripts/demo.sh
 
 ## Run every test: Python (pytest), TypeScript (Vitest), browser (headless Chromium).
