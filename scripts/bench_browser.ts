@@ -41,7 +41,7 @@ import { PAGE_MEASURES, type PageSource } from '../web/src/ui/timing';
 import { launch, type Browser } from '../tests/browser/browser';
 import { serve } from '../tests/browser/server';
 import type { DenoiserBatch } from '../web/src/core/generate';
-import { clipFrames, parseMeta } from '../web/src/core/meta';
+import { paddedFrames, parseMeta, secondsToFrames } from '../web/src/core/meta';
 import { GaussianRNG } from '../web/src/core/rng';
 import { sessionModel, type OrtLike } from '../web/src/worker/ort-model';
 import { DENOISE_MEASURE, JOB_DONE_MARK, JOB_RECEIVED_MARK, JOB_STARTED_MARK, SESSIONS_MARK, type FromWorker, type LoadStages, type SessionsMark } from '../web/src/worker/protocol';
@@ -291,7 +291,8 @@ async function benchNode(dir: string, tokens: number, threads: number): Promise<
   const meta = parseMeta(JSON.parse(readFileSync(join(dir, 'meta.json'), 'utf8')));
   const den = await ortNode.InferenceSession.create(join(dir, 'denoiser.onnx'), { graphOptimizationLevel: 'all', intraOpNumThreads: threads, interOpNumThreads: 1 });
   const model = sessionModel(ortNode as unknown as OrtLike, meta, null as never, den as never);
-  const { frames, padded: T } = clipFrames(meta, SECONDS);
+  const frames = Math.min(secondsToFrames(SECONDS, meta.meta.fps), meta.meta.model.max_frames);
+  const T = paddedFrames(meta, frames);
   const C = meta.meta.text.dim;
   const rng = new GaussianRNG(SEED);
   const B = meta.guidanceInput ? 1 : 2;

@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { chainSeconds, parseChain, segmentProblem, serializeChain, type Segment } from '../../web/src/core/chain';
+import { chainSeconds, editSpec, genFrames, parseChain, segmentProblem, serializeChain, type Segment } from '../../web/src/core/chain';
 import { DEFAULT_LIMITS, parseSettings } from '../../web/src/core/settings';
 
 const gen: Segment = { kind: 'gen', prompt: 'a person walks forward', seed: 5, seconds: 3, run: { sampler: 'dpm', steps: 4, guidance: 4 } };
@@ -49,5 +49,15 @@ describe('the chain in the link', () => {
     expect(segmentProblem({ kind: 'extend', prompt: ' ', seed: 1, seconds: 2 }, [gen])).toMatch(/prompt is empty/);
     expect(segmentProblem({ kind: 'extend', prompt: '\u200b\u200b\ufeff', seed: 1, seconds: 2 }, [gen])).toMatch(/prompt is empty/);
     expect(segmentProblem({ kind: 'extend', prompt: 'a\u200bjump', seed: 1, seconds: 2 }, [gen])).toBeNull();
+  });
+});
+
+describe('segments in frames (what the worker runs)', () => {
+  it('turns the link\'s seconds into frames at the model\'s fps, a generation at most max_frames', () => {
+    expect(genFrames(gen as Extract<Segment, { kind: 'gen' }>, 20, 196)).toBe(60);
+    expect(genFrames({ ...gen, seconds: 9.8 } as Extract<Segment, { kind: 'gen' }>, 20, 196)).toBe(196);
+    expect(genFrames({ ...gen, seconds: 9.8 } as Extract<Segment, { kind: 'gen' }>, 20, 180)).toBe(180);
+    expect(chain.slice(1).map((s) => editSpec(s as Exclude<Segment, { kind: 'gen' }>, 20))).toEqual([
+      { kind: 'extend', frames: 80 }, { kind: 'between', start: 30, stop: 45 }, { kind: 'part', part: 'upper' }]);
   });
 });

@@ -1,5 +1,7 @@
 import { describe, expect, it } from 'vitest';
-import { betweenMask, editWindows, extended, keptOffset, partMask, reanchor } from '../../web/src/core/edit';
+import { betweenMask, editWindows, extended, keptOffset, partMask, planEdit, reanchor } from '../../web/src/core/edit';
+import { parseMeta } from '../../web/src/core/meta';
+import { LIMITS } from '../../web/src/core/settings';
 import { readJson } from './fixtures';
 
 const golden = readJson('golden/edit.json');
@@ -36,5 +38,28 @@ describe('edits against tests/golden/edit.json (python/tricmotion/edit.py)', () 
     expect(before.degrees).toBeCloseTo(r.before.degrees, 8);
     expect(before.metres).toBeGreaterThan(0.1);
     expect(keptOffset(out, r.source, r.root_known, r.D).metres).toBeLessThan(1e-9);
+  });
+});
+
+describe('planEdit (the one planner: the worker runs its plan)', () => {
+  const meta = parseMeta(readJson('fixtures/web/meta.json'));
+  const J = meta.joints;
+  const base = (frames: number) => ({ x2d: new Float64Array(frames * J * 12), frames });
+
+  it('plans the windows, and a short window starts earlier on kept frames (at least LIMITS.seconds.min)', () => {
+    const p = planEdit(meta, { kind: 'between', start: 100, stop: 110 }, base(120));
+    expect(p.frames).toBe(120);
+    const overlap = Math.round(LIMITS.edit_overlap_seconds.default * meta.meta.fps);
+    const minFrames = Math.ceil(LIMITS.seconds.min * meta.meta.fps);
+    expect(p.windows).toEqual(editWindows(Array.from({ length: 120 }, (_, f) => f >= 100 && f < 110), meta.meta.model.max_frames, overlap));
+    expect(p.windows).toEqual([[100 - overlap, 120]]);
+    expect(p.runs).toEqual([[Math.min(100 - overlap, 120 - minFrames), 120]]);
+    const long = planEdit(meta, { kind: 'extend', frames: 300 }, base(120));
+    expect(long.frames).toBe(420);
+    expect(long.runs).toEqual(long.windows);
+    expect(long.runs.length).toBeGreaterThan(1);
+    expect(planEdit(meta, { kind: 'part', part: 'upper' }, base(120)).runs.length).toBe(1);
+    expect(() => planEdit(meta, { kind: 'between', start: 0, stop: 120 }, base(120))).toThrow(/covers the whole clip/);
+    expect(() => planEdit(meta, { kind: 'part', part: 'upper' }, { x2d: new Float64Array(5), frames: 120 })).toThrow(/has 5 values/);
   });
 });

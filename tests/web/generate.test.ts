@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { generate, type DenoiserBatch, type Model } from '../../web/src/core/generate';
-import { clipFrames, parseMeta } from '../../web/src/core/meta';
+import { paddedFrames, parseMeta, secondsToFrames } from '../../web/src/core/meta';
 import { readJson } from './fixtures';
 
 const rawMeta = readJson('fixtures/web/meta.json');
@@ -39,8 +39,10 @@ describe('meta.json contract', () => {
     expect(meta.joints).toBe(22);
     expect(meta.frameMultiple).toBe(14);
     expect(meta.schedule.T).toBe(50);
-    expect(clipFrames(meta, 9.8)).toEqual({ frames: 196, padded: 196 });
-    expect(clipFrames(meta, 2)).toEqual({ frames: 40, padded: 42 });
+    expect(secondsToFrames(9.8, meta.meta.fps)).toBe(196);
+    expect(paddedFrames(meta, 196)).toBe(196);
+    expect(secondsToFrames(2, meta.meta.fps)).toBe(40);
+    expect(paddedFrames(meta, 40)).toBe(42);
   });
 
   it('names the broken field', () => {
@@ -57,7 +59,7 @@ describe('meta.json contract', () => {
 });
 
 describe('generate() with a stand-in model', () => {
-  const req = { ids: [101, 1037, 2711, 7365, 2830, 102], duration: 2, sampler: 'dpm' as const, steps: 5, guidance: 4, seed: 11 };
+  const req = { ids: [101, 1037, 2711, 7365, 2830, 102], frames: 40, sampler: 'dpm' as const, steps: 5, guidance: 4, seed: 11 };
 
   it('runs guidance as a batch of 2 (prompt, null text) on padded frames, and returns finite joints', async () => {
     const m = standIn();
@@ -106,16 +108,16 @@ describe('generate() with a stand-in model', () => {
 
 describe('edits through generate (core/edit.ts runEdit)', () => {
   it('extends twice past 9.8 s in windows, regenerates the upper body, and keeps every kept value bit for bit', async () => {
-    const { extended, partMask, runEdit } = await import('../../web/src/core/edit');
+    const { editPlan, extended, partMask, runEdit } = await import('../../web/src/core/edit');
     const J = meta.joints;
     const per = J * 12;
     const req = { ids: [101, 2711, 102], sampler: 'dpm' as const, steps: 3, guidance: 4, seed: 5 };
-    const first = await generate(meta, standIn(), { ...req, duration: 6 });
+    const first = await generate(meta, standIn(), { ...req, frames: 120 });
     let chain = first.x2d;
     for (const seconds of [7.8, 7.8]) {
       const frames = chain.length / per;
       const e = extended(chain, frames, seconds * meta.meta.fps, J);
-      const r = await runEdit(meta, standIn(), req, e.x2d, e.mask);
+      const r = await runEdit(meta, standIn(), req, editPlan(meta, e.x2d, e.mask));
       expect(Array.from(r.x2d.subarray(0, chain.length))).toEqual(Array.from(chain));
       chain = r.x2d;
     }
@@ -123,10 +125,10 @@ describe('edits through generate (core/edit.ts runEdit)', () => {
     expect(frames).toBe(120 + 2 * 156);
     const mask = partMask(frames, 'upper', meta.skeleton.jointNames);
     const model = standIn();
-    const r = await runEdit(meta, model, req, chain, mask);
+    const r = await runEdit(meta, model, req, editPlan(meta, chain, mask));
     expect(r.windows.length).toBeGreaterThan(2);
     for (let i = 0; i < chain.length; i++) if (mask[i]) expect(r.x2d[i]).toBe(chain[i]);
     expect(r.x2d.some((v, i) => !mask[i] && v !== chain[i])).toBe(true);
-    await expect(runEdit(meta, standIn(), req, chain, new Uint8Array(chain.length).fill(1))).rejects.toThrow(/nothing left to generate/);
+    expect(() => editPlan(meta, chain, new Uint8Array(chain.length).fill(1))).toThrow(/nothing left to generate/);
   });
 });

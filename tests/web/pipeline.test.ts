@@ -10,7 +10,7 @@ import * as ort from 'onnxruntime-node';
 import { existsSync, readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { generate } from '../../web/src/core/generate';
-import { parseMeta } from '../../web/src/core/meta';
+import { parseMeta, secondsToFrames } from '../../web/src/core/meta';
 import type { SamplerKind } from '../../web/src/core/samplers';
 import { sessionModel, type OrtLike } from '../../web/src/worker/ort-model';
 
@@ -37,7 +37,7 @@ async function checkAgainst(modelDir: string, goldenPath: string, tolerance: num
   for (const run of golden.runs) {
     let firstX0: Float64Array | null = null;
     const res = await generate(meta, model,
-      { ids: golden.ids, duration: golden.duration, sampler: run.sampler as SamplerKind, steps: run.steps, guidance: golden.guidance, seed: golden.seed },
+      { ids: golden.ids, frames: secondsToFrames(golden.duration, meta.meta.fps), sampler: run.sampler as SamplerKind, steps: run.steps, guidance: golden.guidance, seed: golden.seed },
       { onStep: (s) => { if (s.i === 0) firstX0 = s.x0; } });
     expect(res.frames, run.sampler).toBe(golden.frames);
     const x0 = (firstX0 as Float64Array | null)!.subarray(0, run.first_x0.length);

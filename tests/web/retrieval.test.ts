@@ -8,7 +8,7 @@ import { describe, expect, it } from 'vitest';
 import * as ort from 'onnxruntime-node';
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
-import { runEdit, betweenMask } from '../../web/src/core/edit';
+import { runEdit, betweenMask, editPlan } from '../../web/src/core/edit';
 import { generate } from '../../web/src/core/generate';
 import { parseMeta } from '../../web/src/core/meta';
 import { parseBank, reference, retrievalX0, retrieve, side, stepWeights, type MotionBank } from '../../web/src/core/retrieval';
@@ -82,18 +82,18 @@ describe('retrieval (core/retrieval.ts) against Python', () => {
     const bank = loadBank('tests/fixtures/web/standin-bank');
     const retrieval = { bank, side: 0 };
     for (const run of p.runs) {
-      const res = await generate(meta, model, { ids: p.ids, duration: p.duration, sampler: run.sampler as SamplerKind, steps: run.steps, guidance: p.guidance, seed: p.seed, retrieval });
+      const res = await generate(meta, model, { ids: p.ids, frames: p.frames, sampler: run.sampler as SamplerKind, steps: run.steps, guidance: p.guidance, seed: p.seed, retrieval });
       expect(res.retrieval?.guidedBy).toBe(bank.names[0]);
       expect(maxAbs(res.x2d, run.x2d), `${run.sampler} x2d`).toBeLessThan(1e-4);
       expect(maxAbs(res.joints, run.joints), `${run.sampler} joints`).toBeLessThan(1e-4);
       // and without the bank the sample is another
-      const plain = await generate(meta, model, { ids: p.ids, duration: p.duration, sampler: run.sampler as SamplerKind, steps: run.steps, guidance: p.guidance, seed: p.seed });
+      const plain = await generate(meta, model, { ids: p.ids, frames: p.frames, sampler: run.sampler as SamplerKind, steps: run.steps, guidance: p.guidance, seed: p.seed });
       expect(maxAbs(plain.x2d, run.x2d)).toBeGreaterThan(0.1);
     }
-    const first = await generate(meta, model, { ids: p.ids, duration: p.duration, sampler: 'dpm', steps: 8, guidance: p.guidance, seed: p.seed, retrieval });
+    const first = await generate(meta, model, { ids: p.ids, frames: p.frames, sampler: 'dpm', steps: 8, guidance: p.guidance, seed: p.seed, retrieval });
     const J = meta.joints;
     const edited = await runEdit(meta, model, { ids: p.ids, sampler: 'dpm', steps: 8, guidance: p.guidance, seed: p.seed, retrieval },
-      first.x2d, betweenMask(first.frames, p.edit.start, p.edit.stop, J));
+      editPlan(meta, first.x2d, betweenMask(first.frames, p.edit.start, p.edit.stop, J)));
     expect(maxAbs(edited.x2d, p.edit.x2d), 'edit x2d').toBeLessThan(1e-4);
     await te.release();
     await den.release();

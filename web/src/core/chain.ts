@@ -10,9 +10,14 @@
  * The prompt comes last, so it may hold '~'. Every edit runs with the chain's sampler, steps and
  * guidance (the gen segment's). `parseChain` never throws: a bad entry is refused with a notice, and
  * the entries after it are dropped (each edit works on the motion the ones before it made).
+ *
+ * Seconds are the link's unit; the worker runs frames: `genFrames` and `editSpec` turn a segment into
+ * what it runs (meta.ts secondsToFrames, the one place the page does that).
  */
 import BODY_PARTS from '../../../python/tricmotion/body_parts.json';
 import { DEFAULT_LIMITS, LIMITS, MAX_PROMPT_CHARS, MAX_SEED, SAMPLERS, onGrid, parseNumber, type Limits, type SamplerName } from './settings';
+import type { EditSpec } from './edit';
+import { secondsToFrames } from './meta';
 import { visibleChars } from './text';
 
 export const CHAIN_KEY = 'seg';
@@ -33,6 +38,20 @@ export function chainSeconds(segments: readonly Segment[]): number {
   let s = 0;
   for (const seg of segments) if (seg.kind === 'gen') s = seg.seconds; else if (seg.kind === 'extend') s += seg.seconds;
   return onGrid(s, 0.01);
+}
+
+/** The frames a generation makes at the model's `fps`, at most its maxFrames. */
+export function genFrames(seg: Extract<Segment, { kind: 'gen' }>, fps: number, maxFrames: number): number {
+  return Math.min(secondsToFrames(seg.seconds, fps), maxFrames);
+}
+
+/** An edit segment as the worker runs it, in frames at the model's `fps` (core/edit.ts planEdit). */
+export function editSpec(seg: Exclude<Segment, { kind: 'gen' }>, fps: number): EditSpec {
+  switch (seg.kind) {
+    case 'extend': return { kind: 'extend', frames: secondsToFrames(seg.seconds, fps) };
+    case 'between': return { kind: 'between', start: secondsToFrames(seg.from, fps), stop: secondsToFrames(seg.to, fps) };
+    case 'part': return { kind: 'part', part: seg.part };
+  }
 }
 
 const num = parseNumber;

@@ -3,7 +3,9 @@
  * ties the two): a motion is its normalised 2D layout x2d (F, J, 12), an edit a known-values mask of
  * the same layout (1 = kept). Masks for in-between, body part (python/tricmotion/body_parts.json) and
  * extend; the windows a long edit runs in; re-anchoring of kept ranges after generated frames (the
- * root is stored as velocities); `runEdit` runs the windows through `generate`.
+ * root is stored as velocities). The one planner of an edit: `planEdit` (an EditSpec, in frames, on a
+ * motion -> its known values, mask and windows), which the worker runs with `runEdit` (the windows
+ * through `generate`).
  */
 import BODY_PARTS from '../../../python/tricmotion/body_parts.json';
 import { LIMITS } from './settings';
@@ -85,6 +87,51 @@ export function editWindows(unknown: ArrayLike<boolean | number>, maxFrames: num
     const stop = Math.min(F, start + maxFrames);
     windows.push([start, stop]);
     done = stop;
+  }
+}
+
+/** What an edit regenerates, in frames: frames [start, stop), a body part (body_parts.json) in every
+ * frame, or `frames` more frames. (The page turns a chain segment's seconds into this: chain.ts segmentJob.) */
+export type EditSpec =
+  | { kind: 'between'; start: number; stop: number }
+  | { kind: 'part'; part: string }
+  | { kind: 'extend'; frames: number };
+
+/** An edit, planned: the known values and mask (frames, J, 12) normalised, 1 = kept; `windows` as
+ * editWindows gives them, and `runs`: the frames [start, stop) each window generates (a window shorter
+ * than the shortest clip starts earlier, on kept frames). */
+export interface EditPlan {
+  x2d: Float64Array;
+  mask: Uint8Array;
+  frames: number;
+  windows: [number, number][];
+  runs: [number, number][];
+}
+
+/** The plan of an edit of x2d (frames, J, 12) normalised with knownMask (same layout, 1 = kept). */
+export function editPlan(meta: LoadedMeta, x2d: Float64Array, knownMask: Uint8Array): EditPlan {
+  const J = meta.joints;
+  const per = J * CHANNELS_2D;
+  const frames = x2d.length / per;
+  if (!Number.isInteger(frames) || knownMask.length !== x2d.length) throw new Error(`x2d (${x2d.length}) and knownMask (${knownMask.length}) must both be (frames, ${J}, 12)`);
+  if (knownMask.every((m) => m)) throw new Error('the edit keeps everything: nothing left to generate');
+  if (knownMask.every((m) => !m)) throw new Error('the edit keeps nothing: generate a new motion instead');
+  const fps = meta.meta.fps;
+  const unknown = Array.from({ length: frames }, (_, f) => knownMask.subarray(f * per, (f + 1) * per).some((m) => !m));
+  const windows = editWindows(unknown, meta.meta.model.max_frames, Math.round(LIMITS.edit_overlap_seconds.default * fps));
+  const minFrames = Math.ceil(LIMITS.seconds.min * fps);
+  const runs = windows.map(([s0, stop]): [number, number] => [Math.max(0, Math.min(s0, stop - minFrames)), stop]);
+  return { x2d, mask: knownMask, frames, windows, runs };
+}
+
+/** The plan of `edit` on a motion (its normalised 2D layout (frames, J, 12)). */
+export function planEdit(meta: LoadedMeta, edit: EditSpec, base: { x2d: Float64Array; frames: number }): EditPlan {
+  const J = meta.joints;
+  if (base.x2d.length !== base.frames * J * CHANNELS_2D) throw new Error(`the motion to edit has ${base.x2d.length} values, not ${base.frames} x ${J} x ${CHANNELS_2D}`);
+  switch (edit.kind) {
+    case 'between': return editPlan(meta, base.x2d, betweenMask(base.frames, edit.start, edit.stop, J));
+    case 'part': return editPlan(meta, base.x2d, partMask(base.frames, edit.part, meta.meta.skeleton.joint_names));
+    case 'extend': { const e = extended(base.x2d, base.frames, edit.frames, J); return editPlan(meta, e.x2d, e.mask); }
   }
 }
 
@@ -182,31 +229,22 @@ export interface EditResult {
 }
 
 /**
- * Run an edit: x2d (frames, J, 12) normalised, knownMask (frames, J, 12) 1 = kept -> the edited motion,
- * window by window (editWindows, seeds windowSeed), then reanchor. hooks.onStep sees each window's steps.
+ * Run an edit's plan (planEdit, editPlan) -> the edited motion, window by window (its runs, seeds
+ * windowSeed), then reanchor. hooks.onStep sees each window's steps.
  */
 export async function runEdit(
-  meta: LoadedMeta, model: Model, req: Omit<GenerateRequest, 'duration' | 'known' | 'knownMask'>,
-  x2d: Float64Array, knownMask: Uint8Array, hooks: Parameters<typeof generate>[3] = {},
+  meta: LoadedMeta, model: Model, req: Omit<GenerateRequest, 'frames' | 'known' | 'knownMask'>,
+  plan: EditPlan, hooks: Parameters<typeof generate>[3] = {},
 ): Promise<EditResult> {
   const J = meta.joints;
   const per = J * CHANNELS_2D;
-  const frames = x2d.length / per;
-  if (!Number.isInteger(frames) || knownMask.length !== x2d.length) throw new Error(`x2d (${x2d.length}) and knownMask (${knownMask.length}) must both be (frames, ${J}, 12)`);
-  if (knownMask.every((m) => m)) throw new Error('the edit keeps everything: nothing left to generate');
-  if (knownMask.every((m) => !m)) throw new Error('the edit keeps nothing: generate a new motion instead');
-  const fps = meta.meta.fps;
-  const unknown = Array.from({ length: frames }, (_, f) => knownMask.subarray(f * per, (f + 1) * per).some((m) => !m));
-  const windows = editWindows(unknown, meta.meta.model.max_frames, Math.round(LIMITS.edit_overlap_seconds.default * fps));
-  const minFrames = Math.ceil(LIMITS.seconds.min * fps);
+  const { x2d, mask: knownMask, frames } = plan;
   const out = x2d.map((v, i) => v * knownMask[i]);
   const done = Uint8Array.from(knownMask);
   let last: GenerateResult | undefined;
-  for (let k = 0; k < windows.length; k++) {
-    const [s0, stop] = windows[k];
-    const start = Math.max(0, Math.min(s0, stop - minFrames));
+  for (const [k, [start, stop]] of plan.runs.entries()) {
     last = await generate(meta, model, {
-      ...req, duration: (stop - start) / fps, seed: windowSeed(req.seed, k),
+      ...req, frames: stop - start, seed: windowSeed(req.seed, k),
       known: out.subarray(start * per, stop * per), knownMask: done.subarray(start * per, stop * per),
     }, hooks);
     out.set(last.x2d, start * per);
@@ -221,5 +259,5 @@ export async function runEdit(
   const fixed = featuresTo2d(normalise(reanchor(features, source, rootKnown, D), mean, std), frames, J);
   for (let i = 0; i < out.length; i++) if (!knownMask[i]) out[i] = fixed[i];
   const offsetAfter = keptOffset(denormalise(featuresFrom2d(out, frames, J), mean, std), source, rootKnown, D);
-  return { x2d: out, frames, windows, offsetBefore, offsetAfter, last: last! };
+  return { x2d: out, frames, windows: plan.windows, offsetBefore, offsetAfter, last: last! };
 }

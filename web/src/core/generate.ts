@@ -7,7 +7,7 @@
  * The initial noise x_T (1, T, J, 12) and every later noise come from GaussianRNG(seed), so a seed
  * and a setting reproduce a result.
  */
-import { clipFrames, type LoadedMeta } from './meta';
+import { paddedFrames, type LoadedMeta } from './meta';
 import { CHANNELS_2D, shownJoints } from './motion';
 import { reference, retrievalInfo, retrievalX0, retrieve, stepWeights, type MotionBank, type RetrievalInfo } from './retrieval';
 import { GaussianRNG } from './rng';
@@ -45,7 +45,8 @@ export interface Model {
 
 export interface GenerateRequest {
   ids: number[];
-  duration: number;
+  /** the clip's length in frames, 1..max_frames (the page turns its seconds into frames: meta.ts secondsToFrames) */
+  frames: number;
   sampler: SamplerKind;
   steps: number;
   guidance: number;
@@ -91,7 +92,10 @@ export async function generate(
   const J = meta.joints;
   const C = meta.meta.text.dim;
   const { mean, std } = meta.meta.normalisation;
-  const { frames, padded: T } = clipFrames(meta, req.duration);
+  const frames = req.frames;
+  if (!(Number.isInteger(frames) && frames >= 1 && frames <= meta.meta.model.max_frames))
+    throw new Error(`a clip of ${frames} frames: the model makes 1-${meta.meta.model.max_frames} frames at a time`);
+  const T = paddedFrames(meta, frames);
   // the joints shown and exported stand on the bundle's skeleton when it gives rest offsets (fitBones),
   // with planted feet unless the request says not
   const skeleton = { parents: meta.skeleton.parents, offsets: meta.meta.skeleton.offsets };

@@ -270,9 +270,15 @@ export function modelLine(meta: ModelMeta): string {
   return `Model “${meta.model.name}” · ${meta.model.blocks} blocks · s = ${meta.model.s} · ${how} · data ${p.data_version} · ${p.licences.join('; ')}`;
 }
 
-/** Frames of a clip of `seconds` and the padded length the denoiser runs on. */
-export function clipFrames(meta: LoadedMeta, seconds: number): { frames: number; padded: number } {
-  const frames = Math.min(Math.round(seconds * meta.meta.fps), meta.meta.model.max_frames);
+/** The padded length the denoiser runs on for a clip of `frames` (a multiple of frameMultiple). Inside
+ * core a clip's length is frames; seconds are the controls' and the links' unit (secondsToFrames). */
+export function paddedFrames(meta: LoadedMeta, frames: number): number {
   const k = meta.frameMultiple;
-  return { frames, padded: Math.ceil(frames / k) * k };
+  return Math.ceil(frames / k) * k;
+}
+
+/** Seconds (a control's or a link's) -> frames at the model's fps: the one place the page turns
+ * seconds into frames (ui/app.ts, core/chain.ts segmentJob). */
+export function secondsToFrames(seconds: number, fps: number): number {
+  return Math.round(seconds * fps);
 }

@@ -1,5 +1,5 @@
 /** The page: settings <-> URL hash, the viewer and player bar, the generator worker, the S-Fus view. */
-import { MAX_CHAIN_SECONDS, MAX_SEGMENTS, PART_NAMES, chainSeconds, parseChain, segmentProblem, serializeChain, type Segment } from '../core/chain';
+import { MAX_CHAIN_SECONDS, MAX_SEGMENTS, PART_NAMES, chainSeconds, editSpec, genFrames, parseChain, segmentProblem, serializeChain, type Segment } from '../core/chain';
 import { clipFromJson, parseSkeleton, type Clip, type Skeleton } from '../core/clip';
 import { fileStem, secondsTag } from '../core/filename';
 import { MODEL_FILES, modelLine, type ModelMeta } from '../core/meta';
@@ -7,7 +7,7 @@ import { shownJoints } from '../core/motion';
 import type { RetrievalInfo } from '../core/retrieval';
 import { DEFAULT_LIMITS, DEFAULT_SETTINGS, MAX_LINK_CHARS, clampSettings, parseNumber, parseSettings, serializeSettings, type Limits, type Settings } from '../core/settings';
 import { MotionViewer } from '../viewer/motion-viewer';
-import type { BackendName, EditSpec, FromWorker } from '../worker/protocol';
+import type { BackendName, FromWorker } from '../worker/protocol';
 import { LIMITS } from '../core/settings';
 import { visibleChars } from '../core/text';
 import { Controls } from './controls';
@@ -282,17 +282,16 @@ export class App {
     this.job = { id, prompt: seg.prompt, settings: s, started: performance.now(), segment: seg, before: this.viewer.clip };
     this.controls.setBusy(true);
     this.setProgress(0);
+    const meta = (this.model as Extract<ModelState, { state: 'ready' }>).meta;
     if (seg.kind === 'gen') {
       this.setStatus('Encoding the prompt…');
-      this.client.generate({ type: 'generate', id, prompt: seg.prompt, request: { duration: seg.seconds, ...seg.run, seed: seg.seed, plantFeet: s.plant } });
+      const frames = genFrames(seg, meta.fps, meta.model.max_frames);
+      this.client.generate({ type: 'generate', id, prompt: seg.prompt, request: { frames, ...seg.run, seed: seg.seed, plantFeet: s.plant } });
       return;
     }
     const chain = this.chain!;
-    const fps = (this.model as Extract<ModelState, { state: 'ready' }>).meta.fps;
     const gen = chain.segments[0] as Extract<Segment, { kind: 'gen' }>;
-    const edit: EditSpec = seg.kind === 'extend' ? { kind: 'extend', frames: Math.round(seg.seconds * fps) }
-      : seg.kind === 'between' ? { kind: 'between', start: Math.round(seg.from * fps), stop: Math.round(seg.to * fps) }
-        : { kind: 'part', part: seg.part };
+    const edit = editSpec(seg, meta.fps);
     this.setStatus(`Editing (${seg.kind === 'between' ? 'in-between' : seg.kind === 'part' ? `regenerate ${seg.part.replace('_', ' ')}` : `extend by ${seg.seconds} s`})…`);
     this.client.edit({ type: 'edit', id, prompt: seg.prompt, request: { ...gen.run, seed: seg.seed, plantFeet: s.plant }, edit, base: { x2d: chain.x2d, frames: chain.frames, planted: chain.planted } });
   }

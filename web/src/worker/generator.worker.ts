@@ -14,18 +14,18 @@
 /// <reference lib="webworker" />
 import { Tokenizer } from '@huggingface/tokenizers';
 import type * as OrtTypes from 'onnxruntime-web';
-import { betweenMask, editWindows, extended, keptLegFrames, partMask, runEdit } from '../core/edit';
+import { keptLegFrames, planEdit, runEdit } from '../core/edit';
 import { generate, type GenerateRequest, type Model } from '../core/generate';
-import { CHANNELS_2D, shownJoints } from '../core/motion';
-import { DEFAULT_SETTINGS, LIMITS } from '../core/settings';
+import { shownJoints } from '../core/motion';
+import { DEFAULT_SETTINGS } from '../core/settings';
 import { canCheckDigests, type FileDigest } from '../core/integrity';
-import { clipFrames, parseMeta, type LoadedMeta } from '../core/meta';
+import { paddedFrames, parseMeta, secondsToFrames, type LoadedMeta } from '../core/meta';
 import { BANK_FILES, parseBank, side, type MotionBank } from '../core/retrieval';
 import { samplerTimesteps } from '../core/samplers';
 import { tokenize, visibleChars } from '../core/text';
 import { LoadError, fetchChecked, modelFile, modelSource, openModelCache } from './model-files';
 import { sessionModel } from './ort-model';
-import { DENOISE_MEASURE, JOB_DONE_MARK, JOB_RECEIVED_MARK, JOB_STARTED_MARK, SESSIONS_MARK, type BackendName, type FromWorker, type EditSpec, type LoadFailure, type LoadStages, type Request, type SessionsMark, type ToWorker } from './protocol';
+import { DENOISE_MEASURE, JOB_DONE_MARK, JOB_RECEIVED_MARK, JOB_STARTED_MARK, SESSIONS_MARK, type BackendName, type FromWorker, type LoadFailure, type LoadStages, type Request, type SessionsMark, type ToWorker } from './protocol';
 
 type Ort = typeof OrtTypes;
 
@@ -229,7 +229,7 @@ async function warmUp(meta: LoadedMeta, tokenizer: Tokenizer, s: Pick<Loaded, 'o
   const model = sessionModel(s.ort, meta, s.textEncoder, s.denoiser);
   const ids = tokenize(tokenizer, DEFAULT_SETTINGS.prompt, meta.meta.text.max_tokens).ids;
   await model.encodeText(ids);
-  const { padded: T } = clipFrames(meta, DEFAULT_SETTINGS.duration);
+  const T = paddedFrames(meta, Math.min(secondsToFrames(DEFAULT_SETTINGS.duration, meta.meta.fps), meta.meta.model.max_frames));   // the default control's
   const B = meta.guidanceInput ? 1 : 2, L = ids.length, C = meta.meta.text.dim;   // as core/generate runs it
   await model.denoise({
     B, T, L, x_t: new Float32Array(B * T * meta.joints * 12), t: new Array<number>(B).fill(0), words: new Float32Array(B * L * C),
@@ -305,7 +305,7 @@ async function runJob(id: number, prompt: string, request: { sampler: GenerateRe
 
 async function runGenerate(id: number, prompt: string, request: Request): Promise<void> {
   if (!loaded) throw new Error('no model is loaded');
-  await runJob(id, prompt, request, clipFrames(loaded.meta, request.duration).frames, 1, async (model, ids, hooks) => {
+  await runJob(id, prompt, request, request.frames, 1, async (model, ids, hooks) => {
     const r = await generate(loaded!.meta, model, { ...coreRequest(request, prompt), ids }, hooks);
     const planted = (request.plantFeet ?? true) ? r.joints : shownOf(loaded!.meta, r.x2d, r.frames, true);
     return { joints: r.joints, planted, frames: r.frames, x2d: r.x2d, textMs: r.timings.textMs, stepMs: r.timings.stepMs, extra: { retrieval: r.retrieval } };
@@ -318,32 +318,14 @@ function shownOf(meta: LoadedMeta, x2d: Float64Array, frames: number, plant: boo
   return shownJoints(x2d, frames, meta.joints, mean, std, { parents: meta.skeleton.parents, offsets: meta.meta.skeleton.offsets }, plant, kept);
 }
 
-/** The known-values layout and mask of an edit of `base` (core/edit.ts). */
-function editInput(meta: LoadedMeta, edit: EditSpec, base: { x2d: Float64Array; frames: number }): { x2d: Float64Array; mask: Uint8Array } {
-  const J = meta.joints;
-  if (base.x2d.length !== base.frames * J * CHANNELS_2D) throw new Error(`the motion to edit has ${base.x2d.length} values, not ${base.frames} x ${J} x ${CHANNELS_2D}`);
-  switch (edit.kind) {
-    case 'between': return { x2d: base.x2d, mask: betweenMask(base.frames, edit.start, edit.stop, J) };
-    case 'part': return { x2d: base.x2d, mask: partMask(base.frames, edit.part, meta.meta.skeleton.joint_names) };
-    case 'extend': return extended(base.x2d, base.frames, edit.frames, J);
-  }
-}
-
 async function runEditJob(m: Extract<ToWorker, { type: 'edit' }>): Promise<void> {
   if (!loaded) throw new Error('no model is loaded');
   const meta = loaded.meta;
-  const { x2d, mask } = editInput(meta, m.edit, m.base);
-  const per = meta.joints * CHANNELS_2D;
-  const frames = x2d.length / per;
-  const unknown = Array.from({ length: frames }, (_, f) => mask.subarray(f * per, (f + 1) * per).some((v) => !v));
-  const windows = editWindows(unknown, meta.meta.model.max_frames, Math.round(LIMITS.edit_overlap_seconds.default * meta.meta.fps));
-  const first = windows.length ? Math.max(windows[0][1] - windows[0][0], Math.ceil(LIMITS.seconds.min * meta.meta.fps)) : frames;
-  await runJob(m.id, m.prompt, m.request, Math.min(first, frames), windows.length, async (model, ids, hooks) => {
-    const stepMs: number[] = [];
-    let textMs = 0;
-    const r = await runEdit(meta, model, { ...coreRequest(m.request, m.prompt), ids }, x2d, mask, hooks);
-    stepMs.push(...r.last.timings.stepMs);
-    textMs = r.last.timings.textMs;
+  const plan = planEdit(meta, m.edit, m.base);
+  const { frames, mask, runs } = plan;
+  await runJob(m.id, m.prompt, m.request, runs[0][1] - runs[0][0], runs.length, async (model, ids, hooks) => {
+    const r = await runEdit(meta, model, { ...coreRequest(m.request, m.prompt), ids }, plan, hooks);
+    const { stepMs, textMs } = r.last.timings;
     // the legs the edit keeps stay as the chain has them, planted and locked (core/motion.ts shownJoints, kept)
     const planted = shownOf(meta, r.x2d, frames, true, { joints: m.base.planted, frames: keptLegFrames(mask, frames, meta.joints) });
     const joints = (m.request.plantFeet ?? true) ? planted : shownOf(meta, r.x2d, frames, false);

@@ -1,5 +1,6 @@
 /** Messages between the page and the generator worker. */
 import type { FileProgress } from '../core/download';
+import type { EditSpec } from '../core/edit';
 import type { GenerateRequest } from '../core/generate';
 import type { ModelMeta } from '../core/meta';
 import type { RetrievalInfo } from '../core/retrieval';
@@ -12,19 +13,16 @@ export type ToWorker =
   | { type: 'generate'; id: number; prompt: string; request: Request }
   /** an edit of `base` (the shown motion or chain: normalised 2D layout (frames, J, 12), and its planted
    * and locked joints (frames, J, 3), whose legs the edit keeps where it keeps them) by core/edit.ts runEdit */
-  | { type: 'edit'; id: number; prompt: string; request: Omit<Request, 'duration'>; edit: EditSpec; base: { x2d: Float64Array; frames: number; planted: Float32Array } }
+  | { type: 'edit'; id: number; prompt: string; request: Omit<Request, 'frames'>; edit: EditSpec; base: { x2d: Float64Array; frames: number; planted: Float32Array } }
   | { type: 'cancel'; id: number }
   | TestHook;
 
-/** A generation's settings as the page sends them; retrieval: guide it with the bundle's motion bank
+/** A generation's settings as the page sends them (the clip's length in frames); retrieval: guide it with the bundle's motion bank
  * when it has one (core/retrieval.ts; default true); the worker adds the bank and the prompt's side. */
 export type Request = Omit<GenerateRequest, 'ids' | 'known' | 'knownMask' | 'retrieval'> & { retrieval?: boolean };
 
-/** What an edit regenerates: frames [start, stop), a body part (body_parts.json) in every frame, or `frames` more frames. */
-export type EditSpec =
-  | { kind: 'between'; start: number; stop: number }
-  | { kind: 'part'; part: string }
-  | { kind: 'extend'; frames: number };
+/** What an edit regenerates, in frames (core/edit.ts, whose planEdit the worker runs). */
+export type { EditSpec };
 
 /** Test builds only (`npm run build:test`, Vite mode "test"): throw outside any handler so the page
  * sees a worker crash. A production build drops its handler (`import.meta.env.MODE` is constant). */
