@@ -312,6 +312,22 @@ def test_sample_module_imports_without_torch():
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
+@pytest.mark.parametrize("argv", [
+    ["train", "--config", "configs/demo.json", "--steps", "1"],            # torch when the parser is built
+    ["sample", "a person walks", "--checkpoint", "checkpoints/demo/release.pt", "--out", "OUT/a.npy"],  # when it runs
+], ids=["train", "sample --checkpoint"])
+def test_a_command_that_needs_torch_names_the_train_install(tmp_path, argv):
+    """On the sampling install (`pip install .`: no torch), a command that needs torch prints one line
+    naming the install that has it and exits 2, writing nothing."""
+    argv = [a.replace("OUT", str(tmp_path)) for a in argv] + ["--out", str(tmp_path / "run")] * (argv[0] == "train")
+    code = f"import sys; sys.modules['torch'] = None\nfrom tricmotion.cli import main\nsys.exit(main({argv!r}))\n"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO_ROOT)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.strip().splitlines()[-1:] == [f"tricmotion {argv[0]}: error: this needs torch, which only the training "
+                                                   "install has: pip install '.[train]' (in the repository)"], run.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_onnx_pipeline_runs_without_torch(model_dir):
     """The default path of `tricmotion sample` (ONNX files -> joints) never imports torch, nor
     scipy.ndimage (half a second of the command's start)."""
