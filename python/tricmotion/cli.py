@@ -69,8 +69,26 @@ class Terminated(BaseException):
     a clear error (onnx_model.session's, say) must not catch it (it did, during session creation)."""
 
 
-def _terminate(signum, frame):
-    raise Terminated()
+class _Signal:
+    """The first SIGINT or SIGTERM the command got. Its handler raises KeyboardInterrupt or Terminated
+    where the command is; a C extension that is running then may hand back an exception of its own
+    instead (`import onnxruntime` an ImportError "initialization failed"), so the error paths ask this."""
+    received: int | None = None
+
+
+def _on_signal(signum, frame):
+    if _Signal.received is None:
+        _Signal.received = signum
+    raise KeyboardInterrupt() if signum == signal.SIGINT else Terminated()
+
+
+def _signal_of(err: BaseException) -> int | None:
+    """The signal `err` comes from: its own type, or the one received while a library turned it into another."""
+    if isinstance(err, KeyboardInterrupt):
+        return signal.SIGINT
+    if isinstance(err, Terminated):
+        return signal.SIGTERM
+    return _Signal.received
 
 
 def _quiet_second_interrupt() -> None:
@@ -83,24 +101,27 @@ def main(argv=None) -> int:
     """Ctrl-C at any moment prints one line and exits 130, SIGTERM 143: the command's clean-up runs,
     nothing half-written is left (outputs are written atomically: files.write_atomic, replace_folder)."""
     main_thread = threading.current_thread() is threading.main_thread()   # signals go to the main thread only
-    before = signal.getsignal(signal.SIGTERM) if main_thread else None
-    if main_thread and before is signal.SIG_DFL:
-        signal.signal(signal.SIGTERM, _terminate)
+    _Signal.received = None
+    # ours replace only the defaults (Python's own KeyboardInterrupt for SIGINT, none for SIGTERM)
+    defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    before = {s: signal.getsignal(s) for s in defaults} if main_thread else {}
+    for s, handler in before.items():
+        if handler is defaults[s]:
+            signal.signal(s, _on_signal)
     try:
         return _main(argv)
-    except KeyboardInterrupt:
+    except BaseException as err:
+        sig = _signal_of(err)
+        if sig is None:
+            raise
         if main_thread:
             _quiet_second_interrupt()
-        print("interrupted", file=sys.stderr)
-        return 130
-    except Terminated:
-        if main_thread:
-            _quiet_second_interrupt()
-        print("terminated", file=sys.stderr)
-        return 143
+        print("interrupted" if sig == signal.SIGINT else "terminated", file=sys.stderr)
+        return 130 if sig == signal.SIGINT else 143
     finally:
-        if main_thread and before is signal.SIG_DFL:
-            signal.signal(signal.SIGTERM, before)      # main() called in-process (tests) leaves no handler
+        for s, handler in before.items():
+            if handler is defaults[s] and not (s == signal.SIGINT and _Signal.received is not None):
+                signal.signal(s, handler)      # main() called in-process (tests) leaves no handler
 
 
 def _main(argv=None) -> int:
@@ -111,7 +132,7 @@ def _main(argv=None) -> int:
     try:
         parser = build_parser(command if command in COMMANDS else None)    # imports the command's module
     except ModuleNotFoundError as err:
-        if debug or not missing_train_module(err):
+        if debug or _Signal.received or not missing_train_module(err):
             raise
         return needs_train_install(command, missing_train_module(err))
     args = parser.parse_args(argv)
@@ -123,16 +144,16 @@ def _main(argv=None) -> int:
     except (KeyboardInterrupt, Terminated):
         raise
     except ModuleNotFoundError as err:
-        if debug or not missing_train_module(err):
+        if debug or _Signal.received or not missing_train_module(err):
             raise
         return needs_train_install(args.command, missing_train_module(err))
     except INPUT_ERRORS as err:
-        if debug:
+        if debug or _Signal.received:   # a signal's exception, turned into this by a library: main says it
             raise
         print(f"tricmotion {args.command}: error: {one_line(err)}", file=sys.stderr)
         return 2
     except Exception as err:  # a failure of the command's own
-        if debug:
+        if debug or _Signal.received:
             raise
         print(f"tricmotion {args.command}: failed: {type(err).__name__}: {one_line(err)} "
               f"(add --debug for the traceback)", file=sys.stderr)

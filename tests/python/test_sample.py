@@ -459,14 +459,26 @@ def test_eval_and_the_checks_sample_at_the_shipped_guidance_by_default():
     assert ev.guidance == ch.guidance == LIMITS["guidance"]["default"] != 4.0
 
 
+def _handles_sigterm(pid: int) -> bool:
+    """Whether process `pid` has its own SIGTERM handler (the CLI's main() installs one first thing)."""
+    from pathlib import Path
+
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
+
+
 @pytest.mark.parametrize("sig, code, word, after", [
-    (signal.SIGINT, 130, "interrupted", 0.15), (signal.SIGINT, 130, "interrupted", 1.5),
-    (signal.SIGTERM, 143, "terminated", 0.15), (signal.SIGTERM, 143, "terminated", 1.5),
-    # 0.6 s: inside onnxruntime's session creation, whose `except Exception` once caught SIGTERM's exception
-    (signal.SIGINT, 130, "interrupted", 0.6), (signal.SIGTERM, 143, "terminated", 0.6)])
+    (signal.SIGINT, 130, "interrupted", 0.0), (signal.SIGINT, 130, "interrupted", 1.35),
+    (signal.SIGTERM, 143, "terminated", 0.0), (signal.SIGTERM, 143, "terminated", 1.35),
+    # 0.45 s: inside onnxruntime's session creation, whose `except Exception` once caught SIGTERM's exception
+    (signal.SIGINT, 130, "interrupted", 0.45), (signal.SIGTERM, 143, "terminated", 0.45)])
 def test_ctrl_c_and_sigterm_at_any_moment_are_one_line_and_leave_nothing(tmp_path, sig, code, word, after):
-    """While Python imports the command or the model samples: one line, exit 130 / 143, no output file
-    and no temp file beside it."""
+    """While Python imports the command, makes the sessions or the model samples: one line, exit
+    130 / 143, no output file and no temp file beside it. `after` counts from the moment the CLI has
+    its handler (before that, a signal ends Python's own start-up, as for any program: measured from
+    the spawn instead, a loaded machine moved 0.15 s to before it)."""
     import subprocess
     import sys
     import time
@@ -475,6 +487,10 @@ def test_ctrl_c_and_sigterm_at_any_moment_are_one_line_and_leave_nothing(tmp_pat
     proc = subprocess.Popen([sys.executable, "-m", "tricmotion", "sample", "a person walks", "--seconds", "9.8",
                              "--sampler", "ddpm", "--steps", "50", "--out", str(out)], stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "HF_HUB_OFFLINE": "1"})
+    deadline = time.monotonic() + 30
+    while not _handles_sigterm(proc.pid):
+        assert proc.poll() is None and time.monotonic() < deadline, "the CLI never installed its SIGTERM handler"
+        time.sleep(0.002)
     time.sleep(after)
     proc.send_signal(sig)
     err = proc.communicate(timeout=120)[1]
