@@ -1,4 +1,4 @@
-"""`tricmotion sample` and tricmotion.sample: the CLI on the stand-in model (the same motion as the
+"""`tricmotion sample` and tricmotion.commands.sample: the CLI on the stand-in model (the same motion as the
 browser's pipeline, via tests/golden/pipeline-standin.json), output files, bad input, the checkpoint path."""
 import os
 import signal
@@ -221,7 +221,7 @@ def test_bad_settings(model_dir, tmp_path, capsys, bad, message):
 def test_visible_chars_is_the_golden_the_page_checks_too():
     """tests/golden/text.json's `visible` is what Vitest holds web/src/core/text.ts visibleChars to."""
     from tricmotion.goldens.text import PROMPTS
-    from tricmotion.sample import visible_chars
+    from tricmotion.commands.sample import visible_chars
 
     cases = json.loads((REPO_ROOT / "tests" / "golden" / "text.json").read_text())["cases"]
     assert [c["prompt"] for c in cases] == PROMPTS
@@ -316,9 +316,25 @@ def test_bad_model_folders(model_dir, tmp_path, capsys, change, message):
 
 
 def test_sample_module_imports_without_torch():
-    """`tricmotion.sample` itself pulls in no torch (only --checkpoint does)."""
-    code = "import sys; sys.modules['torch'] = None; import tricmotion.sample, tricmotion.cli"
+    """`tricmotion.commands.sample` and `.edit` pull in no torch (only --checkpoint does)."""
+    code = "import sys; sys.modules['torch'] = None; import tricmotion.commands.sample, tricmotion.commands.edit, tricmotion.cli"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("argv", [
+    ["train", "--config", "configs/demo.json", "--steps", "1"],            # torch when the parser is built
+    ["sample", "a person walks", "--checkpoint", "checkpoints/demo/release.pt", "--out", "OUT/a.npy"],  # when it runs
+], ids=["train", "sample --checkpoint"])
+def test_a_command_that_needs_torch_names_the_train_install(tmp_path, argv):
+    """On the sampling install (`pip install .`: no torch), a command that needs torch prints one line
+    naming the install that has it and exits 2, writing nothing."""
+    argv = [a.replace("OUT", str(tmp_path)) for a in argv] + ["--out", str(tmp_path / "run")] * (argv[0] == "train")
+    code = f"import sys; sys.modules['torch'] = None\nfrom tricmotion.cli import main\nsys.exit(main({argv!r}))\n"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO_ROOT)
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.strip().splitlines()[-1:] == [f"tricmotion {argv[0]}: error: this needs torch, which only the training "
+                                                   "install has: pip install '.[train]' (in the repository)"], run.stderr
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_onnx_pipeline_runs_without_torch(model_dir):
@@ -443,14 +459,26 @@ def test_eval_and_the_checks_sample_at_the_shipped_guidance_by_default():
     assert ev.guidance == ch.guidance == LIMITS["guidance"]["default"] != 4.0
 
 
+def _handles_sigterm(pid: int) -> bool:
+    """Whether process `pid` has its own SIGTERM handler (the CLI's main() installs one first thing)."""
+    from pathlib import Path
+
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
+
+
 @pytest.mark.parametrize("sig, code, word, after", [
-    (signal.SIGINT, 130, "interrupted", 0.15), (signal.SIGINT, 130, "interrupted", 1.5),
-    (signal.SIGTERM, 143, "terminated", 0.15), (signal.SIGTERM, 143, "terminated", 1.5),
-    # 0.6 s: inside onnxruntime's session creation, whose `except Exception` once caught SIGTERM's exception
-    (signal.SIGINT, 130, "interrupted", 0.6), (signal.SIGTERM, 143, "terminated", 0.6)])
+    (signal.SIGINT, 130, "interrupted", 0.0), (signal.SIGINT, 130, "interrupted", 1.35),
+    (signal.SIGTERM, 143, "terminated", 0.0), (signal.SIGTERM, 143, "terminated", 1.35),
+    # 0.45 s: inside onnxruntime's session creation, whose `except Exception` once caught SIGTERM's exception
+    (signal.SIGINT, 130, "interrupted", 0.45), (signal.SIGTERM, 143, "terminated", 0.45)])
 def test_ctrl_c_and_sigterm_at_any_moment_are_one_line_and_leave_nothing(tmp_path, sig, code, word, after):
-    """While Python imports the command or the model samples: one line, exit 130 / 143, no output file
-    and no temp file beside it."""
+    """While Python imports the command, makes the sessions or the model samples: one line, exit
+    130 / 143, no output file and no temp file beside it. `after` counts from the moment the CLI has
+    its handler (before that, a signal ends Python's own start-up, as for any program: measured from
+    the spawn instead, a loaded machine moved 0.15 s to before it)."""
     import subprocess
     import sys
     import time
@@ -459,6 +487,10 @@ def test_ctrl_c_and_sigterm_at_any_moment_are_one_line_and_leave_nothing(tmp_pat
     proc = subprocess.Popen([sys.executable, "-m", "tricmotion", "sample", "a person walks", "--seconds", "9.8",
                              "--sampler", "ddpm", "--steps", "50", "--out", str(out)], stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "HF_HUB_OFFLINE": "1"})
+    deadline = time.monotonic() + 30
+    while not _handles_sigterm(proc.pid):
+        assert proc.poll() is None and time.monotonic() < deadline, "the CLI never installed its SIGTERM handler"
+        time.sleep(0.002)
     time.sleep(after)
     proc.send_signal(sig)
     err = proc.communicate(timeout=120)[1]

@@ -17,8 +17,8 @@ import os
 import shutil
 
 from tricmotion.paths import FIXTURES, REPO_ROOT
+from tricmotion.commands.sample import visible_chars
 from tricmotion.runtime.tokens import english_words
-from tricmotion.sample import visible_chars
 
 MAX_TOKENS = 77  # tricmotion.text.TextEncoder's default
 PROMPTS = [
