@@ -129,7 +129,7 @@ def test_the_golden_and_its_fixtures_are_up_to_date(tmp_path):
     assert committed == json.loads(json.dumps(golden_module.golden()))
 
 
-SHIPPED_CHECKS = [REPO_ROOT / "docs" / "evals" / f"checks-student-retrieval{s}.json" for s in ("", "-seeds3-5", "-seeds6-8")]
+SHIPPED_CHECKS = [REPO_ROOT / "docs" / "evals" / f"checks-fewstep-retrieval{s}.json" for s in ("", "-seeds3-5", "-seeds6-8")]
 
 
 def test_every_suggestion_chip_is_an_action_that_passes_its_check():
@@ -143,7 +143,8 @@ def test_every_suggestion_chip_is_an_action_that_passes_its_check():
     passing = passing_labels(SHIPPED_CHECKS)
     for report in SHIPPED_CHECKS:
         meta = json.loads(report.read_text())["meta"]
-        assert meta["retrieval"] and meta["checkpoint"].endswith("student.pt") and meta["guidance"] == 2
+        assert meta["retrieval"] and meta["checkpoint"].endswith("fewstep.pt") and meta["guidance"] == 2
+        assert (meta["sampler"], meta["steps"]) == model.spec.sampling == ("ddim", 4)   # as the page and the CLI sample it
     assert len(model.meta["examples"]) >= 8
     for chip in model.meta["examples"]:
         hit = retrieve(model.bank, sentence_of(model.encode(model.tokenize(chip).ids))[0], side(chip), 0)

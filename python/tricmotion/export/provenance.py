@@ -27,15 +27,22 @@ EXAMPLE_WORDS = (3, 8)    # (fewest, most) words of an example prompt
 
 
 def config_name(cfg: RunConfig) -> str:
-    """The name of the configs/*.json whose model section is this model's, else "custom"."""
+    """The name of the configs/*.json whose model section is this model's, else "custom"; of several,
+    the one that also names the run's teacher and step distillation (demo-fewstep, not demo-distill,
+    for the few-step student: their models are the same)."""
+    found = []
     for file in sorted((paths.REPO_ROOT / "configs").glob("*.json")):
-        section = json.loads(file.read_text()).get("model")
+        saved = json.loads(file.read_text())
+        section, train = saved.get("model"), saved.get("train") or {}
         try:
             if isinstance(section, dict) and type(cfg.model).from_dict(section) == cfg.model:
-                return file.stem
+                fewstep = train.get("fewstep")
+                same = (train.get("teacher") == cfg.train.teacher
+                        and (tuple(fewstep) if fewstep else None) == cfg.train.fewstep)
+                found.append((not same, file.stem))
         except (ValueError, TypeError):
             continue
-    return "custom"
+    return min(found)[1] if found else "custom"
 
 
 def shown_path(path: Path) -> str:
