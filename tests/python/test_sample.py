@@ -486,7 +486,9 @@ def test_ctrl_c_and_sigterm_at_any_moment_are_one_line_and_leave_nothing(tmp_pat
     out = tmp_path / "m.bvh"
     proc = subprocess.Popen([sys.executable, "-m", "tricmotion", "sample", "a person walks", "--seconds", "9.8",
                              "--sampler", "ddpm", "--steps", "50", "--out", str(out)], stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "HF_HUB_OFFLINE": "1"})
+                            env={**os.environ, "HF_HUB_OFFLINE": "1"},
+                            # as a terminal starts it: a background job of a script inherits SIGINT ignored
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 30
     while not _handles_sigterm(proc.pid):
         assert proc.poll() is None and time.monotonic() < deadline, "the CLI never installed its SIGTERM handler"
