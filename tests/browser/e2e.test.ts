@@ -839,13 +839,17 @@ describe('the shipped model (public/models)', () => {
     const missing = MODEL_FILES.filter((f) => !existsSync(`${SHIPPED}/${f}`));
     if (REQUIRE_MODEL || HAVE_MODEL) expect(missing, 'public/models is incomplete').toEqual([]);
     if (!HAVE_MODEL) return; // nothing shipped and nothing required: the fixture and stand-in tests above cover the app
-    const { page, errors } = await openPage('#prompt=a%20person%20walks%20forward&duration=9.8&sampler=dpm&steps=10&seed=1&backend=wasm');
+    // the model's own sampler and steps, as a user gets them (a few-step student: DDIM, 4; docs/fewstep.md)
+    const { page, errors } = await openPage('#prompt=a%20person%20walks%20forward&duration=9.8&seed=1&backend=wasm');
     const r = await generateOn(page, 280_000);
+    const meta = JSON.parse(readFileSync(`${SHIPPED}/meta.json`, 'utf8'));
+    const steps = meta.diffusion.sampler_steps ?? 10;
     expect(r.errors).toEqual([]);
     expect(await page.locator('#model-info').textContent()).toMatch(/a student distilled in [\d,]+ steps \(config “[^”]+”\) from the teacher /);   // meta.json's provenance
     expect(r.frames).toBe(196);
     expect(r.finite).toBe(true);
-    expect(r.sfusFilled).toBe(10);
+    expect(r.sfusFilled).toBe(steps);
+    expect(await page.evaluate(() => (window as any).tricmotion.viewer.clip.title)).toContain(`${(meta.diffusion.sampler ?? 'dpm').toUpperCase()} ${steps} steps`);
     expect((await canvasStats(page)).variance).toBeGreaterThan(20);
     await page.screenshot({ path: `${ARTIFACTS}/shipped-wasm.png` });
     expect(errors).toEqual([]);
@@ -873,7 +877,8 @@ describe('the shipped model (public/models)', () => {
 
   it(HAVE_MODEL ? 'retrieval: a jump guided by a training clip is the CLI\'s motion for the seed; an unknown action gets a notice; the trained actions are listed' : 'retrieval: not shipped yet', async () => {
     if (!HAVE_MODEL) return;
-    const { page, errors } = await openPage('#prompt=a%20person%20jumps&duration=2&sampler=dpm&steps=10&seed=3&backend=wasm');
+    // both at their defaults: the model's own sampler and steps (a few-step student's DDIM-4)
+    const { page, errors } = await openPage('#prompt=a%20person%20jumps&duration=2&seed=3&backend=wasm');
     const r = await generateOn(page, 280_000);
     expect(r.status).toMatch(/guided by a training clip of “[^”]+”/);
     const out = `${ARTIFACTS}/cli-jump-seed3.json`;
