@@ -33,14 +33,15 @@ from tricmotion.paths import REPO_ROOT
 
 PROBE = REPO_ROOT / "scripts" / "blender_probe.py"
 DEFAULT_BLENDER_PYTHON = REPO_ROOT / ".venv-blender" / "bin" / "python"
-# (name, prompt): generated with the shipped model, SEED, SECONDS, DPM-10, the shipped default guidance
+# (name, prompt): generated with the shipped model, SEED, SECONDS, its own sampler and steps (a
+# few-step student's DDIM-4; else DPM-10: what the CLI and the page make), the shipped default guidance
 CLIPS = (
     ("walk", "a person walks forward"),
     ("raised-arm", "a person raises the right arm above the head"),
     ("turn", "a person turns around"),
     ("lie-down", "a person lies down on the ground"),
 )
-SEED, SECONDS, SAMPLER, STEPS = 1, 4.0, "dpm", 10
+SEED, SECONDS = 1, 4.0
 GUIDANCE = LIMITS["guidance"]["default"]   # the shipped default (the CLI's and the page's)
 TOLERANCE = 1e-3          # metres, on top of the fit error (6-decimal BVH text, float32 GLB)
 HALF_FRAME_LIMIT = 0.05   # metres
@@ -68,9 +69,12 @@ def generate_clips(model_dir: str | Path | None = None) -> list[Clip]:
     from tricmotion.pipeline import generate
     from tricmotion.runtime import load_model
 
+    from tricmotion.pipeline import DEFAULTS
+
     model = load_model(model_dir, threads=1)
     spec = model.spec
-    return [Clip(name, prompt, generate(model, model.tokenize(prompt).ids, SECONDS, SAMPLER, STEPS, GUIDANCE,
+    sampler, steps = spec.sampling or (DEFAULTS["sampler"], DEFAULTS["steps"])
+    return [Clip(name, prompt, generate(model, model.tokenize(prompt).ids, SECONDS, sampler, steps, GUIDANCE,
                                         SEED).joints.astype(np.float64),
                  spec.fps, spec.parents, spec.joint_names, spec.offsets) for name, prompt in CLIPS]
 

@@ -41,7 +41,9 @@ def blender(tmp_path_factory):
     return {c.name: (c, f) for c, f in zip(clips, files)}, seen, png
 
 
-# Known, kept visible (strict: the day one passes, its marker must go). The shipped lie-down (step
+# Known, kept visible (strict: the day one passes, its marker must go). The figures below were
+# measured on the 10-step student; the few-step student's lie-down at its DDIM-4 fails the same
+# half-frame checks (2026-12-22; at DPM-10 it passed them). The shipped lie-down (step
 # 11,000, guidance 2, seed 1) pitches the body through the gimbal lock of ZXY channels and swings its
 # spine fast inside steps the clip's own motion counts as smooth (`python scripts/measure_exports.py`):
 # - BVH: the per-joint channel order (rotation_fit.euler_orders) leaves 3 Euler jumps over 90 degrees
