@@ -10,8 +10,16 @@ parent's frame) is chosen so that forward kinematics of the rest offsets lands o
     continuous in time, also where a bone swings past the point opposite its rest direction (an arm
     raised over the head), where the shortest turn from the rest would flip;
   - a joint with several children (pelvis, spine3): the least-squares rotation of all its child
-    bones (Kabsch: SVD of the cross-covariance, reflections excluded). The fixed skeleton cannot
-    always match the clip's arrangement of those bones; this is the fit error;
+    bones (Kabsch: SVD of the cross-covariance, reflections excluded); where those bones miss by
+    more than PRIOR_SLACK (RMS) and the same fit held toward the previous frame's rotation (three
+    pseudo-bones of length ROTATION_PRIOR along its axes) turns less by more than PRIOR_GAIN
+    degrees, that one (`held`). The fixed
+    skeleton cannot always match the clip's arrangement of those bones (this is the fit error);
+    where the clip's arrangement is far from the skeleton's (a generated lie-down's hips both behind
+    the pelvis) the plain least-squares rotation can swing 150 degrees in one frame step while the
+    bones hardly move, the children's rotations undo it at whole frames, and every in-between pose
+    (a reader's slerp or Euler interpolation) flips. The held fit keeps it continuous there and
+    leaves exact fits exact (docs/blender.md);
   - targets are measured from the joint's forward-kinematics position, so errors do not pile up
     down a chain; leaves keep the identity (their twist is not seen in positions).
 `euler_zxy_continuous`: BVH channels (R = Rz Rx Ry) that change least from frame to frame: of the
@@ -28,6 +36,9 @@ import numpy as np
 
 _TINY = 1e-12
 PROCRUSTES_ITERATIONS = 10
+ROTATION_PRIOR = 0.1   # metres: the pseudo-bones holding a several-children joint to its previous frame's rotation
+PRIOR_GAIN = 30.0      # degrees: the held rotation is taken where it turns less than the least-squares one by this
+PRIOR_SLACK = 0.05     # metres, RMS over the child bones: a least-squares fit this close is never held
 LOCK = 1e-6   # |cos x| below this counts as gimbal lock: y keeps the previous frame's value
 
 
@@ -114,6 +125,25 @@ def rest_offsets(joints: np.ndarray, parents: Sequence[int], skeleton: np.ndarra
     return offsets
 
 
+def turn_angle(a: np.ndarray, b: np.ndarray) -> float:
+    """Degrees of the rotation between rotation matrices a and b (3, 3)."""
+    return float(np.degrees(np.arccos(np.clip((np.trace(a.T @ b) - 1) / 2, -1.0, 1.0))))
+
+
+def held(best: np.ndarray, previous: np.ndarray, rest: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """A several-children joint's rotation: the least-squares `best` (3, 3), unless its child bones
+    miss their targets by more than PRIOR_SLACK metres (RMS: no rotation of the skeleton makes the
+    clip's arrangement, so the bones do not say the rotation) and the same fit held toward the
+    `previous` frame's rotation (three pseudo-bones of ROTATION_PRIOR metres along its axes,
+    e_i -> previous e_i) turns less by more than PRIOR_GAIN degrees: then that one. An exact fit is
+    never held, however fast it turns. rest, targets (C, 3) as in best_rotation."""
+    if np.sqrt(((rest @ best.T - targets) ** 2).sum(-1).mean()) <= PRIOR_SLACK:
+        return best
+    pseudo = ROTATION_PRIOR * np.eye(3)
+    prior = best_rotation(np.concatenate([rest, pseudo]), np.concatenate([targets, pseudo @ previous.T]))
+    return prior if turn_angle(previous, prior) < turn_angle(previous, best) - PRIOR_GAIN else best
+
+
 def fit_rotations(joints: np.ndarray, parents: Sequence[int], offsets: np.ndarray) -> Fit:
     """Local rotations that put the skeleton (rest offsets (J, 3), parent to joint; the root's is
     ignored) onto the clip (F, J, 3); see the module docstring."""
@@ -138,6 +168,8 @@ def fit_rotations(joints: np.ndarray, parents: Sequence[int], offsets: np.ndarra
                 local[t, j] = shortest_arc(previous @ offsets[kids[0]], targets[0]) @ previous
             elif kids:
                 local[t, j] = best_rotation(offsets[kids], targets)
+                if t > 0:
+                    local[t, j] = held(local[t, j], local[t - 1, j], offsets[kids], targets)
             world[j] = parent_world @ local[t, j]
     error = np.linalg.norm(fk - joints, axis=-1)                                 # (F, J)
     return Fit(local, fk, float(error.max()), float(error.mean()))

@@ -41,25 +41,9 @@ def blender(tmp_path_factory):
     return {c.name: (c, f) for c, f in zip(clips, files)}, seen, png
 
 
-# Known, kept visible (strict: the day one passes, its marker must go). The figures below were
-# measured on the 10-step student; the few-step student's lie-down at its DDIM-4 fails the same
-# half-frame checks (2026-12-22; at DPM-10 it passed them). The shipped lie-down (step
-# 11,000, guidance 2, seed 1) pitches the body through the gimbal lock of ZXY channels and swings its
-# spine fast inside steps the clip's own motion counts as smooth (`python scripts/measure_exports.py`):
-# - BVH: the per-joint channel order (rotation_fit.euler_orders) leaves 3 Euler jumps over 90 degrees
-#   (5 with ZXY everywhere), and Blender's half frame lands 17 cm from the chord midpoint in a smooth step;
-# - GLB: 7.6 cm there, though Blender's half frames equal glTF's own interpolation (slerp) to 1e-6 m,
-#   so it is the motion's curvature in that step, not a flip of the file.
-# Blender reads both files exactly at whole frames (to 2e-5 m of their FK).
-KNOWN_HALF_FRAME = {("lie-down", "bvh"): "BVH Euler channels near gimbal lock: 17 cm off the midpoint in a smooth step",
-                    ("lie-down", "glb"): "the motion's own curvature: glTF's slerp lands 7.6 cm off the midpoint"}
-
-
 @pytest.mark.parametrize("fmt", ["bvh", "glb"])
 @pytest.mark.parametrize("name", [n for n, _ in bc.CLIPS])
-def test_blender_reads_the_motion(blender, name, fmt, request):
-    if (name, fmt) in KNOWN_HALF_FRAME:
-        request.applymarker(pytest.mark.xfail(strict=True, reason=KNOWN_HALF_FRAME[name, fmt] + " (see KNOWN_HALF_FRAME)"))
+def test_blender_reads_the_motion(blender, name, fmt):
     clips, seen, _ = blender
     clip, files = clips[name]
     glb = open(files["glb"], "rb").read() if fmt == "glb" else None

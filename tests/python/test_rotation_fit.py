@@ -137,3 +137,36 @@ def test_fit_is_exact_on_the_skeleton():
     assert fit.max_error < 1e-9 and fit.mean_error <= fit.max_error
     np.testing.assert_allclose(fit.fk, joints, atol=1e-9)
     assert pytest.approx(0.0, abs=1e-12) == rest_offsets(joints, PARENTS, SKELETON)[0].max()
+
+
+def test_a_several_children_joint_is_held_where_its_least_squares_rotation_swings():
+    """The golden lie-down (the Blender check's clip, first 16 frames; tests/golden/bvh.json): a
+    generated pelvis whose hips sit behind it. Where the plain least-squares rotation of a pelvis or
+    spine3 turns more than PRIOR_GAIN beyond the held one, the fit takes the held one, and that
+    frame's turn shrinks; everywhere else the fit is the plain one (test_fit_is_exact_on_the_skeleton)."""
+    import json
+
+    from tricmotion import rotation_fit as rf
+    from tricmotion.paths import REPO_ROOT
+
+    case = next(c for c in json.loads((REPO_ROOT / "tests" / "golden" / "bvh.json").read_text())["cases"]
+                if c["name"] == "lie-down")
+    joints = np.reshape(case["joints"], (case["frames"], 22, 3))
+    rest = np.reshape(case["rest"], (22, 3))
+    taken = []
+    plain = rf.held
+
+    def spy(best, previous, r, t):
+        out = plain(best, previous, r, t)
+        if out is not best:
+            taken.append((rf.turn_angle(previous, best), rf.turn_angle(previous, out)))
+        return out
+
+    rf.held = spy
+    try:
+        fit_rotations(joints, case["parents"], rest)
+    finally:
+        rf.held = plain
+    assert taken, "the golden lie-down no longer exercises the held fit"
+    for swing, kept in taken:
+        assert kept < swing - rf.PRIOR_GAIN and kept < 45, (swing, kept)

@@ -9,7 +9,7 @@ import { AnimationMixer, Bone, LoopOnce, Vector3, type Object3D } from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
 import type { Clip } from '../../web/src/core/clip';
 import { toBvh } from '../../web/src/core/bvh';
-import { continuousQuaternions, fitRotations, restOffsets } from '../../web/src/core/fit';
+import { EULER_GAIN, LOCK, PRIOR_GAIN, PRIOR_SLACK, PROCRUSTES_ITERATIONS, ROTATION_PRIOR, continuousQuaternions, fitRotations, restOffsets } from '../../web/src/core/fit';
 import { toGlb } from '../../web/src/core/gltf';
 import { readJson } from './fixtures';
 
@@ -17,7 +17,7 @@ interface Case {
   name: string; frames: number; fps: number; joint_names: string[]; parents: number[]; offsets: number[] | null;
   joints: number[]; rest: number[]; quaternions: number[]; max_error: number; mean_error: number; bvh: string; glb: string;
 }
-const golden: { format: string; cases: Case[] } = readJson('golden/bvh.json');
+const golden: { format: string; constants: Record<string, number>; cases: Case[] } = readJson('golden/bvh.json');
 
 // GLTFExporter reads its blobs with FileReader, which Node does not have
 class NodeFileReader {
@@ -83,9 +83,11 @@ function maxDistance(a: ArrayLike<number>, b: ArrayLike<number>): number {
 }
 
 describe('BVH and GLB exports against tests/golden/bvh.json (Python)', () => {
-  it('the golden file has the three cases', () => {
+  it('the golden file has the four cases, and the fit uses its constants', () => {
     expect(golden.format).toBe('tricmotion-golden-bvh/1');
-    expect(golden.cases.map((c) => c.name)).toEqual(['fixture', 'synthetic', 'generated']);
+    expect(golden.cases.map((c) => c.name)).toEqual(['fixture', 'synthetic', 'generated', 'lie-down']);
+    expect(golden.constants).toEqual({ procrustes_iterations: PROCRUSTES_ITERATIONS, rotation_prior: ROTATION_PRIOR, prior_gain: PRIOR_GAIN, prior_slack: PRIOR_SLACK,
+      euler_gain: EULER_GAIN, lock: LOCK });
   });
 
   for (const c of golden.cases) {

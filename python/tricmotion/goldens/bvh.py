@@ -17,7 +17,10 @@ Cases: "fixture": HumanML3D 000000, first 20 frames, no skeleton offsets (frame 
 "synthetic": 40 frames on the t2m skeleton that pass through gimbal lock (the body pitches 0 -> 160
 degrees about X while turning) and raise the right arm through the point opposite its rest
 direction, with noise on every joint then fit_bones (so the pelvis and spine3 fits are inexact);
-"generated": the shipped model's "a person turns around" (seed 1, DPM-10), first 30 frames.
+"generated": the shipped model's "a person turns around" (seed 1, DPM-10), first 30 frames;
+"lie-down": the Blender check's lie-down (blender_check.CLIPS: the shipped model at its own sampler,
+seed 1, the default guidance), first 16 frames, where its pelvis fit swung 154 degrees in one step
+before rotation_fit.ROTATION_PRIOR. "constants": the fit's numbers both languages use.
 Joints are written with 9 significant digits: exactly their float32 values.
 """
 import base64
@@ -31,6 +34,7 @@ from tricmotion.glb_export import glb_with_fit
 from tricmotion.motion import fit_bones, target_bone_lengths
 from tricmotion.paths import FIXTURES, REPO_ROOT
 from tricmotion.rng import GaussianRNG
+from tricmotion import rotation_fit as rf
 from tricmotion.rotation_fit import continuous_quaternions, rest_offsets
 from tricmotion.skeleton import FPS, JOINT_NAMES, PARENTS, RAW_OFFSETS
 
@@ -80,6 +84,17 @@ def generated(frames: int = 30) -> np.ndarray:
     return generate(model, model.tokenize("a person turns around").ids, 4.0, "dpm", 10, 4.0, 1).joints[:frames]
 
 
+def lie_down(frames: int = 16) -> np.ndarray:
+    from tricmotion import blender_check as bc
+    from tricmotion.pipeline import DEFAULTS, generate
+    from tricmotion.runtime import load_model
+
+    model = load_model(threads=1)
+    sampler, steps = model.spec.sampling or (DEFAULTS["sampler"], DEFAULTS["steps"])
+    prompt = dict(bc.CLIPS)["lie-down"]
+    return generate(model, model.tokenize(prompt).ids, bc.SECONDS, sampler, steps, bc.GUIDANCE, bc.SEED).joints[:frames]
+
+
 def case(name: str, joints: np.ndarray, offsets: np.ndarray | None) -> dict:
     joints = np.asarray(joints, np.float32).astype(np.float64)                 # what the page holds
     text, fit = bvh_with_fit(joints, PARENTS, JOINT_NAMES, FPS, offsets)
@@ -94,8 +109,10 @@ def case(name: str, joints: np.ndarray, offsets: np.ndarray | None) -> dict:
 def main(argv: list[str]) -> None:
     fixture = np.load(FIXTURES / "humanml3d" / "new_joints" / "000000.npy")[:20]
     golden = {"format": "tricmotion-golden-bvh/1",
+              "constants": {"procrustes_iterations": rf.PROCRUSTES_ITERATIONS, "rotation_prior": rf.ROTATION_PRIOR, "prior_gain": rf.PRIOR_GAIN, "prior_slack": rf.PRIOR_SLACK,
+                            "euler_gain": rf.EULER_GAIN, "lock": rf.LOCK},
               "cases": [case("fixture", fixture, None), case("synthetic", synthetic(), SKELETON),
-                        case("generated", generated(), SKELETON)]}
+                        case("generated", generated(), SKELETON), case("lie-down", lie_down(), SKELETON)]}
     OUT.write_text(json.dumps(golden, separators=(",", ":")) + "\n")
     print(f"wrote {OUT} ({OUT.stat().st_size / 1024:.0f} KB)")
 

@@ -8,7 +8,8 @@
  *   Procrustes, at the skeleton's lengths) turned onto the skeleton's.
  * fitRotations: frame by frame, depth-first; one child: the previous frame's rotation turned the
  *   shortest way onto the child's new direction; several: least-squares rotation of the child bones
- *   (Horn); targets from the joint's forward-kinematics position; leaves: identity.
+ *   (Horn), or, where it misses by PRIOR_SLACK, held toward the previous frame's (`held`);
+ *   targets from the joint's forward-kinematics position; leaves: identity.
  * eulerZxyNear: the (z, x, y) (R = Rz Rx Ry) nearest the previous frame's, of the two equivalent
  *   triples and their 360-degree wraps; at gimbal lock y keeps the previous value.
  */
@@ -16,6 +17,13 @@ import { childrenOf, type Clip } from './clip';
 import { IDENTITY, add, bestRotation, norm, qinv, qmul, qrot, rotationBetween, sub, type Quat, type Vec3 } from './quat';
 
 export const PROCRUSTES_ITERATIONS = 10;
+/** metres: the pseudo-bones that hold a several-children joint to its previous frame's rotation */
+export const ROTATION_PRIOR = 0.1;
+/** degrees: the held rotation is taken where it turns less than the least-squares one by this */
+export const PRIOR_GAIN = 30;
+/** metres, RMS over the child bones: a least-squares fit this close is never held */
+export const PRIOR_SLACK = 0.05;
+const AXES: Vec3[] = [[1, 0, 0], [0, 1, 0], [0, 0, 1]];
 /** |cos x| below this counts as gimbal lock */
 export const LOCK = 1e-6;
 
@@ -81,6 +89,24 @@ export function restOffsets(clip: Clip): Vec3[] {
   return offsets;
 }
 
+/** Degrees of the rotation between unit quaternions a and b. */
+export function turnAngle(a: Quat, b: Quat): number {
+  const d = Math.abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]);
+  return (2 * Math.acos(Math.min(1, d)) * 180) / Math.PI;
+}
+
+/** A several-children joint's rotation: the least-squares `best`, unless its child bones miss their
+ * targets by more than PRIOR_SLACK metres (RMS) and the same fit held toward the previous frame's
+ * rotation (pseudo-bones of ROTATION_PRIOR metres along its axes) turns less by more than PRIOR_GAIN
+ * degrees (rotation_fit.held says why). */
+export function held(best: Quat, previous: Quat, rest: Vec3[], targets: Vec3[]): Quat {
+  const miss = rest.reduce((sum, r, c) => sum + norm(sub(qrot(best, r), targets[c])) ** 2, 0) / rest.length;
+  if (Math.sqrt(miss) <= PRIOR_SLACK) return best;
+  const pseudo = AXES.map((a) => scale(a, ROTATION_PRIOR));
+  const prior = bestRotation([...rest, ...pseudo], [...targets, ...pseudo.map((a) => qrot(previous, a))]);
+  return turnAngle(previous, prior) < turnAngle(previous, best) - PRIOR_GAIN ? prior : best;
+}
+
 export function fitRotations(clip: Clip, offsets: Vec3[]): Fit {
   const { parents } = clip.skeleton;
   const J = parents.length;
@@ -105,7 +131,9 @@ export function fitRotations(clip: Clip, offsets: Vec3[]): Fit {
         const previous = t > 0 ? local[t - 1][j] : IDENTITY;
         l[j] = qmul(rotationBetween(qrot(previous, offsets[kids[0]]), targets[0]), previous);
       } else if (kids.length > 1) {
-        l[j] = bestRotation(kids.map((c) => offsets[c]), targets);
+        const rest = kids.map((c) => offsets[c]);
+        l[j] = bestRotation(rest, targets);
+        if (t > 0) l[j] = held(l[j], local[t - 1][j], rest, targets);
       }
       world[j] = qmul(parentWorld, l[j]);
     }
