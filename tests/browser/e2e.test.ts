@@ -205,6 +205,10 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
     expect(r.finite).toBe(true);
     expect([r.sfusFilled, r.sfusTotal]).toEqual([8, 8]);
     expect(await page.locator('#backend-badge').textContent()).toMatch(/Backend: WASM/);
+    // headless Chromium draws WebGL with SwiftShader: the stage drops shadows and MSAA, and says so
+    const gl = await page.evaluate(() => { const s = (window as any).tricmotion.viewer.stage; return { software: s.software, shadows: s.renderer.shadowMap.enabled }; });
+    expect(gl).toEqual({ software: true, shadows: false });
+    expect(await page.locator('#backend-badge').textContent()).toMatch(/3D drawn in software \(no GPU driver\): shadows and smoothing off/);
     // pick a heatmap cell: the joints take S-Fus colours and the legend says so
     const box = (await page.locator('#sfus-heatmap').boundingBox())!;
     await page.mouse.click(box.x + box.width * 0.5, box.y + box.height * 0.3);

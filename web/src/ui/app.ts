@@ -560,7 +560,8 @@ export class App {
     if (this.model.state !== 'ready') return;
     const b = (text: string) => { const e = document.createElement('b'); e.textContent = text; return e; };
     this.badge.replaceChildren('Backend: ', b(this.model.backend === 'webgpu' ? 'WebGPU' : 'WASM'), ' · model ', b(this.model.meta.model.name),
-      ` loaded in ${(this.loadMs / 1000).toFixed(1)} s${this.loadCached ? ' from this browser\'s cache' : ''}`);
+      ` loaded in ${(this.loadMs / 1000).toFixed(1)} s${this.loadCached ? ' from this browser\'s cache' : ''}`,
+      this.viewer.stage.software ? ' · 3D drawn in software (no GPU driver): shadows and smoothing off' : '');
   }
 
   private renderJointLegend(legend: JointLegend): void {

@@ -2,18 +2,39 @@
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 
+/** Renderers that draw WebGL on the CPU (Chromium's SwiftShader, Mesa's llvmpipe/softpipe, Windows'
+ * Basic Render Driver): a laptop without GPU drivers, a VM, headless Chromium. */
+const SOFTWARE_GL = /swiftshader|llvmpipe|softpipe|software|basic render/i;
+
+/** The WebGL renderer's name as the driver gives it ('' if none), from a throwaway context. */
+export function glRendererName(): string {
+  const gl = document.createElement('canvas').getContext('webgl2') ?? document.createElement('canvas').getContext('webgl');
+  if (!gl) return '';
+  const info = gl.getExtension('WEBGL_debug_renderer_info');
+  const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER) ?? '');
+  gl.getExtension('WEBGL_lose_context')?.loseContext();
+  return name;
+}
+
+export const isSoftwareGl = (rendererName: string): boolean => SOFTWARE_GL.test(rendererName);
+
 export class Stage {
   readonly renderer: THREE.WebGLRenderer;
   readonly scene = new THREE.Scene();
   readonly camera = new THREE.PerspectiveCamera(40, 1, 0.05, 100);
   readonly controls: OrbitControls;
   private readonly sun = new THREE.DirectionalLight(0xffffff, 2.2);
+  /** drawn on the CPU: no shadows, no multisampling, one pixel per CSS pixel (a frame at 1400x900
+   * took up to 450 ms with them, blocking the page and taking the cores the worker samples on;
+   * docs/performance.md, "Software WebGL") */
+  readonly software: boolean;
 
-  constructor(readonly canvas: HTMLCanvasElement) {
+  constructor(readonly canvas: HTMLCanvasElement, rendererName = glRendererName()) {
+    this.software = isSoftwareGl(rendererName);
     // preserveDrawingBuffer: the PNG export and the e2e pixel check read the canvas after a frame
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
-    this.renderer.shadowMap.enabled = true;
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: !this.software, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(this.software ? 1 : Math.min(window.devicePixelRatio, 2));
+    this.renderer.shadowMap.enabled = !this.software;
     this.renderer.shadowMap.type = THREE.PCFShadowMap;   // three r18x removed PCFSoftShadowMap (it fell back to this, with a console warning)
     this.renderer.outputColorSpace = THREE.SRGBColorSpace;
 
@@ -23,7 +44,7 @@ export class Stage {
 
     this.scene.add(new THREE.HemisphereLight(0xbcd0ff, 0x1a1f2a, 1.1));
     this.sun.position.set(3, 6, 4);
-    this.sun.castShadow = true;
+    this.sun.castShadow = !this.software;
     this.sun.shadow.mapSize.set(2048, 2048);
     const c = this.sun.shadow.camera;
     c.left = -3; c.right = 3; c.top = 3; c.bottom = -3; c.near = 0.5; c.far = 20;
