@@ -1,15 +1,17 @@
 """The HumanML3D "t2m" 22-joint skeleton: names, parents, chains, left/right pairs.
 
-Y up, metres, 20 fps. Everything that needs the skeleton imports it from here.
+Y up, metres, 20 fps. Everything that needs the skeleton imports it from here; the names and parents
+are skeleton.json, which the page reads too.
 """
+import json
+from pathlib import Path
+
 import numpy as np
 
-JOINT_NAMES = (
-    "pelvis", "l_hip", "r_hip", "spine1", "l_knee", "r_knee", "spine2", "l_ankle", "r_ankle",
-    "spine3", "l_foot", "r_foot", "neck", "l_collar", "r_collar", "head", "l_shoulder",
-    "r_shoulder", "l_elbow", "r_elbow", "l_wrist", "r_wrist",
-)
-NUM_JOINTS = 22
+SKELETON_FILE = Path(__file__).with_name("skeleton.json")      # the names and parents, shared with the page
+_FILE = json.loads(SKELETON_FILE.read_text())
+JOINT_NAMES: tuple[str, ...] = tuple(_FILE["joint_names"])
+NUM_JOINTS = len(JOINT_NAMES)        # 22
 FPS = 20
 
 # HumanML3D's t2m_kinematic_chain: right leg, left leg, spine, right arm, left arm.
@@ -21,10 +23,7 @@ KINEMATIC_CHAIN = (
     (9, 13, 16, 18, 20),
 )
 
-PARENTS = np.full(NUM_JOINTS, -1, dtype=np.int64)
-for _chain in KINEMATIC_CHAIN:
-    for _parent, _child in zip(_chain[:-1], _chain[1:]):
-        PARENTS[_child] = _parent
+PARENTS = np.array(_FILE["parents"], dtype=np.int64)     # tests/python/test_skeleton.py: the chain's
 PARENTS.setflags(write=False)
 
 # HumanML3D's t2m_raw_offsets: unit direction of each bone in the rest pose.

@@ -11,6 +11,16 @@ def test_parents_form_a_tree_rooted_at_pelvis():
     assert sk.JOINT_NAMES[sk.PARENTS[sk.JOINT_NAMES.index("l_collar")]] == "spine3"
 
 
+def test_parents_are_the_kinematic_chains():
+    """skeleton.json's parents (which the page and the clip JSON use) are HumanML3D's t2m chains."""
+    from_chains = np.full(sk.NUM_JOINTS, -1)
+    for chain in sk.KINEMATIC_CHAIN:
+        for parent, child in zip(chain[:-1], chain[1:]):
+            from_chains[child] = parent
+    assert sk.PARENTS.tolist() == from_chains.tolist()
+    assert sk.NUM_JOINTS == len(sk.PARENTS) == 22
+
+
 def test_mirror_permutation_swaps_left_and_right():
     perm = sk.MIRROR_PERM
     assert (perm[perm] == np.arange(sk.NUM_JOINTS)).all()
