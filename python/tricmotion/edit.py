@@ -261,55 +261,10 @@ def turn_y(points: np.ndarray, theta: float) -> np.ndarray:
     return np.stack([x * c + z * s, y, -x * s + z * c], -1)
 
 
-CLIP_UNITS = "metres, Y up"      # what outputs.clip_json writes and the page exports
-MAX_COORD = 1000.0               # m: a joint farther from the origin is not a human motion
-
-
 def read_clip_json(path: Path | str) -> dict:
-    """A motion JSON the page or `tricmotion sample/edit` wrote (outputs.clip_json): its dict, checked:
-    fps a positive number, joints frames x 22 x 3 finite numbers within MAX_COORD m, at most the longest
-    chain the tools make (limits.json chain_seconds), the units and joint order ours when it names them."""
-    from tricmotion.skeleton import JOINT_NAMES
+    """A clip JSON the page or `tricmotion sample/edit` wrote, checked by tricmotion.clip_schema (every
+    rule of docs/editing.md, "Clip JSON"): its dict, with the joints as an (F, 22, 3) float64 array."""
+    from tricmotion.clip_schema import read_clip
 
-    path = Path(path)
-    try:
-        raw = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError) as err:
-        raise ValueError(f"{path} cannot be read: {err}") from None
-    except (json.JSONDecodeError, RecursionError) as err:
-        raise ValueError(f"{path} is not JSON: {str(err)[:120]}") from None
-    if not isinstance(raw, dict) or "joints" not in raw or "fps" not in raw:
-        raise ValueError(f"{path} is not a motion JSON (need fps and joints, as the page's JSON export)")
-    fps = raw["fps"]
-    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not math.isfinite(fps) or fps <= 0:
-        raise ValueError(f"{path}: fps must be a positive number, got {json.dumps(fps)[:40]}")
-    if "units" in raw and raw["units"] != CLIP_UNITS:
-        raise ValueError(f"{path}: units is {json.dumps(raw['units'])[:60]}; tricmotion edit reads {CLIP_UNITS!r} "
-                         f"(the page's and the CLI's JSON): convert the clip first")
-    names = (raw.get("skeleton") or {}).get("joint_names") if isinstance(raw.get("skeleton"), dict) else None
-    if names is not None and list(names) != list(JOINT_NAMES):
-        raise ValueError(f"{path}: skeleton.joint_names is not the t2m skeleton's order ({', '.join(JOINT_NAMES[:3])}, "
-                         f"...): its joints would be read as other joints")
-    try:
-        joints = np.asarray(raw["joints"], np.float64)
-    except (ValueError, TypeError):
-        raise ValueError(f"{path}: joints must be frames x joints x 3 numbers") from None
-    if joints.ndim != 3 or joints.shape[-1] != 3 or not np.isfinite(joints).all():
-        raise ValueError(f"{path}: joints must be frames x joints x 3 finite numbers, got shape {joints.shape}")
-    if np.abs(joints).max(initial=0.0) > MAX_COORD:
-        raise ValueError(f"{path}: a joint lies {np.abs(joints).max():.3g} m from the origin (at most {MAX_COORD:g} m): "
-                         f"not metres, or not a motion")
-    longest = LIMITS["chain_seconds"]["max"]
-    if len(joints) > longest * fps + 1:
-        raise ValueError(f"{path} has {len(joints)} frames ({len(joints) / fps:.1f} s at {fps:g} fps); a motion to edit "
-                         f"is at most {longest:g} s, the longest chain the tools make")
-    if "frames" in raw and raw["frames"] != len(joints):
-        raise ValueError(f"{path}: frames says {json.dumps(raw['frames'])[:20]} but joints has {len(joints)}")
-    if "title" in raw and not isinstance(raw["title"], str):
-        raise ValueError(f"{path}: title must be text, got {json.dumps(raw['title'])[:40]}")
-    segments = raw.get("segments")
-    if segments is not None and not (isinstance(segments, list) and all(
-            isinstance(g, dict) and isinstance(g.get("kind"), str) and isinstance(g.get("prompt"), str) for g in segments)):
-        raise ValueError(f"{path}: segments must be a list of edits, each with a kind and a prompt (as tricmotion edit "
-                         f"writes them), got {json.dumps(segments)[:60]}")
-    return {**raw, "joints": joints}
+    raw = read_clip(path)
+    return {**raw, "joints": np.asarray(raw["joints"], np.float64)}

@@ -8,17 +8,18 @@ import json
 import numpy as np
 
 from tricmotion.bundle import ModelSpec
+from tricmotion.clip_schema import SCHEMA as CLIP_SCHEMA
 
 OUTPUT_KINDS = (".npy", ".json", ".bvh", ".glb")
 
 
 def clip_json(joints: np.ndarray, spec: ModelSpec, title: str, segments: list[dict] | None = None) -> str:
-    """The page's JSON export (web/src/core/clip.ts clipToJson): joints rounded to 0.01 mm; an edited
-    motion adds "segments", the edits that made it (tricmotion edit)."""
+    """The clip JSON (docs/editing.md, "Clip JSON"; the page's export, web/src/core/clip.ts clipToJson):
+    joints rounded to 0.01 mm; an edited motion adds "segments", the edits that made it (tricmotion edit)."""
     rounded = np.floor(joints.astype(np.float64) * 1e5 + 0.5) / 1e5 + 0.0     # Math.round; + 0.0: no -0
     fps = int(spec.fps) if float(spec.fps).is_integer() else spec.fps
     extra = {} if segments is None else {"segments": segments}
-    return json.dumps({"title": title, "fps": fps, "frames": int(len(joints)), "units": "metres, Y up",
+    return json.dumps({"title": title, "fps": fps, "frames": int(len(joints)), "units": CLIP_SCHEMA["units"],
                        "skeleton": {"joint_names": list(spec.joint_names), "parents": list(spec.parents)},
                        **extra, "joints": rounded.tolist()}, separators=(",", ":"))
 

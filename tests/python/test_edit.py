@@ -173,15 +173,19 @@ def test_cli_edit_bad_input_is_one_line_and_exit_2(tmp_path, model_dir, capsys, 
 
 
 def test_cli_edit_refuses_too_many_segments_and_too_long_chains(tmp_path, model_dir, capsys):
-    many = [{"kind": "extend", "prompt": "x", "seconds": 1, "seed": k} for k in range(200)]
-    rc = main(["edit", str(_clip(tmp_path, many)), "x", "--extend", "2", "--out", str(tmp_path / "o.json"),
-               "--model", str(model_dir)])
-    assert rc == 2 and "has 200 segments already; a motion has at most 24" in capsys.readouterr().err
+    seg = lambda k: {"kind": "extend", "prompt": "x", "seconds": 1, "seed": k}      # noqa: E731
+    most = LIMITS["chain_segments"]["max"]
+    rc = main(["edit", str(_clip(tmp_path, [seg(k) for k in range(most)])), "x", "--extend", "2", "--out",
+               str(tmp_path / "o.json"), "--model", str(model_dir)])
+    assert rc == 2 and f"has {most} segments already; a motion has at most {most}" in capsys.readouterr().err
+    rc = main(["edit", str(_clip(tmp_path, [seg(k) for k in range(200)])), "x", "--extend", "2", "--out",
+               str(tmp_path / "o.json"), "--model", str(model_dir)])
+    assert rc == 2 and f"segments must be a list of at most {most} edits" in capsys.readouterr().err
     assert main(["edit", str(tmp_path / "nope.json"), "x", "--extend", "2", "--out", str(tmp_path / "o.json")]) == 2
     bad = tmp_path / "bad.json"
     bad.write_text('{"fps": 20}')
     assert main(["edit", str(bad), "x", "--extend", "2", "--out", str(tmp_path / "o.json")]) == 2
-    assert "not a motion JSON" in capsys.readouterr().err
+    assert f"{bad}: clip: skeleton is missing" in capsys.readouterr().err
 
 
 SHIPPED = FIXTURES.parents[1] / "public" / "models"
@@ -220,17 +224,20 @@ def test_every_edit_keeps_what_it_keeps_in_the_world_alone_and_in_a_chain(tmp_pa
     assert np.linalg.norm(y[140:] - x[140:], axis=-1).max() < 0.01
 
 
+# every rule of the clip JSON has its case in tests/golden/clip-cases.json (tests/python/test_clip_schema.py);
+# these run a few through the command: one line naming the file and the field, exit 2, before any work
 @pytest.mark.parametrize("change, words", [
-    (lambda c: {**c, "joints": [[[1e150, 0, 0]] * 22] * 3}, "from the origin (at most 1000 m)"),
-    (lambda c: {**c, "fps": "20"}, 'fps must be a positive number, got "20"'),
-    (lambda c: {**c, "fps": 0}, "fps must be a positive number, got 0"),
-    (lambda c: {**c, "units": "centimetres"}, 'units is "centimetres"'),
-    (lambda c: {**c, "skeleton": {**c["skeleton"], "joint_names": c["skeleton"]["joint_names"][::-1]}}, "not the t2m skeleton's order"),
-    (lambda c: {**c, "joints": c["joints"] * 50}, "a motion to edit is at most 120 s"),
-    (lambda c: {**c, "frames": 7}, "frames says 7 but joints has 60"),
-    (lambda c: {**c, "title": 5}, "title must be text"),
-    (lambda c: {**c, "segments": [{"kind": "extend"}]}, "segments must be a list of edits"),
-    (lambda c: {**c, "segments": "x"}, "segments must be a list of edits"),
+    (lambda c: {**c, "joints": [[[1e150, 0, 0]] * 22] * 3}, "clip: joints[0][0][0] = 1e+150 lies more than 1000 m from the origin"),
+    (lambda c: {**c, "fps": "20"}, 'clip: fps must be a number in (0, 1000] (frames per second), got "20"'),
+    (lambda c: {**c, "fps": 0}, "clip: fps must be a number in (0, 1000] (frames per second), got 0"),
+    (lambda c: {**c, "units": "centimetres"}, 'clip: units must be "metres, Y up" (or left out), got "centimetres"'),
+    (lambda c: {**c, "skeleton": {**c["skeleton"], "joint_names": c["skeleton"]["joint_names"][::-1]}},
+     'clip: skeleton.joint_names[0] must be "pelvis" (the t2m skeleton\'s order)'),
+    (lambda c: {**c, "joints": c["joints"] * 50}, "a clip is at most 120 s (2400 frames), the longest chain the tools make"),
+    (lambda c: {**c, "frames": 7}, "clip: frames must equal the joints' length 60, got 7"),
+    (lambda c: {**c, "title": 5}, "clip: title must be a string, got 5"),
+    (lambda c: {**c, "segments": [{"kind": "extend"}]}, "clip: segments[0].prompt must be a string, got nothing"),
+    (lambda c: {**c, "segments": "x"}, "clip: segments must be a list of at most 24 edits"),
 ])
 def test_cli_edit_refuses_a_clip_it_cannot_trust_before_any_work(tmp_path, model_dir, capsys, change, words):
     src = _clip(tmp_path)
@@ -238,5 +245,5 @@ def test_cli_edit_refuses_a_clip_it_cannot_trust_before_any_work(tmp_path, model
     src.write_text(json.dumps(change({**clip, "frames": len(clip["joints"]), "units": "metres, Y up"})))
     rc = main(["edit", str(src), "x", "--extend", "2", "--out", str(tmp_path / "o.json"), "--model", str(model_dir)])
     err = capsys.readouterr().err.strip()
-    assert rc == 2 and err.startswith("tricmotion edit: error: ") and words in err and "\n" not in err
+    assert rc == 2 and err.startswith(f"tricmotion edit: error: {src}: clip: ") and words in err and "\n" not in err
     assert not (tmp_path / "o.json").exists()

@@ -31,7 +31,7 @@ describe('clip and skeleton', () => {
     expect(() => clipFromJson({ ...FIXTURE, fps: 0 })).toThrow(/fps/);
     const bad = structuredClone(FIXTURE);
     bad.joints[3][5] = [0, null, 0];
-    expect(() => clipFromJson(bad)).toThrow(/frame 3 joint 5/);
+    expect(() => clipFromJson(bad)).toThrow(/joints\[3\]\[5\]\[1\] must be a number/);
   });
 });
 

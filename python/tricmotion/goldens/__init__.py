@@ -16,6 +16,7 @@ GOLDENS = {
     "bvh": "tests/golden/bvh.json: the BVH and GLB exports (rotation fit, continuous Euler) for web/src/core",
     "bundle": "tests/golden/bundle-spec.json: the model bundle's names (web/src/core/meta.ts)",
     "meta": "tests/golden/meta-cases.json: edited meta.json files and read_meta's verdicts (web/src/core/meta.ts)",
+    "clip": "tests/golden/clip-cases.json: clip JSON inputs and clip_schema's verdicts (web/src/core/clip-schema.ts)",
     "web": "tests/fixtures/web/{motion-000000,meta}.json: a real clip and a model-less meta.json",
     "standin_model": "tests/fixtures/web/standin-model: a tiny ONNX stand-in for the page's tests",
     "export_fixture": "tests/fixtures/export: a tiny exported denoiser and PyTorch's outputs (Node parity)",

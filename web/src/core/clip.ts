@@ -1,5 +1,7 @@
 /** A motion clip: joint positions per frame on a named skeleton. */
 
+import { CLIP_SCHEMA, checkClip } from './clip-schema';
+
 export interface Skeleton {
   jointNames: string[];
   /** parents[j] is the parent joint of j, -1 for the root (joint 0) */
@@ -48,28 +50,20 @@ export function childrenOf(skeleton: Skeleton): number[][] {
   return children;
 }
 
-/** Build a clip from the fixture JSON layout {fps, skeleton, joints: number[T][J][3], caption?}. */
+/** A clip from a parsed clip JSON (docs/editing.md, "Clip JSON"), checked first by checkClip
+ * (core/clip-schema.ts, the twin of the CLI's reader): a ClipError names the field. Its title: `title`,
+ * else the JSON's title, else its caption (a dataset clip's). */
 export function clipFromJson(raw: unknown, title?: string): Clip {
-  const r = raw as { fps?: unknown; skeleton?: unknown; joints?: unknown; caption?: unknown };
-  const skeleton = parseSkeleton(r?.skeleton);
-  const fps = Number(r?.fps);
-  if (!(fps > 0)) throw new Error(`clip: fps must be positive, got ${String(r?.fps)}`);
-  if (!Array.isArray(r.joints) || r.joints.length === 0) throw new Error('clip: joints must be a non-empty array');
+  checkClip(raw);
+  const skeleton = parseSkeleton(raw.skeleton);
   const J = skeleton.parents.length;
-  const frames = r.joints.length;
+  const frames = raw.joints.length;
   const joints = new Float32Array(frames * J * 3);
-  r.joints.forEach((frame: unknown, t: number) => {
-    if (!Array.isArray(frame) || frame.length !== J) throw new Error(`clip: frame ${t} has ${Array.isArray(frame) ? frame.length : 'no'} joints, expected ${J}`);
-    frame.forEach((p: unknown, j: number) => {
-      if (!Array.isArray(p) || p.length !== 3 || !p.every(Number.isFinite))
-        throw new Error(`clip: frame ${t} joint ${j} is not 3 finite numbers`);
-      joints.set(p as number[], (t * J + j) * 3);
-    });
-  });
-  return { joints, frames, fps, skeleton, title: title ?? String(r.caption ?? '') };
+  raw.joints.forEach((frame, t) => frame.forEach((p, j) => joints.set(p, (t * J + j) * 3)));
+  return { joints, frames, fps: raw.fps, skeleton, title: title ?? raw.title ?? raw.caption ?? '' };
 }
 
-/** The clip as plain JSON (the page's "JSON" export): joints rounded to 0.1 mm. */
+/** The clip as the clip JSON (the page's "JSON" export; docs/editing.md, "Clip JSON"): joints rounded to 0.01 mm. */
 export function clipToJson(clip: Clip): string {
   const J = clip.skeleton.parents.length;
   const joints: number[][][] = [];
@@ -85,7 +79,7 @@ export function clipToJson(clip: Clip): string {
     title: clip.title,
     fps: clip.fps,
     frames: clip.frames,
-    units: 'metres, Y up',
+    units: CLIP_SCHEMA.units,
     skeleton: { joint_names: clip.skeleton.jointNames, parents: clip.skeleton.parents },
     joints,
   });

@@ -1,6 +1,7 @@
 /** The page: settings <-> URL hash, the viewer and player bar, the generator worker, the S-Fus view. */
 import { MAX_CHAIN_SECONDS, MAX_SEGMENTS, PART_NAMES, chainSeconds, editSpec, genFrames, parseChain, segmentProblem, serializeChain, type Segment } from '../core/chain';
 import { clipFromJson, parseSkeleton, type Clip, type Skeleton } from '../core/clip';
+import { parseClipText, type ClipJson } from '../core/clip-schema';
 import { fileStem, secondsTag } from '../core/filename';
 import { MODEL_FILES, modelLine, type ModelMeta } from '../core/meta';
 import { shownJoints } from '../core/motion';
@@ -139,19 +140,21 @@ export class App {
   }
 
   /** The clip shown before the user generates one: public/intro.json, made by the shipped model
-   * (python -m tricmotion.goldens intro). Without it the stage stays empty until the first motion. */
+   * (python -m tricmotion.goldens intro), checked as every clip JSON is (core/clip-schema.ts) before
+   * anything is shown. Without it the stage stays empty until the first motion. */
   async showIntro(): Promise<void> {
-    let raw: { title?: string; source?: string };
+    let text: string;
     try {
       const res = await fetch('./intro.json');
       if (!res.ok) return;
-      raw = await res.json();
+      text = await res.text();
     } catch {
       return;
     }
     if (this.viewer.clip) return; // a generated motion came first
-    let clip: Clip;
+    let raw: ClipJson, clip: Clip;
     try {
+      raw = parseClipText(text);
       clip = clipFromJson(raw, `Example: “${raw.title ?? ''}”`);
     } catch (e) {
       this.notices.show('warn', `The example clip (intro.json) could not be shown: ${(e as Error).message}`);
