@@ -507,7 +507,72 @@ CHECKS: list[Case] = [
                                               "--out", str(e["root"] / "c")], "error", "unreadable or corrupt"),
 ]
 
-CASES = SAMPLE + TRAIN + EXPORT + EVAL + DATA + CHECKS
+
+# ---- issue 31: clip schema --------------------------------------------------------------------------
+# `tricmotion edit` reads its clip with tricmotion.clip_schema (docs/editing.md, "Clip JSON"), before the
+# model loads; every rule has its case in tests/golden/clip-cases.json, these run a few through the CLI
+
+def clip_file(change: Callable[[dict], object] | None = None, text: str | None = None, rel: str = "clip.json"):
+    """Write env/rel: the clip-cases golden's base clip (24 frames as `sample --out x.json` writes
+    them), changed in place by `change`, or `text` as it is."""
+    def setup(e):
+        from tricmotion.goldens.clip import base_clip
+
+        clip = base_clip()
+        if change:
+            change(clip)
+        write(rel, text if text is not None else json.dumps(clip))(e)
+    return setup
+
+
+def edit_clip(*args, clip="clip.json", out="out.json"):
+    def argv(e):
+        return ["edit", str(e["root"] / clip), "a person turns left", "--extend", "2", "--out", str(e["root"] / out),
+                "--model", str(e["model"]), "--steps", "2", *map(str, args)]
+    return argv
+
+
+def _edited(e, err):
+    from tricmotion.clip_schema import read_clip
+
+    out = read_clip(e["root"] / "out.json")
+    assert len(out["joints"]) == 24 + 40 and [s["kind"] for s in out["segments"]] == ["clip", "extend"], err
+
+
+def _swap_hips(clip: dict) -> None:
+    names = clip["skeleton"]["joint_names"]
+    names[1], names[2] = names[2], names[1]
+
+
+EDIT: list[Case] = [
+    Case("edit-clip-as-sample-writes-it", edit_clip(), "handled", setup=clip_file(), check=_edited),
+    Case("edit-clip-missing", edit_clip(clip="nope.json"), "error", r"nope\.json cannot be read"),
+    Case("edit-clip-not-utf8", edit_clip(), "error", r"clip\.json is not UTF-8 text",
+         setup=write("clip.json", b'{"title": "caf\xe9"}')),
+    Case("edit-clip-nan-token", edit_clip(), "error", r"clip\.json: clip: not JSON: NaN is not a JSON number",
+         setup=clip_file(text='{"fps": NaN, "skeleton": {}, "joints": []}')),
+    Case("edit-clip-deep-nesting", edit_clip(), "error", r"clip: nests deeper than 32 levels",
+         setup=clip_file(text='{"fps": 20, "notes": ' + "[" * 100000 + "]" * 100000 + "}")),
+    Case("edit-clip-fps-huge-integer", edit_clip(), "error", r"clip: fps must be a number in \(0, 1000\] .*got Infinity",
+         setup=clip_file(lambda c: c.update(fps=10 ** 400))),
+    Case("edit-clip-too-long", edit_clip(), "error", r"clip: joints has 2424 frames, .*a clip is at most 120 s \(2400 frames\)",
+         setup=clip_file(lambda c: (c.pop("frames"), c.update(joints=c["joints"] * 101)))),
+    Case("edit-clip-joint-order", edit_clip(), "error", r'clip: skeleton\.joint_names\[1\] must be "l_hip"',
+         setup=clip_file(_swap_hips)),
+    Case("edit-clip-units-z-up", edit_clip(), "error", r'clip: units must be "metres, Y up" \(or left out\), got "metres, Z up"',
+         setup=clip_file(lambda c: c.update(units="metres, Z up"))),
+    Case("edit-clip-frames-mismatch", edit_clip(), "error", r"clip: frames must equal the joints' length 24, got 23",
+         setup=clip_file(lambda c: c.update(frames=23))),
+    Case("edit-clip-coordinate-string", edit_clip(), "error", r'clip: joints\[3\]\[5\]\[1\] must be a number \(metres\), got "0\.5"',
+         setup=clip_file(lambda c: c["joints"][3][5].__setitem__(1, "0.5"))),
+    Case("edit-clip-25-segments", edit_clip(), "error", r"clip: segments must be a list of at most 24 edits",
+         setup=clip_file(lambda c: c.update(segments=[{"kind": "extend", "prompt": "x"}] * 25))),
+    Case("edit-clip-24-segments", edit_clip(), "error", r"has 24 segments already; a motion has at most 24",
+         setup=clip_file(lambda c: c.update(segments=[{"kind": "extend", "prompt": "x"}] * 24))),
+]
+
+
+CASES = SAMPLE + TRAIN + EXPORT + EVAL + DATA + CHECKS + EDIT
 
 
 def test_case_ids_are_unique_and_the_suite_is_big_enough():
