@@ -196,6 +196,7 @@ def _check_joints(joints, fps: float) -> int:
 
 
 def _coordinate_error(where: str, p: list) -> None:
+    """The message of the first bad coordinate of p, which _check_joints' quick test refused."""
     far = SCHEMA["max_metres"]
     for k, v in enumerate(p):
         if not _is_number(v):
@@ -205,6 +206,7 @@ def _coordinate_error(where: str, p: list) -> None:
         if not -far <= v <= far:
             raise ClipError(f"clip: {where}[{k}] = {shown(v)} lies more than {far} m from the origin: not metres, "
                             f"or not a motion")
+    raise AssertionError(f"{where} = {p!r}: the quick test refused it, the rules do not")
 
 
 def _check_segments(segments) -> None:

@@ -70,7 +70,8 @@ def _cases(base: dict) -> list[tuple[str, dict, str | None]]:
         ("another frame rate (30 fps)", E(put(["fps"], 30)), None),
         ("the shortest clip: 2 frames", E(no_frames, {"path": ["joints"], "cycle": SCHEMA["min_frames"]}), None),
         (f"the longest clip: {longest} frames", E(no_frames, {"path": ["joints"], "cycle": longest}), None),
-        ("a coordinate at the distance limit", E(put(["joints", 3, 5, 0], -SCHEMA["max_metres"])), None),
+        ("coordinates at the distance limit", E(put(["joints", 3, 5], [-SCHEMA["max_metres"], SCHEMA["max_metres"], -SCHEMA["max_metres"]]),
+                                                 put(["joints", 4, 5], [SCHEMA["max_metres"], -SCHEMA["max_metres"], SCHEMA["max_metres"]])), None),
         ("skeleton offsets given", E(put(["skeleton", "offsets"], [[0, 0, 0]] + [[0.0, 0.1, 0.0]] * 21)), None),
         (f"{most} segments", E(put(["segments"], [seg] * most)), None),
         # the whole file
