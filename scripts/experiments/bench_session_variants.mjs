@@ -3,6 +3,7 @@
 // onnxruntime-web's WASM build in Node; a benchmark, not a test (run it on an idle machine):
 //     node scripts/experiments/bench_session_variants.mjs options  [--repeats 5]   session options, interleaved
 //     node scripts/experiments/bench_session_variants.mjs parallel [--repeats 3]   both sessions in one thread vs two
+//     node scripts/experiments/bench_session_variants.mjs order    [--repeats 5]   text encoder first vs denoiser first
 // "options": the shipped denoiser's session created with each SessionOptions variant below, round
 // robin after one warm session (so the wasm code is warm: in the browser the first session is cold),
 // every time in ms, sorted. "parallel": each repeat in a fresh process image (a worker thread) that
@@ -37,7 +38,7 @@ if (!isMainThread) {                       // one "parallel" worker: start onnxr
 } else {
   const { values, positionals } = parseArgs({ allowPositionals: true, options: { repeats: { type: 'string' } } });
   const mode = positionals[0];
-  if (mode !== 'options' && mode !== 'parallel') throw new Error('usage: node scripts/experiments/bench_session_variants.mjs options|parallel [--repeats N]');
+  if (!['options', 'parallel', 'order'].includes(mode)) throw new Error('usage: node scripts/experiments/bench_session_variants.mjs options|parallel|order [--repeats N]');
   const repeats = Number(values.repeats ?? (mode === 'options' ? 5 : 3));
   if (!Number.isInteger(repeats) || repeats < 1) throw new Error(`--repeats ${values.repeats}: want a whole number, 1 or more`);
   for (const f of [DENOISER, TEXT]) if (!existsSync(f)) throw new Error(`${f}: no such file (the shipped model; run from a checkout with public/models)`);
@@ -72,6 +73,19 @@ if (!isMainThread) {                       // one "parallel" worker: start onnxr
       w.once('message', resolve);
       w.once('error', reject);
     });
+    if (mode === 'order') {   // one thread each time, a fresh worker; the two orders alternate
+      const textFirst = [], denoiserFirst = [];
+      for (let r = 0; r < repeats; r++) {
+        for (const [files, ms] of [[[TEXT, DENOISER], textFirst], [[DENOISER, TEXT], denoiserFirst]]) {
+          const t0 = performance.now();
+          await run(files, 2);
+          ms.push(performance.now() - t0);
+        }
+      }
+      row('text encoder, then denoiser', textFirst);
+      row('denoiser, then text encoder', denoiserFirst);
+      process.exit(0);
+    }
     const one = [], two = [];
     for (let r = 0; r < repeats; r++) {
       let t0 = performance.now();

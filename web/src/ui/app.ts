@@ -129,13 +129,15 @@ export class App {
   }
 
   /** One displayed frame: the newest preview (if a step came since the last frame), the S-Fus view
-   * (if it changed), then the stage. */
+   * (if it changed), then the stage. On software WebGL the stage holds still while the model
+   * samples and draws only a new preview: each of its draws takes the cores the worker samples on
+   * (docs/performance.md, "Software WebGL"). */
   tick(dt: number): void {
     const preview = this.preview;
     this.preview = null;
     if (preview) timed('preview', () => this.showClip(preview, true));
     timed('sfus', () => { this.sfus.setFrame(this.viewer.frame); this.sfus.flush(); });
-    timed('render', () => this.viewer.tick(dt));
+    if (preview || !this.job || !this.viewer.stage.software) timed('render', () => this.viewer.tick(dt));
     this.player.update();
   }
 
