@@ -15,7 +15,9 @@
  * the page's (open -> model ready); then clicks on Generate for a 9.8 s clip (T = 196, B = 2, a
  * guidance-distilled model B = 1): the model's own sampler twice (the first click is cold; a few-step
  * student's DDIM-4, else DPM-Solver++ 10 steps), DPM-Solver++ 10 steps when that is another, DDPM 50
- * steps once; then a second visit (a
+ * steps once; the model's own sampler again drawn as on a GPU (shadows on and every frame drawn: on
+ * the software WebGL here the page otherwise draws without shadows and only new previews while it
+ * samples) and with the stage's draw a no-op; then a second visit (a
  * new page in the same profile: the models from Cache Storage, the bundles and the .wasm from the
  * HTTP cache) and its load. Click -> motion is the
  * click to the moment the page shows the finished clip ("Done" in #status). Text encode ms comes from
@@ -264,8 +266,15 @@ async function benchPage(browser: Browser, url: string): Promise<Omit<Result, 'n
   const runs: Array<[string, string, number]> = [[`${name} first click`, own.sampler, own.steps], [name, own.sampler, own.steps]];
   if (name !== 'dpm-10') runs.push(['dpm-10', 'dpm', 10]);
   runs.push(['ddpm-50', 'ddpm', 50]);   // DDPM runs the whole chain
+  runs.push([`${name}, GPU-style draw`, own.sampler, own.steps]);   // software WebGL drawn as on a GPU: shadows on, every frame drawn
   runs.push([`${name}, no WebGL draw`, own.sampler, own.steps]);   // the stage's render() a no-op: what the draw costs the main thread
   for (const [label, sampler, steps] of runs) {
+    if (label.endsWith('GPU-style draw')) await page.evaluate(() => {
+      const stage = (window as any).tricmotion.viewer.stage;
+      Object.defineProperty(stage, 'software', { value: false });   // App.tick draws every frame again
+      stage.renderer.shadowMap.enabled = true;
+      stage.sun.castShadow = true;
+    });
     if (label.endsWith('no WebGL draw')) await page.evaluate(() => { (window as any).tricmotion.viewer.stage.render = () => {}; });
     await page.selectOption('#sampler', sampler);
     if (sampler !== 'ddpm') await page.fill('#steps', String(steps));
@@ -347,15 +356,16 @@ const f0 = (x: number) => x.toFixed(0);
 
 function report(results: Result[]): void {
   const head = ['config', 'load ms (worker / page)', 'second visit load ms (worker / page)', 'text encode ms', 'denoiser ms/step (T=196; B=2, distilled B=1)',
-    'steps (the model\'s own sampler)', 'click->motion, own sampler (9.8 s; 1400x900)', 'page long tasks in a warm click, ms (all / the same click without the WebGL draw)', 'click->motion dpm-10 (9.8 s)', 'click->motion ddpm-50 (9.8 s)', 'onnxruntime-node ms/step (same model, same T)'];
+    'steps (the model\'s own sampler)', 'click->motion, own sampler (9.8 s; 1400x900)', 'page long tasks in a warm click, ms (all / the same click without the WebGL draw)', 'the same click drawn GPU-style (shadows, every frame): click->motion, long tasks ms', 'click->motion dpm-10 (9.8 s)', 'click->motion ddpm-50 (9.8 s)', 'onnxruntime-node ms/step (same model, same T)'];
   const rows = results.map((r) => {
     const [cold, own] = r.clicks;
     const dpm = r.clicks.find((c) => c.label === 'dpm-10') ?? own;
     const ddpm = r.clicks.find((c) => c.sampler === 'ddpm')!;
     const bare = r.clicks.find((c) => c.label.endsWith('no WebGL draw'))!;
+    const gpu = r.clicks.find((c) => c.label.endsWith('GPU-style draw'))!;
     return [`${r.name} (${r.params})`, `${f0(r.workerLoadMs)} / ${f0(r.pageLoadMs)}`, `${f0(r.revisit.workerLoadMs)} / ${f0(r.revisit.pageLoadMs)}`, f0(median(r.clicks.map((c) => c.textMs))),
       f0(median(r.clicks.slice(1).flatMap((c) => c.denoiseMs))), `${own.steps} (${own.label})`, `${f0(own.clickToMotionMs)} (first click ${f0(cold.clickToMotionMs)})`,
-      `${f0(own.longTasks.ms)} / ${f0(bare.longTasks.ms)}`, f0(dpm.clickToMotionMs), f0(ddpm.clickToMotionMs), `${f0(median(r.nodeMs))} (${r.nodeThreads} threads)`];
+      `${f0(own.longTasks.ms)} / ${f0(bare.longTasks.ms)}`, `${f0(gpu.clickToMotionMs)}, ${f0(gpu.longTasks.ms)}`, f0(dpm.clickToMotionMs), f0(ddpm.clickToMotionMs), `${f0(median(r.nodeMs))} (${r.nodeThreads} threads)`];
   });
   console.log(`\n| ${head.join(' | ')} |\n|${head.map(() => '---').join('|')}|`);
   for (const row of rows) console.log(`| ${row.join(' | ')} |`);

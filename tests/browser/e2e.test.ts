@@ -195,15 +195,15 @@ function maxAbsDiff(a: number[], b: number[]): number {
 }
 
 describe('generation with the stand-in model (untrained test graphs, real I/O contract)', () => {
-  it('on software WebGL the stage draws only new previews while the model samples, and plays again after', async () => {
+  it('on software WebGL the stage draws only new previews, at most one per half second, while the model samples, and plays again after', async () => {
     const { page, errors } = await openPage('#prompt=a%20person%20walks&duration=3&sampler=dpm&steps=10&seed=5&backend=wasm', standin);
     await page.waitForFunction(() => (window as any).tricmotion.model.state === 'ready', null, { timeout: 60_000 });
     await page.evaluate(() => {
       const app = (window as any).tricmotion;
       const w = window as any;
-      w.draws = { renders: 0, idleTicks: 0, idleDraws: 0, after: 0 };
+      w.draws = { renders: 0, during: 0, idleTicks: 0, idleDraws: 0, after: 0 };
       const render = app.viewer.stage.render.bind(app.viewer.stage);
-      app.viewer.stage.render = () => { w.draws.renders += 1; if (!app.job) w.draws.after += 1; render(); };
+      app.viewer.stage.render = () => { w.draws.renders += 1; w.draws[app.job ? 'during' : 'after'] += 1; render(); };
       const tick = app.tick.bind(app);
       app.tick = (dt: number) => {   // a frame of a running job with no new step: nothing to draw
         const idle = app.job !== null && app.preview === null;
@@ -212,14 +212,17 @@ describe('generation with the stand-in model (untrained test graphs, real I/O co
         if (idle) { w.draws.idleTicks += 1; w.draws.idleDraws += w.draws.renders - before; }
       };
     });
+    const clicked = Date.now();
     await page.click('#generate');
     await page.waitForFunction(() => (window as any).tricmotion.job === null && /^Done/.test(document.getElementById('status')!.textContent!), null, { timeout: 120_000 });
+    const jobMs = Date.now() - clicked;   // at least the job's own time
     const after = await page.evaluate(() => (window as any).draws.after);
     await page.waitForTimeout(600);
     const draws = await page.evaluate(() => (window as any).draws);
     expect(await page.evaluate(() => (window as any).tricmotion.viewer.stage.software)).toBe(true);
     expect(draws.idleTicks).toBeGreaterThan(0);   // frames passed between the click and the steps
     expect(draws.idleDraws).toBe(0);
+    expect(draws.during).toBeLessThanOrEqual(Math.floor(jobMs / 500) + 1);   // SOFTWARE_PREVIEW_MS apart
     expect(draws.after - after).toBeGreaterThan(3);   // playback draws again
     expect(errors).toEqual([]);
   });

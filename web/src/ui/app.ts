@@ -20,6 +20,9 @@ import { PlayerBar } from './player-bar';
 import { SfusView, type JointLegend } from './sfus-view';
 import { timed } from './timing';
 
+/** ms: on software WebGL, the least time between two preview draws while the model samples (App.tick) */
+const SOFTWARE_PREVIEW_MS = 500;
+
 const MODEL_URL = new URL('models/', document.baseURI).href;
 const FALLBACK_EXAMPLES = ['a person walks forward', 'a person runs in a circle', 'a person kicks with the left leg', 'a person dances happily'];
 
@@ -59,6 +62,8 @@ export class App {
   /** the newest denoising step's x0 preview, put on the stage at the next displayed frame (tick): the
    * worker may post steps faster than the page draws, and only the newest is worth drawing */
   private preview: Clip | null = null;
+  /** when the last preview was drawn, or the job started (performance.now() ms) */
+  private lastPreviewAt = 0;
   /** the last finished run: what the user waited (click to clip), the model's time, an edit's windows */
   lastRun: { kind: Segment['kind']; waitedMs: number; modelMs: number; frames: number; windows: number } | null = null;
   private nextId = 1;
@@ -130,14 +135,20 @@ export class App {
 
   /** One displayed frame: the newest preview (if a step came since the last frame), the S-Fus view
    * (if it changed), then the stage. On software WebGL the stage holds still while the model
-   * samples and draws only a new preview: each of its draws takes the cores the worker samples on
+   * samples and draws a new preview at most every SOFTWARE_PREVIEW_MS from the click: each of its
+   * draws (130 ms at 1400x900 without shadows) takes the cores the worker samples on
    * (docs/performance.md, "Software WebGL"). */
   tick(dt: number): void {
-    const preview = this.preview;
-    this.preview = null;
-    if (preview) timed('preview', () => this.showClip(preview, true));
+    const holdStill = this.job !== null && this.viewer.stage.software;
+    const now = performance.now();
+    const preview = this.preview && (!holdStill || now - this.lastPreviewAt >= SOFTWARE_PREVIEW_MS) ? this.preview : null;
+    if (preview) {
+      this.preview = null;
+      this.lastPreviewAt = now;
+      timed('preview', () => this.showClip(preview, true));
+    }
     timed('sfus', () => { this.sfus.setFrame(this.viewer.frame); this.sfus.flush(); });
-    if (preview || !this.job || !this.viewer.stage.software) timed('render', () => this.viewer.tick(dt));
+    if (preview || !holdStill) timed('render', () => this.viewer.tick(dt));
     this.player.update();
   }
 
@@ -286,6 +297,7 @@ export class App {
     const id = this.nextId++;
     this.sfus.clearJointColours();
     this.job = { id, prompt: seg.prompt, settings: s, started: performance.now(), segment: seg, before: this.viewer.clip };
+    this.lastPreviewAt = this.job.started;
     this.controls.setBusy(true);
     this.setProgress(0);
     const meta = (this.model as Extract<ModelState, { state: 'ready' }>).meta;
