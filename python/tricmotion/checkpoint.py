@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tricmotion.files import TEMP_MARK, atomic_file, stale_temps
+from tricmotion.files import TEMP_MARK, atomic_file, check_input_file, stale_temps
 
 FORMAT = 1
 _NAME = re.compile(r"^step_(\d{9})\.pt$")
@@ -124,9 +124,7 @@ def load_checkpoint(path: Path, map_location="cpu") -> dict:
 
 def read_checkpoint(path: Path, map_location="cpu") -> tuple[dict, str]:
     """(the checkpoint, the sha256 of its file), the file read once."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    path = check_input_file(path, "checkpoint")
     data = path.read_bytes()
     try:
         ckpt = torch.load(io.BytesIO(data), map_location=map_location, weights_only=True)

@@ -8,38 +8,45 @@ can always be rebuilt into its model and re-run.
 from __future__ import annotations
 
 import json
-import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+from tricmotion.config_fields import (Choice, ConfigError, Flag, Integer, ListOf, Number, OrNull, PathName,
+                                     check_fields, json_kind, section_dict, shown)
 from tricmotion.diffusion.schedule import DiffusionConfig
+from tricmotion.files import read_input_text
 from tricmotion.limits import LIMITS
 from tricmotion.model.config import ModelConfig
 
 PRECISIONS = ("fp32", "bf16", "bf16-pure")   # train/precision.py says what each runs
 LR_SCHEDULES = ("constant", "cosine")
+MAX_CONFIG_BYTES = 1 << 20                   # a config is a few hundred bytes
 
 
-def _check_keys(cls, d: dict) -> dict:
-    if not isinstance(d, dict):
-        raise ValueError(f"{cls.__name__}: expected a JSON object, got {type(d).__name__}")
-    known = {f.name for f in fields(cls)}
-    unknown = sorted(set(d) - known)
-    if unknown:
-        raise ValueError(f"{cls.__name__}: unknown keys {unknown} (known: {sorted(known)})")
-    return d
+MAX_STEPS = 10**9                           # optimiser steps, warm-up, checkpoint spacing
+MAX_BLOCKS = 64                             # entries of the per-block lists (fcf_weights, block_lr_scale)
+WEIGHT = Number(0)                          # a loss weight, a decay, a clip: finite, >= 0
+CHECKPOINT = OrNull(PathName())
 
-
-def _positive_int(obj, name: str, minimum: int = 1) -> None:
-    v = getattr(obj, name)
-    if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
-        raise ValueError(f"{type(obj).__name__}.{name} must be an integer >= {minimum}, got {v!r}")
-
-
-def _finite(obj, name: str, minimum: float = 0.0) -> None:
-    v = getattr(obj, name)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < minimum:
-        raise ValueError(f"{type(obj).__name__}.{name} must be a finite number >= {minimum}, got {v!r}")
+TRAIN_FIELDS = {
+    "steps": Integer(1, MAX_STEPS), "batch_size": Integer(1, 65536), "lr": Number(0, lo_open=True),
+    "weight_decay": WEIGHT, "betas": ListOf(Number(0, 1, hi_open=True), 2, 2),
+    "warmup_steps": Integer(0, MAX_STEPS), "lr_schedule": Choice(LR_SCHEDULES), "min_lr_ratio": Number(0, 1),
+    "grad_clip": WEIGHT, "length_window": Integer(1, 10**6), "group_tau": Number(0, 1), "init": CHECKPOINT,
+    "ema_decay": Number(0, 1, hi_open=True), "lambda_fcf": WEIGHT, "lambda_p": WEIGHT, "lambda_bone": WEIGHT,
+    "lambda_foot": WEIGHT, "lambda_vel": WEIGHT, "root_weight": Number(0, lo_open=True),
+    "timestep_power": Number(0, 4, lo_open=True), "fcf_weights": OrNull(ListOf(WEIGHT, 1, MAX_BLOCKS)),
+    "block_lr_scale": OrNull(ListOf(Number(0, lo_open=True), 1, MAX_BLOCKS)),
+    "perceptual_encoder": CHECKPOINT, "precision": Choice(PRECISIONS), "compile": Flag(),
+    "threads": Integer(0, LIMITS["threads"]["max"]), "seed": Integer(0, LIMITS["seed"]["max"]),
+    "checkpoint_every": Integer(1, MAX_STEPS), "keep_checkpoints": Integer(1, 1000), "teacher": CHECKPOINT,
+    "guidance_range": ListOf(Number(0, LIMITS["guidance"]["max"]), 2, 2),
+    "fewstep": OrNull(ListOf(Integer(2, 1000), 2, 2)),
+}
+DATA_FIELDS = {
+    "root": OrNull(PathName()), "split": Choice(("train", "val", "test")), "min_frames": Integer(1, 10_000),
+    "max_clips": Integer(0, MAX_STEPS),
+}
 
 
 @dataclass(frozen=True)
@@ -97,77 +104,38 @@ class TrainConfig:
     fewstep: tuple[int, int] | None = None
 
     def __post_init__(self) -> None:
-        for name in ("steps", "batch_size", "checkpoint_every", "keep_checkpoints", "length_window"):
-            _positive_int(self, name)
-        for name in ("warmup_steps", "threads", "seed"):
-            _positive_int(self, name, 0)
-        for name in ("lr", "weight_decay", "min_lr_ratio", "grad_clip", "lambda_fcf", "lambda_p", "lambda_bone", "lambda_foot", "lambda_vel",
-                     "root_weight"):
-            _finite(self, name)
-        if self.root_weight <= 0:
-            raise ValueError(f"TrainConfig.root_weight must be > 0, got {self.root_weight}")
-        if isinstance(self.timestep_power, bool) or not isinstance(self.timestep_power, (int, float)) \
-                or not 0.0 < self.timestep_power <= 4.0:
-            raise ValueError(f"TrainConfig.timestep_power must be a number in (0, 4], got {self.timestep_power!r}")
-        if self.lr <= 0:
-            raise ValueError(f"TrainConfig.lr must be > 0, got {self.lr}")
-        if self.threads > LIMITS["threads"]["max"]:
-            raise ValueError(f"TrainConfig.threads must be in 0..{LIMITS['threads']['max']}, got {self.threads}")
-        if isinstance(self.group_tau, bool) or not isinstance(self.group_tau, (int, float)) \
-                or not 0.0 <= self.group_tau <= 1.0:
-            raise ValueError(f"TrainConfig.group_tau must be a number in [0, 1], got {self.group_tau!r}")
-        if self.init is not None and (not isinstance(self.init, str) or not self.init.strip()):
-            raise ValueError(f"TrainConfig.init must be a checkpoint path or null, got {self.init!r}")
-        if not 0.0 <= self.ema_decay < 1.0:
-            raise ValueError(f"TrainConfig.ema_decay must be in [0, 1), got {self.ema_decay}")
-        betas = tuple(self.betas)
-        if len(betas) != 2 or not all(isinstance(b, (int, float)) and 0.0 <= b < 1.0 for b in betas):
-            raise ValueError(f"TrainConfig.betas must be two numbers in [0, 1), got {self.betas!r}")
-        object.__setattr__(self, "betas", tuple(float(b) for b in betas))
-        if self.fcf_weights is not None:
-            w = tuple(self.fcf_weights)
-            if not w or not all(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 for v in w):
-                raise ValueError(f"TrainConfig.fcf_weights must be non-negative numbers, got {self.fcf_weights!r}")
-            object.__setattr__(self, "fcf_weights", tuple(float(v) for v in w))
-        if self.block_lr_scale is not None:
-            w = tuple(self.block_lr_scale)
-            if not w or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
-                                for v in w):
-                raise ValueError(f"TrainConfig.block_lr_scale must be positive numbers, got {self.block_lr_scale!r}")
-            object.__setattr__(self, "block_lr_scale", tuple(float(v) for v in w))
-        if self.lr_schedule not in LR_SCHEDULES:
-            raise ValueError(f"TrainConfig.lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
-        if self.precision not in PRECISIONS:
-            raise ValueError(f"TrainConfig.precision must be one of {PRECISIONS}, got {self.precision!r}")
-        if not isinstance(self.compile, bool):
-            raise ValueError(f"TrainConfig.compile must be true or false, got {self.compile!r}")
-        if self.teacher is not None and (not isinstance(self.teacher, str) or not self.teacher.strip()):
-            raise ValueError(f"TrainConfig.teacher must be a checkpoint path or null, got {self.teacher!r}")
-        lo_hi = tuple(self.guidance_range)
-        if len(lo_hi) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in lo_hi) \
-                or not 0.0 <= lo_hi[0] <= lo_hi[1] <= LIMITS["guidance"]["max"]:
-            raise ValueError(f"TrainConfig.guidance_range must be [lo, hi] with 0 <= lo <= hi <= "
-                             f"{LIMITS['guidance']['max']}, got {self.guidance_range!r}")
-        object.__setattr__(self, "guidance_range", tuple(float(v) for v in lo_hi))
+        check_fields(self, "train", TRAIN_FIELDS)
+        lo, hi = self.guidance_range
+        if lo > hi:
+            raise ConfigError(f"train.guidance_range must be [lo, hi] with lo <= hi, got "
+                              f"{shown(list(self.guidance_range))}", "train.guidance_range")
+        object.__setattr__(self, "betas", tuple(float(b) for b in self.betas))
+        object.__setattr__(self, "guidance_range", tuple(float(v) for v in self.guidance_range))
+        for name in ("fcf_weights", "block_lr_scale"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
+        self._check_distillation()
+
+    def _check_distillation(self) -> None:
+        """train.fewstep's (K, N) and the single loss of a distillation (train.teacher)."""
         if self.fewstep is not None:
-            ks = tuple(self.fewstep)
-            if len(ks) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) for v in ks) \
-                    or not 2 <= ks[0] < ks[1] or (ks[1] - 1) % (ks[0] - 1):
-                raise ValueError(f"TrainConfig.fewstep must be [K, N] with 2 <= K < N and K - 1 dividing N - 1 "
-                                 f"(e.g. [4, 10]), got {self.fewstep!r}")
+            k, n = self.fewstep
+            if not k < n or (n - 1) % (k - 1):
+                raise ConfigError(f"train.fewstep must be [K, N] with 2 <= K < N and K - 1 dividing N - 1 "
+                                  f"(e.g. [4, 10]), got {shown(list(self.fewstep))}", "train.fewstep")
             if self.teacher is None:
-                raise ValueError("TrainConfig.fewstep needs train.teacher: the model whose N steps it learns")
-            object.__setattr__(self, "fewstep", ks)
+                raise ConfigError("train.fewstep needs train.teacher: the model whose N steps it learns",
+                                  "train.fewstep")
         if self.teacher is not None:
             used = [n for n in ("lambda_fcf", "lambda_p", "lambda_bone", "lambda_foot", "lambda_vel") if getattr(self, n)]
             if used or self.perceptual_encoder:
-                raise ValueError(f"train.teacher: distillation has one loss (the teacher's guided x0); set "
-                                 f"{', '.join(used + (['perceptual_encoder'] if self.perceptual_encoder else []))} "
-                                 f"to 0 / null")
+                raise ConfigError(f"train.teacher: distillation has one loss (the teacher's guided x0); set "
+                                  f"{', '.join(used + (['perceptual_encoder'] if self.perceptual_encoder else []))} "
+                                  f"to 0 / null", "train.teacher")
 
     @classmethod
     def from_dict(cls, d: dict) -> "TrainConfig":
-        return cls(**_check_keys(cls, d))
+        return cls(**section_dict("train", cls, d))
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -189,14 +157,11 @@ class DataConfig:
     max_clips: int = 0              # use only the first N clips of the split (0 = all): overfit tests
 
     def __post_init__(self) -> None:
-        if self.split not in ("train", "val", "test"):
-            raise ValueError(f"DataConfig.split must be train, val or test, got {self.split!r}")
-        _positive_int(self, "min_frames")
-        _positive_int(self, "max_clips", 0)
+        check_fields(self, "data", DATA_FIELDS)
 
     @classmethod
     def from_dict(cls, d: dict) -> "DataConfig":
-        return cls(**_check_keys(cls, d))
+        return cls(**section_dict("data", cls, d))
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -214,33 +179,53 @@ class RunConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "RunConfig":
+        """The config of a JSON object {"model": ..., "diffusion": ..., "train": ..., "data": ...};
+        every key checked by type and range (config_fields: a ValueError naming its path)."""
         if not isinstance(d, dict):
-            raise ValueError(f"RunConfig: expected a JSON object, got {type(d).__name__}")
+            raise ConfigError(f"a run config must be an object {{\"model\": ..., \"train\": ..., ...}}, "
+                              f"got {json_kind(d)}")
         unknown = sorted(set(d) - set(SECTIONS))
         if unknown:
-            raise ValueError(f"RunConfig: unknown sections {unknown} (known: {sorted(SECTIONS)})")
+            raise ConfigError(f"unknown sections {unknown} (known: {sorted(SECTIONS)})")
         if "model" not in d:
-            raise ValueError("RunConfig: the 'model' section is required")
+            raise ConfigError("the 'model' section is required")
         cfg = cls(**{name: kind.from_dict(d.get(name, {})) for name, kind in SECTIONS.items()})
         if cfg.model.guidance_input != (cfg.train.teacher is not None):
-            raise ValueError("model.guidance_input and train.teacher go together: a guidance-distilled model "
-                             "is trained from a teacher checkpoint (train/distill.py)")
+            raise ConfigError("model.guidance_input and train.teacher go together: a guidance-distilled model "
+                              "is trained from a teacher checkpoint (train/distill.py)")
         return cfg
 
     @classmethod
     def load(cls, path: str | Path) -> "RunConfig":
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"config file {path} does not exist")
-        try:
-            d = json.loads(path.read_text())
-        except json.JSONDecodeError as err:
-            raise ValueError(f"{path} is not valid JSON: {err}") from None
-        return cls.from_dict(d)
+        """A configs/*.json file; every problem (unreadable, not JSON, a bad key) a ValueError that
+        starts with the file's name (a missing file: FileNotFoundError)."""
+        return cls.from_json(read_input_text(path, "config file", MAX_CONFIG_BYTES), source=str(path))
 
     @classmethod
-    def from_json(cls, text: str) -> "RunConfig":
-        return cls.from_dict(json.loads(text))
+    def from_json(cls, text: str, source: str | None = None) -> "RunConfig":
+        """The config of JSON text: a file's or a checkpoint's stored config (`source` names it in
+        the messages: "configs/x.json: train.lr must be ...")."""
+        where = f"{source}: " if source else ""
+        if not isinstance(text, str):
+            raise ConfigError(f"{where}the config must be JSON text, got {type(text).__name__}")
+        if not text.strip():
+            raise ConfigError(f"{where}the config is empty")
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as err:
+            raise ConfigError(f"{where}the config is not valid JSON: {err}") from None
+        except RecursionError:
+            raise ConfigError(f"{where}the config is nested too deeply to be a run config") from None
+        try:
+            return cls.from_dict(d)
+        except ValueError as err:
+            raise ConfigError(f"{where}{err}") from None
+
+    @classmethod
+    def stored_in(cls, state: dict, where: str) -> "RunConfig":
+        """The config a training checkpoint stores (its "config" JSON), checked as a file's is; the
+        messages name `where` ("checkpoint runs/x/step_1.pt", "--resume ...")."""
+        return cls.from_json(state.get("config"), source=f"{where}: its stored config is not a TriC-Motion run config")
 
     def to_dict(self) -> dict:
         return {name: getattr(self, name).to_dict() for name in SECTIONS}

@@ -83,6 +83,51 @@ def sha256_of(path: str | Path) -> str:
     return h.hexdigest()
 
 
+def check_input_file(path: str | Path, what: str) -> Path:
+    """`path` as a file that can be read: a FileNotFoundError when it does not exist, a ValueError
+    when it is a folder or cannot be opened (permission denied, a socket, ...), each naming `what`
+    (e.g. "config file", "checkpoint") and the path. Reads nothing."""
+    if not str(path).strip():
+        raise ValueError(f"{what}: the path is empty")
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{what} {path} is a folder, not a file")
+    if not path.exists():
+        raise FileNotFoundError(f"{what} {path} does not exist")
+    try:
+        with open(path, "rb"):
+            pass
+    except OSError as err:
+        raise ValueError(f"{what} {path} cannot be read ({err.strerror or type(err).__name__})") from None
+    return path
+
+
+def read_input_text(path: str | Path, what: str, max_bytes: int) -> str:
+    """The UTF-8 text of an input file (check_input_file's refusals, and a ValueError when it is over
+    `max_bytes` or not UTF-8 text): a config, a meta.json."""
+    path = check_input_file(path, what)
+    try:
+        with open(path, "rb") as f:
+            data = f.read(max_bytes + 1)
+    except OSError as err:
+        raise ValueError(f"{what} {path} cannot be read ({err.strerror or type(err).__name__})") from None
+    if len(data) > max_bytes:
+        raise ValueError(f"{what} {path} is over {max_bytes:,} bytes, too large to be one")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{what} {path} is not UTF-8 text (byte {err.start}: {data[err.start:err.start + 1]!r})") \
+            from None
+
+
+def check_report_out(out: str | Path, flag: str = "--out") -> None:
+    """A report's OUT (OUT.json and OUT.md are written, report_path): it must name a file, so not be
+    empty or a bare folder ("runs/" would write runs/.json)."""
+    text = str(out)
+    if not text.strip() or text.endswith(("/", os.sep)) or Path(text).name in ("", ".", ".."):
+        raise ValueError(f"{flag} must name the report (OUT, for OUT.json and OUT.md), got {text!r}")
+
+
 def report_path(out: str | Path, suffix: str) -> Path:
     """OUT.json / OUT.md of a report written "without suffix" (checks, eval): the suffix is added,
     so a name with a dot of its own ("ramp27-0.5") keeps it; an OUT already ending in .json or .md

@@ -19,10 +19,10 @@ import torch
 
 from tricmotion import checkpoint as ckpt
 from tricmotion import paths
+from tricmotion.files import check_input_file
 from tricmotion.bundle import denoiser_inputs
 from tricmotion.config import RunConfig
 from tricmotion.model import TriCMotion
-from tricmotion.motion import FEATURE_DIM
 from tricmotion.text import DIM, text_encoder_id
 from tricmotion.data.version import same_data
 
@@ -54,6 +54,15 @@ def own_sampling(trained: Trained) -> tuple[str, int] | None:
     return ("ddim", int(fewstep[0])) if fewstep else None
 
 
+def check_steps(trained: Trained, sampler: str, steps: int, flag: str = "--steps") -> None:
+    """`steps` within the model's chain (diffusion.steps); ddpm walks all of it."""
+    chain = trained.cfg.diffusion.steps
+    if not 1 <= steps <= chain:
+        raise ValueError(f"{flag} must be in 1..{chain} (the model's chain), got {steps}")
+    if sampler == "ddpm" and steps != chain:
+        raise ValueError(f"ddpm walks the whole chain: {flag} must be {chain}, got {steps} (use dpm or ddim for fewer)")
+
+
 def check_guidance(trained: Trained, guidance: float, flag: str = "--guidance") -> None:
     """A scale past a student's max_guidance is refused by name."""
     top = max_guidance(trained)
@@ -64,9 +73,7 @@ def check_guidance(trained: Trained, guidance: float, flag: str = "--guidance") 
 
 def load_trained(path: str | Path, ema: bool = True, device: str = "cpu") -> Trained:
     """The denoiser of a `tricmotion train` checkpoint: its EMA weights when it has them and `ema`."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {path} does not exist")
+    path = check_input_file(path, "checkpoint")
     try:
         state, sha256 = ckpt.read_checkpoint(path, map_location=device)
     except ValueError:
@@ -77,10 +84,7 @@ def load_trained(path: str | Path, ema: bool = True, device: str = "cpu") -> Tra
     missing = [k for k in ("config", "model", "step", "data_version", "text_encoder") if k not in state]
     if missing:
         raise ValueError(f"checkpoint {path} lacks {missing}: not a TriC-Motion training checkpoint")
-    try:
-        cfg = RunConfig.from_json(state["config"])
-    except (ValueError, TypeError) as err:
-        raise ValueError(f"checkpoint {path}: its config is not a TriC-Motion run config: {err}") from None
+    cfg = RunConfig.stored_in(state, f"checkpoint {path}")
     if cfg.model.text_dim != DIM:
         raise ValueError(f"checkpoint {path}: model.text_dim = {cfg.model.text_dim}, but the text encoder "
                          f"(MiniLM) gives {DIM}-d features")
@@ -118,12 +122,10 @@ def training_data_root(trained: Trained, override: str | Path | None = None) -> 
 
 def load_stats(root: Path) -> tuple[np.ndarray, np.ndarray]:
     """Mean/Std (263,) float64 of a dataset folder, checked."""
-    mean, std = (np.load(Path(root) / n).astype(np.float64) for n in ("Mean.npy", "Std.npy"))
-    if mean.shape != (FEATURE_DIM,) or std.shape != (FEATURE_DIM,):
-        raise ValueError(f"Mean/Std in {root} must be ({FEATURE_DIM},), got {mean.shape}, {std.shape}")
-    if not (np.isfinite(mean).all() and np.isfinite(std).all() and (std > 0).all()):
-        raise ValueError(f"Mean/Std in {root} must be finite with Std > 0")
-    return mean, std
+    from tricmotion.data.dataset import load_normalisation
+
+    mean, std = load_normalisation(Path(root) / "Mean.npy"), load_normalisation(Path(root) / "Std.npy", positive=True)
+    return mean.astype(np.float64), std.astype(np.float64)
 
 
 def torch_denoiser(model: torch.nn.Module):

@@ -16,7 +16,7 @@ PACKAGE = REPO_ROOT / "python" / "tricmotion"
 
 # layer -> modules (dotted, without "tricmotion."; a package name covers its submodules)
 LAYERS = {
-    0: ["paths", "files", "limits", "rng", "quaternion", "skeleton", "checkpoint"],
+    0: ["paths", "files", "limits", "config_fields", "rng", "quaternion", "skeleton", "checkpoint"],
     1: ["motion", "data", "rotation_fit", "bvh_export", "glb_export", "retrieval"],
     2: ["diffusion", "model", "config", "text", "bundle"],
     3: ["trained"],

@@ -10,8 +10,10 @@ NAMES = ("eval", "percep")
 
 
 def run(args) -> int:
-    from tricmotion.evaluator.train import config_path, load_config, train
+    from tricmotion.evaluator.train import TRAIN_SETTINGS, config_path, load_config, train
 
+    if args.max_epochs is not None:
+        TRAIN_SETTINGS["max_epochs"].check(args.max_epochs, "--max-epochs")
     cfg = load_config(args.config or config_path(args.name))
     if cfg["name"] != args.name:
         raise ValueError(f"config {args.config} is for {cfg['name']!r}, not {args.name!r}")

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from tricmotion import paths
 from tricmotion.config import PRECISIONS
-from tricmotion.files import check_output
+from tricmotion.files import check_input_file, check_output
 
 
 def repo_relative(path: str) -> str:
@@ -30,12 +30,15 @@ def repo_relative(path: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tricmotion.config import RunConfig
+    from tricmotion.config import TRAIN_FIELDS, RunConfig
     from tricmotion.train.loop import train
 
     for flag, value in (("--steps", args.steps), ("--until", args.until)):
-        if value is not None and value < 1:
+        if value is None:
+            continue
+        if value < 1:
             raise ValueError(f"{flag} must be at least 1, got {value}")
+        TRAIN_FIELDS["steps"].check(value, flag)                  # the range train.steps has
     cfg = RunConfig.load(args.config)
     if args.data is not None:
         cfg = cfg.with_changes("data", root=str(Path(args.data).resolve()))
@@ -47,8 +50,11 @@ def run(args: argparse.Namespace) -> int:
         cfg = cfg.with_changes("train", precision=args.precision)
     resume = repo_relative(args.resume) if isinstance(args.resume, str) else args.resume
     for flag, path in (("--resume", resume if isinstance(resume, str) else None), ("--init", args.init)):
-        if path is not None and not (paths.REPO_ROOT / path).is_file():
+        if path is None:
+            continue
+        if not (paths.REPO_ROOT / path).exists():
             raise FileNotFoundError(f"{flag} {path}: no such checkpoint")
+        check_input_file(paths.REPO_ROOT / path, flag)           # a folder, an unreadable file
     out = Path(args.out) if args.out else paths.REPO_ROOT / "runs" / Path(args.config).stem
     check_output(out, folder=True)
     summary = train(cfg, out, resume=resume, progress=not args.no_progress, until=args.until)

@@ -90,6 +90,24 @@ def read_split_ids(root: Path, split: str) -> list[str]:
     return [line.strip() for line in path.read_text().splitlines() if line.strip()]
 
 
+def load_normalisation(path: Path, positive: bool = False) -> np.ndarray:
+    """Mean.npy or Std.npy: (FEATURE_DIM,) finite numbers (positive, for Std), as stored; a ValueError
+    naming the file otherwise (a zero or NaN Std would make every loss NaN)."""
+    try:
+        a = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError) as err:
+        raise ValueError(f"{path} is not a .npy array ({' '.join(str(err).split())[:80]}): rebuild the dataset "
+                         f"(tricmotion data build)") from None
+    if a.shape != (FEATURE_DIM,) or not np.issubdtype(a.dtype, np.number):
+        raise ValueError(f"{path} must hold {FEATURE_DIM} numbers, got shape {a.shape} of {a.dtype}")
+    bad = ~np.isfinite(a) | ((a <= 0) if positive else False)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"{path}[{i}] = {a[i]}: every entry must be a finite{' positive' if positive else ''} "
+                         f"number (rebuild the dataset: tricmotion data build)")
+    return a
+
+
 def load_split(root: str | Path, split: str, min_frames: int = 20, max_frames: int = 196,
                fps: int = 20) -> MotionData:
     """Load every usable clip of one split. Clips shorter than `min_frames` feature frames are
@@ -97,13 +115,14 @@ def load_split(root: str | Path, split: str, min_frames: int = 20, max_frames: i
     root = Path(root)
     if split not in SPLITS:
         raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+    if root.is_file():
+        raise ValueError(f"the dataset {root} is a file: a dataset is a folder (Mean.npy, Std.npy, the splits: "
+                         f"tricmotion data build writes it)")
     for name in ("Mean.npy", "Std.npy"):
         if not (root / name).is_file():
             raise FileNotFoundError(f"{root / name} is missing: build the dataset first (tricmotion data build)")
-    mean = np.load(root / "Mean.npy").astype(np.float32)
-    std = np.load(root / "Std.npy").astype(np.float32)
-    if mean.shape != (FEATURE_DIM,) or std.shape != (FEATURE_DIM,):
-        raise ValueError(f"Mean/Std in {root} must have shape ({FEATURE_DIM},), got {mean.shape}, {std.shape}")
+    mean = load_normalisation(root / "Mean.npy").astype(np.float32)
+    std = load_normalisation(root / "Std.npy", positive=True).astype(np.float32)
     labels = json.loads((root / "labels.json").read_text()) if (root / "labels.json").is_file() else {}
     info = json.loads((root / "build_info.json").read_text()) if (root / "build_info.json").is_file() else {}
 

@@ -11,15 +11,23 @@ Conventions (shared with the TypeScript sampler through tests/golden/schedule.js
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from tricmotion.config_fields import Choice, Integer, Number, check_fields, section_dict
+from tricmotion.limits import LIMITS
 
 SCHEDULES = ("cosine",)
 PREDICTIONS = ("x0",)
 
 
 LEGACY_KEYS = {"cfg_drop": "text_drop"}    # older configs and checkpoints (before 2026-12-17)
+MAX_CHAIN = 10_000                         # diffusion steps T (DDPM's 1000, with room)
+DIFFUSION_FIELDS = {
+    "steps": Integer(2, MAX_CHAIN), "schedule": Choice(SCHEDULES), "prediction": Choice(PREDICTIONS),
+    "guidance": Number(0, LIMITS["guidance"]["max"]), "text_drop": Number(0, 1, hi_open=True),
+}
 
 
 @dataclass(frozen=True)
@@ -35,25 +43,11 @@ class DiffusionConfig:
     text_drop: float = 0.1
 
     def __post_init__(self):
-        if isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 1:
-            raise ValueError(f"DiffusionConfig.steps must be a positive integer, got {self.steps!r}")
-        if self.schedule not in SCHEDULES:
-            raise ValueError(f"DiffusionConfig.schedule must be one of {SCHEDULES}, got {self.schedule!r}")
-        if self.prediction not in PREDICTIONS:
-            raise ValueError(f"DiffusionConfig.prediction must be one of {PREDICTIONS}, got {self.prediction!r}")
-        if not math.isfinite(self.guidance):
-            raise ValueError(f"DiffusionConfig.guidance must be finite, got {self.guidance!r}")
-        if not 0.0 <= self.text_drop < 1.0:
-            raise ValueError(f"DiffusionConfig.text_drop must be in [0, 1), got {self.text_drop!r}")
+        check_fields(self, "diffusion", DIFFUSION_FIELDS)
 
     @classmethod
     def from_dict(cls, d: dict) -> "DiffusionConfig":
-        d = {LEGACY_KEYS.get(k, k): v for k, v in d.items()}
-        known = {f.name for f in fields(cls)}
-        unknown = set(d) - known
-        if unknown:
-            raise ValueError(f"DiffusionConfig: unknown keys {sorted(unknown)} (known: {sorted(known)})")
-        return cls(**d)
+        return cls(**section_dict("diffusion", cls, d, LEGACY_KEYS))
 
     def to_dict(self) -> dict:
         return asdict(self)

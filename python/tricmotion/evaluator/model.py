@@ -18,6 +18,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from tricmotion.config_fields import Choice, ConfigError, Integer, Number, check_object
 from tricmotion.data.dataset import FEATURE_DIM
 from tricmotion.files import atomic_file
 
@@ -139,6 +140,29 @@ class TextEncoderHead(nn.Module):
 
 MOTION_ENCODERS = {"transformer": TransformerMotionEncoder, "conv": ConvMotionEncoder}
 
+# the typed keys of an evaluator's "model" section (configs/evaluator_*.json; config_fields)
+_WIDTH, _DEPTH, _DROPOUT = Integer(1, 4096), Integer(1, 64), Number(0, 1, hi_open=True)
+_TRANSFORMER = {"dim": _WIDTH, "layers": _DEPTH, "heads": _DEPTH, "ff": Integer(1, 65536), "dropout": _DROPOUT}
+ENCODER_FIELDS = {
+    "transformer": {"kind": Choice(tuple(MOTION_ENCODERS)), **_TRANSFORMER, "patch": _DEPTH},
+    "conv": {"kind": Choice(tuple(MOTION_ENCODERS)), "dim": _WIDTH, "blocks": _DEPTH, "kernel": _DEPTH,
+             "downsample": Integer(0, 16), "dropout": _DROPOUT},
+}
+MODEL_FIELDS = {"embed_dim": _WIDTH, "temperature": Number(0, lo_open=True)}
+
+
+def check_model_config(cfg) -> None:
+    """An evaluator's model section, every key by type and range (a ValueError naming model.KEY)."""
+    check_object("model", cfg, MODEL_FIELDS, required=("embed_dim", "temperature", "motion"), nested=("motion", "text"))
+    motion, text = cfg["motion"], cfg.get("text", {})
+    kind = motion.get("kind") if isinstance(motion, dict) else None
+    check_object("model.motion", motion, ENCODER_FIELDS.get(kind, ENCODER_FIELDS["transformer"]), required=("kind",))
+    check_object("model.text", text, _TRANSFORMER)
+    for where, part in (("model.motion", motion), ("model.text", text)):
+        dim = part.get("dim", 256)
+        if "heads" in part and dim % part["heads"]:
+            raise ConfigError(f"{where}.dim ({dim}) must be divisible by {where}.heads ({part['heads']})")
+
 
 def build_motion_encoder(embed_dim: int, cfg: dict) -> nn.Module:
     """cfg = {"kind": "transformer" | "conv", **that encoder's arguments}."""
@@ -168,6 +192,7 @@ class TextMotionModel(nn.Module):
 
     def __init__(self, cfg: dict):
         super().__init__()
+        check_model_config(cfg)
         self.temperature = float(cfg["temperature"])
         self.motion_encoder = build_motion_encoder(cfg["embed_dim"], cfg["motion"])
         self.text_encoder = TextEncoderHead(cfg["embed_dim"], **cfg.get("text", {}))

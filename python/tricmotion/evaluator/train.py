@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +23,8 @@ from tricmotion.evaluator.embed import Evaluator
 from tricmotion.evaluator.model import TextMotionModel, load_checkpoint, save_checkpoint
 from tricmotion.evaluator.protocol import same_label_keys
 from tricmotion.evaluator.text_features import CaptionFeatures
+from tricmotion.config_fields import Integer, Number, check_fields, json_kind, section_dict
+from tricmotion.files import read_input_text
 from tricmotion.paths import REPO_ROOT
 from tricmotion.data.version import same_data
 
@@ -39,17 +41,19 @@ class TrainSettings:
     grad_clip: float = 1.0
     max_frames: int = 196
 
+    def __post_init__(self) -> None:
+        check_fields(self, "train", TRAIN_SETTINGS)
+
     @classmethod
     def from_dict(cls, d: dict) -> "TrainSettings":
-        unknown = sorted(set(d) - {f.name for f in fields(cls)})
-        if unknown:
-            raise ValueError(f"unknown train settings {unknown}")
-        s = cls(**d)
-        if s.batch_size < 2 or s.max_epochs < 1 or s.patience < 1 or s.max_frames < 1:
-            raise ValueError(f"train settings out of range: {s}")
-        if not (s.lr > 0 and math.isfinite(s.lr)):
-            raise ValueError(f"lr must be a positive number, got {s.lr}")
-        return s
+        return cls(**section_dict("train", cls, d))
+
+
+TRAIN_SETTINGS = {
+    "batch_size": Integer(2, 65536), "lr": Number(0, lo_open=True), "weight_decay": Number(0),
+    "warmup_steps": Integer(0, 10**9), "max_epochs": Integer(1, 100_000), "patience": Integer(1, 100_000),
+    "grad_clip": Number(0), "max_frames": Integer(1, 10_000),
+}
 
 
 def config_path(name: str) -> Path:
@@ -57,14 +61,24 @@ def config_path(name: str) -> Path:
 
 
 def load_config(path: str | Path) -> dict:
-    """{"name", "seed", "model": {...}, "train": {...}} with its train settings checked."""
-    path = Path(path)
-    cfg = json.loads(path.read_text())
+    """{"name", "seed", "model": {...}, "train": {...}} with its train settings checked; every problem
+    a ValueError that starts with the file's name."""
+    try:
+        cfg = json.loads(read_input_text(path, "config file", 1 << 20))
+    except (json.JSONDecodeError, RecursionError) as err:
+        raise ValueError(f"{path}: the config is not valid JSON: {err}") from None
+    if not isinstance(cfg, dict):
+        raise ValueError(f"{path}: an evaluator config must be an object {{\"name\": ..., \"model\": ..., ...}}, "
+                         f"got {json_kind(cfg)}")
     missing = {"name", "seed", "model", "train"} - set(cfg)
     if missing:
         raise ValueError(f"{path}: missing keys {sorted(missing)}")
-    TrainSettings.from_dict(cfg["train"])
-    TextMotionModel(cfg["model"])   # raises on a bad model section
+    try:
+        Integer(0, 2**32 - 1).check(cfg["seed"], "seed")
+        TrainSettings.from_dict(cfg["train"])
+        TextMotionModel(cfg["model"])   # raises on a bad model section
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
     return cfg
 
 

@@ -7,21 +7,24 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
+
+from tricmotion.config_fields import Choice, ConfigError, Flag, Integer, ListOf, Number, check_fields, section_dict
 
 DOMAINS = ("temp", "spa", "freq")  # TME, STM, HFA: the order of alpha's last axis everywhere
 FUSIONS = ("sfus", "concat")
 LEGACY_KEYS = {"J": "n_blocks"}    # older configs and checkpoints name it J
 
 
-def _domain_tuple(value, name: str) -> tuple[str, ...]:
-    if isinstance(value, str) or not all(isinstance(d, str) for d in value):
-        raise ValueError(f"{name} must be a list of domain names from {DOMAINS}, got {value!r}")
-    unknown = [d for d in value if d not in DOMAINS]
-    if unknown or len(set(value)) != len(value):
-        raise ValueError(f"{name} must be distinct names from {DOMAINS}, got {list(value)}")
-    return tuple(d for d in DOMAINS if d in value)  # canonical order
+MODEL_FIELDS = {
+    "D": Integer(1, 2048), "n_blocks": Integer(1, 64), "heads": Integer(1, 64), "ff": Integer(1, 16384),
+    "s": Integer(1, 64), "dropout": Number(0, 1, hi_open=True), "text_dim": Integer(1, 4096),
+    "max_frames": Integer(1, 10_000), "domains": ListOf(Choice(DOMAINS), 1, len(DOMAINS), distinct=True),
+    "fusion": Choice(FUSIONS), "hfa_fft": Flag(), "hfa_joint_branch": Flag(), "hfa_high_band": Flag(),
+    "ccmd_domains": ListOf(Choice(DOMAINS), 0, len(DOMAINS), distinct=True), "head_context": Integer(0, 16),
+    "guidance_input": Flag(),
+}
 
 
 @dataclass(frozen=True)
@@ -53,30 +56,16 @@ class ModelConfig:
     guidance_input: bool = False
 
     def __post_init__(self) -> None:
-        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
-        set_("domains", _domain_tuple(self.domains, "domains"))
-        set_("ccmd_domains", _domain_tuple(self.ccmd_domains, "ccmd_domains"))
-        for name in ("D", "n_blocks", "heads", "ff", "s", "text_dim", "max_frames"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-                raise ValueError(f"ModelConfig.{name} must be a positive integer, got {v!r}")
+        check_fields(self, "model", MODEL_FIELDS)
+        for name in ("domains", "ccmd_domains"):     # canonical order
+            object.__setattr__(self, name, tuple(d for d in DOMAINS if d in getattr(self, name)))
         if self.D % self.heads:
-            raise ValueError(f"D={self.D} must be divisible by heads={self.heads}")
+            raise ConfigError(f"model.D = {self.D} must be divisible by model.heads = {self.heads}", "model.D")
         if self.D % 4:
-            raise ValueError(f"D={self.D} must be a multiple of 4 (2D sinusoidal position code)")
-        if not 0.0 <= self.dropout < 1.0:
-            raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
-        if not self.domains:
-            raise ValueError("domains must hold at least one of " + str(DOMAINS))
-        if self.fusion not in FUSIONS:
-            raise ValueError(f"fusion must be one of {FUSIONS}, got {self.fusion!r}")
+            raise ConfigError(f"model.D = {self.D} must be a multiple of 4 (2D sinusoidal position code)", "model.D")
         if not set(self.ccmd_domains) <= set(self.domains):
-            raise ValueError(f"ccmd_domains {self.ccmd_domains} must be a subset of domains {self.domains}")
-        if not isinstance(self.head_context, int) or isinstance(self.head_context, bool) or self.head_context < 0:
-            raise ValueError(f"ModelConfig.head_context must be an integer >= 0, got {self.head_context!r}")
-        for name in ("hfa_fft", "hfa_joint_branch", "hfa_high_band", "guidance_input"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"ModelConfig.{name} must be true or false")
+            raise ConfigError(f"model.ccmd_domains {list(self.ccmd_domains)} must be a subset of model.domains "
+                              f"{list(self.domains)}", "model.ccmd_domains")
 
     # --- frames and tokens -------------------------------------------------------------------
     @property
@@ -98,15 +87,7 @@ class ModelConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> "ModelConfig":
-        d = {LEGACY_KEYS.get(k, k): v for k, v in d.items()}
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ValueError(f"unknown ModelConfig keys {unknown}; known: {sorted(known)}")
-        for k in ("domains", "ccmd_domains"):
-            if k in d:
-                d[k] = tuple(d[k]) if isinstance(d[k], list) else d[k]
-        return cls(**d)
+        return cls(**section_dict("model", cls, d, LEGACY_KEYS))
 
     @classmethod
     def load(cls, path: str | Path) -> "ModelConfig":

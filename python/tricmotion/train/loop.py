@@ -279,7 +279,7 @@ def init_weights(model: torch.nn.Module, ema: "EMA | None", path: str | Path, cf
     from those same weights, as a fresh run's does); returns the step the checkpoint was at. Only the
     model must match: the optimiser, schedule and RNG start afresh."""
     state = ckpt.load_checkpoint(repo_path(path))
-    saved = RunConfig.from_json(state["config"])
+    saved = RunConfig.stored_in(state, f"train.init {path}")
     grown = _grown(saved.model, cfg.model)
     if grown is None:
         raise ValueError(f"train.init {path}: its model config differs from this run's")
@@ -390,7 +390,7 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool | str | Path, progress: b
     if resume is True and latest is None and d.main:
         print(f"--resume: no checkpoint in {run_dir}, starting from step 0")
     if latest is not None:
-        _check_resumable(RunConfig.from_json(state["config"]), cfg)
+        _check_resumable(RunConfig.stored_in(state, f"--resume {latest}"), cfg)
         if not same_data(state["data_version"], version):
             raise ValueError(f"cannot resume {latest}: it was trained on data {state['data_version']}, "
                              f"this data is {version}")
