@@ -27,6 +27,7 @@ from typing import Callable
 
 import numpy as np
 
+from tricmotion.files import read_input_text
 from tricmotion.limits import LIMITS
 
 FORMAT = "tricmotion-web-model/1"
@@ -40,6 +41,13 @@ GUIDANCE_INPUT = "guidance"               # only in a guidance-distilled model (
 TEXT_INPUTS = ("input_ids", "attention_mask")
 TEXT_OUTPUT = "last_hidden_state"
 SAMPLER_NAMES = ("ddpm", "ddim", "dpm")   # diffusion.sampler: the step functions of diffusion/sampling.py and core/samplers.ts
+# the ranges meta.json's sizes must keep to (web/src/core/meta.ts checks the same)
+MIN_FPS, MAX_FPS = 1, 1000
+MAX_FRAMES = 10_000                        # model.max_frames (ModelConfig's bound)
+MAX_PATCH = 64                             # model.s (ModelConfig's bound)
+MAX_CHAIN = 10_000                         # diffusion.steps (DiffusionConfig's bound)
+MAX_TOKENS = 512                           # text.max_tokens: MiniLM's positions
+MAX_META_BYTES = 16 << 20                  # meta.json: tens of kilobytes
 
 
 def spec() -> dict:
@@ -227,6 +235,19 @@ def _check_files(files) -> None:
                          f"tricmotion export)")
 
 
+def _clip_length(meta: dict) -> tuple[float, int]:
+    """(fps, model.max_frames): each in its range, and together long enough for the shortest clip a
+    user may ask for (limits.json's seconds.min), so that no setting is refused for a range like 2..0."""
+    fps = _field(meta, "fps", (int, float), lambda v: MIN_FPS <= v <= MAX_FPS,
+                 f"a number of frames per second in {MIN_FPS}..{MAX_FPS}")
+    max_frames = _field(meta, "model.max_frames", int, lambda v: 1 <= v <= MAX_FRAMES, f"an integer in 1..{MAX_FRAMES}")
+    shortest = LIMITS["seconds"]["min"]
+    if max_frames / fps < shortest:
+        raise ValueError(f"meta.json: model.max_frames ({max_frames}) at fps {fps:g} is {max_frames / fps:g} s: "
+                         f"a model must make clips of at least {shortest:g} s")
+    return fps, max_frames
+
+
 def read_meta(path: Path) -> tuple[dict, ModelSpec]:
     """A bundle's meta.json, checked for everything sampling reads (the whole contract, as
     web/src/core/meta.ts parseMeta checks it). Every problem is a ValueError naming its field."""
@@ -234,17 +255,20 @@ def read_meta(path: Path) -> tuple[dict, ModelSpec]:
     from tricmotion.motion import FEATURE_DIM
     from tricmotion.skeleton import NUM_JOINTS
 
+    text = read_input_text(path, "meta.json", MAX_META_BYTES)
     try:
-        meta = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        meta = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as err:
         raise ValueError(f"{path} is not valid JSON: {err}") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         got = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
         raise ValueError(f"meta.json: format must be {FORMAT!r}, got {got!r}")
     pos_int = lambda v: v >= 1  # noqa: E731
-    fps = _field(meta, "fps", (int, float), lambda v: v > 0, "a positive number")
-    s = _field(meta, "model.s", int, pos_int, "an integer >= 1")
-    chain = _field(meta, "diffusion.steps", int, lambda v: v >= 2, "an integer >= 2")
+    fps, max_frames = _clip_length(meta)
+    s = _field(meta, "model.s", int, lambda v: 1 <= v <= MAX_PATCH, f"an integer in 1..{MAX_PATCH}")
+    chain = _field(meta, "diffusion.steps", int, lambda v: 2 <= v <= MAX_CHAIN, f"an integer in 2..{MAX_CHAIN}")
+    _field(meta, "diffusion.guidance", (int, float), lambda v: 0 <= v <= LIMITS["guidance"]["max"],
+           f"a number in 0..{LIMITS['guidance']['max']:g}")
     for key, want in (("diffusion.schedule", "cosine"), ("diffusion.prediction", "x0"), ("text.null", NULL_TEXT)):
         _field(meta, key, str, lambda v, w=want: v == w, f'"{want}"')
     alpha_bar = _numbers(meta, "diffusion.alpha_bar", chain, positive=True)
@@ -266,11 +290,12 @@ def read_meta(path: Path) -> tuple[dict, ModelSpec]:
         _field(meta, f"onnx.text_encoder.inputs.{role}", str)
     _field(meta, "onnx.text_encoder.outputs.words", str)
     spec = ModelSpec(
-        name=_field(meta, "model.name", str), fps=float(fps),
-        max_frames=_field(meta, "model.max_frames", int, pos_int, "an integer >= 1"), frame_multiple=2 * s,
+        name=_field(meta, "model.name", str, lambda v: v != "", "a non-empty string"), fps=float(fps),
+        max_frames=max_frames, frame_multiple=2 * s,
         chain=chain, mean=_numbers(meta, "normalisation.mean", FEATURE_DIM),
         std=_numbers(meta, "normalisation.std", FEATURE_DIM, positive=True),
-        max_tokens=_field(meta, "text.max_tokens", int, lambda v: v >= 2, "an integer >= 2"),
+        max_tokens=_field(meta, "text.max_tokens", int, lambda v: 2 <= v <= MAX_TOKENS,
+                          f"an integer in 2..{MAX_TOKENS}"),
         joint_names=tuple(names), parents=tuple(parents),
         guidance_input=GUIDANCE_INPUT in meta["onnx"]["denoiser"]["inputs"])
     if spec.guidance_input:

@@ -43,6 +43,21 @@ CASES = [
                                       {"path": ["diffusion", "sampler_steps"], "value": 51}], "diffusion.sampler_steps must be"),
     ("sampler steps 4.5", [{"path": ["diffusion", "sampler"], "value": "ddim"},
                            {"path": ["diffusion", "sampler_steps"], "value": 4.5}], "diffusion.sampler_steps must be"),
+    # sizes out of range are refused as such, not turned into a range like "seconds 2..0" (issue 31)
+    ("fps 1e308", [{"path": ["fps"], "value": 1e308}], "fps must be a number of frames per second in 1..1000"),
+    ("fps 0.5", [{"path": ["fps"], "value": 0.5}], "fps must be a number of frames per second in 1..1000"),
+    ("fps a string", [{"path": ["fps"], "value": "20"}], "fps must be a number of frames per second"),
+    ("fps 30", [{"path": ["fps"], "value": 30}], None),
+    ("fps 200: the longest clip under 2 s", [{"path": ["fps"], "value": 200}], "model.max_frames (196) at fps 200"),
+    ("max_frames 39: under 2 s", [{"path": ["model", "max_frames"], "value": 39}], "model.max_frames (39) at fps 20"),
+    ("max_frames 1e15", [{"path": ["model", "max_frames"], "value": 10**15}], "model.max_frames must be an integer in 1..10000"),
+    ("s 1e15", [{"path": ["model", "s"], "value": 10**15}], "model.s must be an integer in 1..64"),
+    ("diffusion steps 1e12", [{"path": ["diffusion", "steps"], "value": 10**12}],
+     "diffusion.steps must be an integer in 2..10000"),
+    ("guidance 1e308", [{"path": ["diffusion", "guidance"], "value": 1e308}], "diffusion.guidance must be a number in 0..10"),
+    ("guidance a string", [{"path": ["diffusion", "guidance"], "value": "4"}], "diffusion.guidance must be a number"),
+    ("max_tokens 1e15", [{"path": ["text", "max_tokens"], "value": 10**15}], "text.max_tokens must be an integer in 2..512"),
+    ("model name empty", [{"path": ["model", "name"], "value": ""}], "model.name must be a non-empty string"),
 ]
 
 

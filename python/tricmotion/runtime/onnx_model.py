@@ -43,11 +43,14 @@ class OnnxModel:
 
     def __init__(self, model_dir: str | Path, threads: int = 0):
         model_dir = Path(model_dir)
-        if not (model_dir / "meta.json").is_file():
+        if model_dir.is_file():
+            raise ValueError(f"the model folder {model_dir} is a file: a model is a folder (meta.json and its "
+                             f"ONNX files, as tricmotion export writes it)")
+        if not (model_dir / "meta.json").exists():     # a folder or an unreadable one: read_meta says so
             raise FileNotFoundError(f"no model shipped yet: {model_dir / 'meta.json'} is missing "
                                     f"(run `tricmotion export --checkpoint CKPT --out {model_dir}`, "
                                     f"or pass --checkpoint CKPT)")
-        missing = [f for f in SAMPLING_FILES if not (model_dir / f).is_file()]
+        missing = [f for f in SAMPLING_FILES if f != "meta.json" and not (model_dir / f).is_file()]
         if missing:
             raise FileNotFoundError(f"the model in {model_dir} is incomplete: {', '.join(missing)} missing "
                                     f"(re-run tricmotion export)")
@@ -101,7 +104,7 @@ class OnnxModel:
                  self.te_in["attention_mask"]: np.ones((1, L), np.int64)}
         if self.te_in.get("token_type_ids"):
             feeds[self.te_in["token_type_ids"]] = np.zeros((1, L), np.int64)
-        words = self.text_encoder.run([self.te_out], feeds)[0].astype(np.float32)
+        words = self._run(self.text_encoder, "text_encoder.onnx", [self.te_out], feeds)[0].astype(np.float32)
         if words.shape != (1, L, self.dim):
             raise ValueError(f"the text encoder returned shape {words.shape}, expected (1, {L}, {self.dim})")
         return words
@@ -109,5 +112,18 @@ class OnnxModel:
     def denoise(self, inputs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """One denoiser call, inputs by role (bundle.denoiser_inputs) -> (x0, alpha)."""
         feeds = {self.den_in[role]: inputs[role] for role in denoiser_inputs(self.spec.guidance_input)}
-        x0, alpha = self.denoiser.run([self.den_out[role] for role in DENOISER_OUTPUTS], feeds)
+        x0, alpha = self._run(self.denoiser, "denoiser.onnx", [self.den_out[role] for role in DENOISER_OUTPUTS], feeds)
         return x0, alpha
+
+    def _run(self, session, name: str, outputs: list[str], feeds: dict) -> list[np.ndarray]:
+        """session.run; a graph that refuses the inputs meta.json shaped (a hand-edited model.s, say:
+        meta.json itself is not hashed) is a ValueError naming the file, not onnxruntime's failure."""
+        from onnxruntime.capi.onnxruntime_pybind11_state import Fail, InvalidArgument
+
+        try:
+            return session.run(outputs, feeds)
+        except (Fail, InvalidArgument) as err:
+            reason = " ".join(str(err).split())[:160]
+            raise ValueError(f"{self.model_dir / name} refused the inputs shaped by meta.json (model.s "
+                             f"{self.spec.frame_multiple // 2}, text.dim {self.dim}): meta.json does not describe "
+                             f"this graph ({reason})") from None

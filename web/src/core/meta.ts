@@ -142,10 +142,15 @@ function obj(v: unknown, path: string): Record<string, unknown> {
   return v as Record<string, unknown>;
 }
 
-function int(v: unknown, path: string, min = 1): number {
-  if (typeof v !== 'number' || !Number.isInteger(v) || v < min) throw new MetaError(path, `must be an integer >= ${min}, got ${JSON.stringify(v)}`);
+function int(v: unknown, path: string, min = 1, max = Infinity): number {
+  if (typeof v !== 'number' || !Number.isInteger(v) || v < min || v > max)
+    throw new MetaError(path, `must be ${max === Infinity ? `an integer >= ${min}` : `an integer in ${min}..${max}`}, got ${JSON.stringify(v)}`);
   return v;
 }
+
+/** The ranges meta.json's sizes keep to (python bundle.py: MIN_FPS, MAX_FPS, MAX_FRAMES, MAX_PATCH,
+ * MAX_CHAIN, MAX_TOKENS), so that an absurd value is refused, not turned into a range like 2..0 s. */
+const MIN_FPS = 1, MAX_FPS = 1000, MAX_FRAMES = 10_000, MAX_PATCH = 64, MAX_CHAIN = 10_000, MAX_TOKENS = 512;
 
 function str(v: unknown, path: string): string {
   if (typeof v !== 'string' || v === '') throw new MetaError(path, `must be a non-empty string, got ${JSON.stringify(v)}`);
@@ -175,12 +180,15 @@ export function parseMeta(raw: unknown): LoadedMeta {
   str(model.name, 'model.name');
   int(model.D, 'model.D');
   int(model.blocks, 'model.blocks');
-  const s = int(model.s, 'model.s');
-  int(model.max_frames, 'model.max_frames');
+  const s = int(model.s, 'model.s', 1, MAX_PATCH);
+  const maxFrames = int(model.max_frames, 'model.max_frames', 1, MAX_FRAMES);
   if (!Array.isArray(model.domains) || model.domains.length !== 3 || !model.domains.every((d) => typeof d === 'string'))
     throw new MetaError('model.domains', 'must list the 3 domains in the order of alpha\'s last axis');
   const fps = m.fps;
-  if (typeof fps !== 'number' || !(fps > 0)) throw new MetaError('fps', `must be a positive number, got ${JSON.stringify(fps)}`);
+  if (typeof fps !== 'number' || !(fps >= MIN_FPS && fps <= MAX_FPS))
+    throw new MetaError('fps', `must be a number of frames per second in ${MIN_FPS}..${MAX_FPS}, got ${JSON.stringify(fps)}`);
+  if (maxFrames / fps < LIMITS.seconds.min)
+    throw new MetaError('model.max_frames', `(${maxFrames}) at fps ${fps} is ${maxFrames / fps} s: a model must make clips of at least ${LIMITS.seconds.min} s`);
   let skeleton: Skeleton;
   try {
     skeleton = parseSkeleton({ ...(m.skeleton as object), offsets: undefined });   // offsets: checked below
@@ -195,10 +203,11 @@ export function parseMeta(raw: unknown): LoadedMeta {
     if (!ok) throw new MetaError('skeleton.offsets', `must be ${J} rows of 3 finite numbers, every bone longer than 0`);
   }
   const d = obj(m.diffusion, 'diffusion');
-  const steps = int(d.steps, 'diffusion.steps', 2);
+  const steps = int(d.steps, 'diffusion.steps', 2, MAX_CHAIN);
   if (d.schedule !== 'cosine') throw new MetaError('diffusion.schedule', `must be "cosine" (the only schedule the page has), got ${JSON.stringify(d.schedule)}`);
   if (d.prediction !== 'x0') throw new MetaError('diffusion.prediction', `must be "x0", got ${JSON.stringify(d.prediction)}`);
-  if (typeof d.guidance !== 'number' || !Number.isFinite(d.guidance)) throw new MetaError('diffusion.guidance', 'must be a number');
+  if (typeof d.guidance !== 'number' || !(d.guidance >= 0 && d.guidance <= LIMITS.guidance.max))
+    throw new MetaError('diffusion.guidance', `must be a number in 0..${LIMITS.guidance.max}, got ${JSON.stringify(d.guidance)}`);
   if (d.guidance_max !== undefined) {
     const top = d.guidance_max;
     if (typeof top !== 'number' || !Number.isFinite(top) || top <= LIMITS.guidance.min || top > LIMITS.guidance.max)
@@ -221,7 +230,7 @@ export function parseMeta(raw: unknown): LoadedMeta {
   numbers(norm.mean, 'normalisation.mean', dim);
   numbers(norm.std, 'normalisation.std', dim, true);
   const text = obj(m.text, 'text');
-  int(text.max_tokens, 'text.max_tokens', 2);
+  int(text.max_tokens, 'text.max_tokens', 2, MAX_TOKENS);
   int(text.dim, 'text.dim');
   if (text.null !== NULL_TEXT) throw new MetaError('text.null', `must be "${NULL_TEXT}", got ${JSON.stringify(text.null)}`);
   const onnx = obj(m.onnx, 'onnx');
