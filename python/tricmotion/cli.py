@@ -57,6 +57,21 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def empty_option(parser: argparse.ArgumentParser, args: argparse.Namespace) -> str | None:
+    """The first option of the command line given an empty value (`--out ""`, `--checkpoint=`): a
+    path or a name that names nothing, which would otherwise mean the current folder or be ignored."""
+    for action in parser._actions:                      # argparse keeps no public list of them
+        value = getattr(args, action.dest, None)
+        if isinstance(action, argparse._SubParsersAction):
+            chosen = action.choices.get(value)
+            found = chosen is not None and empty_option(chosen, args)
+            if found:
+                return found
+        elif action.option_strings and isinstance(value, str) and not value.strip() and value != action.default:
+            return action.option_strings[-1]
+    return None
+
+
 def one_line(err: BaseException, limit: int = 600) -> str:
     """An exception as one line of at most `limit` characters."""
     text = " ".join(str(err).split()) or type(err).__name__
@@ -138,6 +153,11 @@ def _main(argv=None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
+        return 2
+    flag = empty_option(parser, args)
+    if flag:
+        print(f"tricmotion {args.command}: error: {flag} is empty: it must name something (a file, a folder, "
+              f"a value)", file=sys.stderr)
         return 2
     try:
         return int(args.func(args) or 0)

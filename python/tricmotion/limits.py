@@ -3,9 +3,11 @@ page reads in web/src/core/settings.ts, so the two cannot drift apart.
 
     LIMITS["seconds"]["max"]          # 9.8
     check_number("--threads", 3, "threads", integer=True)   # -> 3, or a ValueError naming the bound
+    p.add_argument("--batch", type=positive_int)             # argparse refuses 0 naming --batch
 """
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from pathlib import Path
@@ -33,3 +35,15 @@ def on_grid(value: float, key: str) -> float:
     step = LIMITS[key]["step"]
     inverse = round(1 / step)
     return math.floor(value * inverse + 0.5) / inverse
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: a whole number >= 1, so that `--batch 0` is refused by argparse naming the
+    flag (exit 2), not deep inside the command."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value

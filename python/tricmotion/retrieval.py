@@ -266,6 +266,9 @@ def _array(blob: bytes, spec: dict, name: str) -> np.ndarray:
 def load_bank(folder: Path) -> Bank:
     """A bundle's bank (bank.json + bank.bin), checked; every problem a ValueError naming it."""
     folder = Path(folder)
+    if folder.is_file():
+        raise ValueError(f"the motion bank folder {folder} is a file: a bank is a folder holding bank.json and "
+                         f"bank.bin (tricmotion export writes them into a model folder)")
     for name in BANK_FILES:
         if not (folder / name).is_file():
             raise FileNotFoundError(f"the motion bank {folder / name} is missing (a bank folder holds bank.json and "

@@ -47,6 +47,10 @@ import math
 import numpy as np
 
 U32 = 0xFFFFFFFF
+# eval and checks draw batch k (k < the stride) of the user's seed s from GaussianRNG(s * STRIDE + k):
+# a seed above MAX_BATCH_SEED would take that past U32
+BATCH_SEED_STRIDE = 100_003
+MAX_BATCH_SEED = U32 // BATCH_SEED_STRIDE - 1
 _ROTATIONS = (13, 15, 26, 6, 17, 29, 16, 24)
 _PARITY = 0x1BD11BDA
 

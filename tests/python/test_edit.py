@@ -156,7 +156,9 @@ def test_cli_edit_writes_the_chain_and_keeps_the_kept_joints(tmp_path, model_dir
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--between", "2:2"], "is empty: nothing left to generate"),
+    (["--between", "2:2"], "--between 2:2: END must come after START"),
+    (["--between", "nan:3"], "--between needs finite numbers"),
+    (["--between", "2:2.01"], "holds no whole frame"),
     (["--between", "1:9"], "runs past the clip"),
     (["--between", "0:"], "nothing is kept"),
     (["--between", "two"], "START:END"),

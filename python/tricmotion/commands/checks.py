@@ -22,8 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from tricmotion import paths
-from tricmotion.limits import LIMITS, check_number
+from tricmotion.limits import LIMITS, check_number, positive_int
 from tricmotion.data.version import same_data
+from tricmotion.rng import BATCH_SEED_STRIDE, MAX_BATCH_SEED
 
 
 def gt_clips(root: Path):
@@ -87,7 +88,7 @@ def generate(trained, text, prompts: list[str], frames: list[int], seed: int, ba
     for k in range(0, len(order), batch):
         idx = order[k:k + batch]
         feats = sample_captions(trained, text, [prompts[i] for i in idx], [frames[i] for i in idx], sampler, steps,
-                                guidance, seed * 100_003 + k, bank=bank, seeds=[seed] * len(idx))
+                                guidance, seed * BATCH_SEED_STRIDE + k, bank=bank, seeds=[seed] * len(idx))
         for i, f in zip(idx, feats):
             out[i] = f
         if bar is not None:
@@ -102,21 +103,30 @@ def run_checks(args: argparse.Namespace) -> int:
     from tricmotion.evaluator import checks
     from tricmotion.motion import features_to_joints, fit_bones, planted
     from tricmotion.text import TextEncoder
-    from tricmotion.trained import check_guidance, load_trained
+    from tricmotion.trained import check_guidance, check_steps, load_trained
 
-    if not Path(args.checkpoint).is_file():
-        raise FileNotFoundError(f"checkpoint {args.checkpoint} does not exist")
+    from tricmotion.files import check_input_file, check_output, check_report_out, report_path
+
+    check_input_file(args.checkpoint, "checkpoint")
     if args.seeds < 1:
         raise ValueError("--seeds must be at least 1")
     if args.first_seed < 0:
         raise ValueError("--first-seed must be at least 0")
-    from tricmotion.files import check_output, report_path
-
+    if args.first_seed + args.seeds - 1 > MAX_BATCH_SEED:
+        raise ValueError(f"--first-seed + --seeds - 1 must be at most {MAX_BATCH_SEED} (batch k samples with seed * "
+                         f"{BATCH_SEED_STRIDE} + k), got {args.first_seed + args.seeds - 1}")
+    if args.steps < 1:
+        raise ValueError(f"--steps must be at least 1, got {args.steps}")
     check_number("--guidance", args.guidance, "guidance")
+    check_number("--threads", args.threads, "threads", integer=True)
+    check_report_out(args.out)
     for suffix in (".json", ".md"):
         check_output(report_path(args.out, suffix))
     table, version = checks.load_checks(checks.CHECKS_FILE)
     prompts = checks.load_prompts()
+    if args.labels is not None and not args.labels:
+        raise ValueError("--labels names no label: give one or more (e.g. --labels bandai/bow), or leave it out "
+                         "for all")
     if args.labels:
         unknown = sorted(set(args.labels) - set(table))
         if unknown:
@@ -129,6 +139,7 @@ def run_checks(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     trained = load_trained(args.checkpoint, ema=not args.no_ema)
     check_guidance(trained, args.guidance)
+    check_steps(trained, args.sampler, args.steps)
     cfg = trained.cfg
     if not same_data(trained.data_version, version):
         print(f"note: the checks were calibrated on {version}, the model trained on {trained.data_version}",
@@ -150,6 +161,11 @@ def run_checks(args: argparse.Namespace) -> int:
     from tricmotion.evaluator import novelty
 
     train_ric = novelty.train_clips_by_label(norm, set(table))
+    absent = sorted(set(table) - set(train_ric))
+    if absent:
+        raise ValueError(f"the dataset {root} has no training clips of {len(absent)} label(s) ({', '.join(absent[:3])}"
+                         f"{', ...' if len(absent) > 3 else ''}): their novelty cannot be measured; pass --labels with "
+                         f"labels it has, or --data the dataset the checks were calibrated on")
     gt_novelty = novelty.gt_novelty(load_split(root, "test"), train_ric)
     text = TextEncoder()
     t0 = time.time()
@@ -277,12 +293,13 @@ def register(sub) -> None:
                         "training captions, a diagnostic (does the model miss the action or the user's words?)")
     r.add_argument("--labels", nargs="*", help="only these labels")
     r.add_argument("--data", help="the model's dataset (default: its config's folder, else cache/dataset)")
-    r.add_argument("--batch", type=int, default=32)
+    r.add_argument("--batch", type=positive_int, default=32, help="generations per forward batch")
     r.add_argument("--no-plant-feet", action="store_true",
                    help="judge the joints before plant_feet and lock_feet (default: planted, as the page shows them)")
     r.add_argument("--no-ema", action="store_true", help="the raw weights, not the EMA")
     r.add_argument("--retrieval", metavar="DIR",
                    help="retrieval-augmented sampling with the motion bank in DIR (bank.json, bank.bin; "
                         "an exported model folder has one)")
-    r.add_argument("--threads", type=int, default=0)
+    r.add_argument("--threads", type=int, default=0,
+                   help=f"torch threads, 0..{LIMITS['threads']['max']} (0: PyTorch's default)")
     r.set_defaults(func=run_checks)

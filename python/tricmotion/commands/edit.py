@@ -14,6 +14,7 @@ far kept joints moved, the kept range's offset before/after re-anchoring) are pr
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 
@@ -30,15 +31,36 @@ from tricmotion.commands.sample import (add_run_options, check_model_args, check
                                        retrieval_bank, say_what_retrieval_found, sampling_of, tokens_of)
 
 
-def parse_range(text: str) -> tuple[float, float]:
-    """'A:B' seconds -> (A, B); A or B may be left out (the clip's start or end: None)."""
+def parse_range(text: str) -> tuple[float | None, float | None]:
+    """'A:B' seconds -> (A, B); A or B may be left out (the clip's start or end: None). Each given
+    end must be a finite number."""
+    usage = f"--between must be START:END in seconds (e.g. 2:4.5), got {text!r}"
     parts = text.split(":")
     if len(parts) != 2:
-        raise ValueError(f"--between must be START:END in seconds (e.g. 2:4.5), got {text!r}")
+        raise ValueError(usage)
     try:
-        return tuple(float(p) if p.strip() else None for p in parts)    # type: ignore[return-value]
+        ends = tuple(float(p) if p.strip() else None for p in parts)
     except ValueError:
-        raise ValueError(f"--between must be START:END in seconds (e.g. 2:4.5), got {text!r}") from None
+        raise ValueError(usage) from None
+    if any(e is not None and not math.isfinite(e) for e in ends):
+        raise ValueError(f"--between needs finite numbers of seconds (START:END, e.g. 2:4.5), got {text!r}")
+    return ends                                                          # type: ignore[return-value]
+
+
+def between_frames(text: str, frames: int, fps: float) -> tuple[float, float, int, int]:
+    """--between in seconds -> (A, B, start frame, stop frame), each problem named in seconds."""
+    a, b = parse_range(text)
+    length = frames / fps
+    a, b = 0.0 if a is None else a, length if b is None else b
+    if not 0 <= a < length or b > length + 1e-9:
+        raise ValueError(f"--between {text}: the range runs past the clip (0..{length:g} s)")
+    if b <= a:
+        raise ValueError(f"--between {text}: END must come after START")
+    start, stop = round(a * fps), round(b * fps)
+    if stop <= start:
+        raise ValueError(f"--between {text} holds no whole frame (one frame is {1 / fps:g} s at {fps:g} fps): "
+                         f"nothing to regenerate")
+    return a, b, start, stop
 
 
 def plan(args: argparse.Namespace, x2d: np.ndarray, spec) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -47,11 +69,7 @@ def plan(args: argparse.Namespace, x2d: np.ndarray, spec) -> tuple[np.ndarray, n
 
     frames = len(x2d)
     if args.between is not None:
-        a, b = parse_range(args.between)
-        a, b = 0.0 if a is None else a, frames / spec.fps if b is None else b
-        if a < 0 or b > frames / spec.fps + 1e-9:
-            raise ValueError(f"--between {args.between}: the range runs past the clip (0..{frames / spec.fps:g} s)")
-        start, stop = round(a * spec.fps), round(b * spec.fps)
+        a, b, start, stop = between_frames(args.between, frames, spec.fps)
         return x2d, edit.between_mask(frames, start, stop, x2d.shape[1]), {"kind": "between", "start": a, "end": b}
     if args.part is not None:
         return x2d, edit.part_mask(frames, args.part, spec.joint_names), {"kind": "part", "part": args.part}
@@ -62,6 +80,23 @@ def plan(args: argparse.Namespace, x2d: np.ndarray, spec) -> tuple[np.ndarray, n
                          f"{LIMITS['chain_seconds']['max']:g} s")
     x, mask = edit.extended(x2d, round(seconds * spec.fps))
     return x, mask, {"kind": "extend", "seconds": seconds}
+
+
+def check_long_enough(args: argparse.Namespace, frames: int, edited: int, fps: float) -> None:
+    """The input clip (`frames`) must be long enough for its edit: the motion the edit makes
+    (`edited` frames) is at least the shortest clip the model generates (limits.json's seconds.min),
+    so that the problem is named as the clip's, not as a --seconds the user never gave."""
+    shortest = LIMITS["seconds"]["min"]
+    if edited >= math.ceil(shortest * fps):
+        return
+    have = f"{args.clip} is {frames / fps:g} s long ({frames} frames)"
+    if args.extend is not None:
+        step = LIMITS["extend_seconds"]["step"]
+        needed = max(LIMITS["extend_seconds"]["min"], math.ceil(round((shortest - frames / fps) / step, 6)) * step)
+        raise ValueError(f"{have}; with --extend {args.extend:g} the motion is {edited / fps:g} s, under the "
+                         f"{shortest:g} s an edit generates: extend by at least {needed:g} s")
+    raise ValueError(f"{have}: --{'between' if args.between is not None else 'part'} edits a clip of at least "
+                     f"{shortest:g} s (lengthen it first: --extend)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -90,8 +125,11 @@ def run(args: argparse.Namespace) -> int:
     spec = model.spec
     if float(clip["fps"]) != float(spec.fps):
         raise ValueError(f"{args.clip} is at {clip['fps']} fps; the model makes {spec.fps:g} fps")
+    if len(clip["joints"]) < 2:
+        raise ValueError(f"{args.clip} has {len(clip['joints'])} frame(s): a clip to edit needs at least 2")
     x2d = edit.clip_to_x2d(clip["joints"], spec)
     x, mask, segment = plan(args, x2d, spec)
+    check_long_enough(args, len(x2d), len(x), spec.fps)
     sampler, steps = sampling_of(args, model)
     check_settings(spec, LIMITS["seconds"]["min"], sampler, steps, guidance, args.seed)
     tokens = tokens_of(model, prompt)

@@ -27,8 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from tricmotion import paths
-from tricmotion.files import check_output, report_path
+from tricmotion.files import check_input_file, check_output, check_report_out, report_path
 from tricmotion.limits import LIMITS, check_number
+from tricmotion.rng import BATCH_SEED_STRIDE, MAX_BATCH_SEED
 
 
 def run_name(checkpoint: str | Path) -> str:
@@ -68,19 +69,24 @@ def run(args: argparse.Namespace) -> int:
     from tricmotion.evaluator.embed import Evaluator
     from tricmotion.evaluator.protocol import evaluate_motions, markdown_table, write_report
     from tricmotion.text import TextEncoder
-    from tricmotion.trained import check_guidance, load_trained, sample_captions, training_data_root
+    from tricmotion.trained import check_guidance, check_steps, load_trained, sample_captions, training_data_root
 
     from tricmotion.evaluator.protocol import DIVERSITY_PAIRS, MM_PAIRS
 
     # every input, the output path included, is checked before any sampling (errors: one line, exit 2)
     if args.sampler not in SAMPLERS:
         raise ValueError(f"--sampler must be one of {', '.join(SAMPLERS)}, got {args.sampler!r}")
-    for name, path in (("checkpoint", args.checkpoint), ("evaluator", args.evaluator)):
-        if not Path(path).is_file():
-            raise FileNotFoundError(f"{name} {path} does not exist"
-                                    + (" (train it: tricmotion evaluator train --name eval)" if name == "evaluator" else ""))
+    check_input_file(args.checkpoint, "checkpoint")
+    if not Path(args.evaluator).exists():
+        raise FileNotFoundError(f"evaluator {args.evaluator} does not exist "
+                                f"(train it: tricmotion evaluator train --name eval)")
+    check_input_file(args.evaluator, "evaluator")
+    check_report_out(args.out)
     check_number("--threads", args.threads, "threads", integer=True)
     check_number("--guidance", args.guidance, "guidance")
+    if not 0 <= args.seed <= MAX_BATCH_SEED:
+        raise ValueError(f"--seed must be in 0..{MAX_BATCH_SEED} (batch k samples with seed * {BATCH_SEED_STRIDE} "
+                         f"+ k), got {args.seed}")
     for flag, value, low in (("--batch", args.batch, 1), ("--repetitions", args.repetitions, 1),
                              ("--steps", args.steps, 1), ("--mm-captions", args.mm_captions, 0)):
         if value < low:
@@ -105,10 +111,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"warning: {note}", file=sys.stderr)
     cfg = trained.cfg
     check_guidance(trained, args.guidance)
-    if args.steps > cfg.diffusion.steps:
-        raise ValueError(f"--steps must be in 1..{cfg.diffusion.steps} (the model's chain), got {args.steps}")
-    if args.sampler == "ddpm" and args.steps != cfg.diffusion.steps:
-        raise ValueError(f"ddpm walks the whole chain: --steps must be {cfg.diffusion.steps}")
+    check_steps(trained, args.sampler, args.steps)
     test = load_split(root, "test")
     text = TextEncoder()
     rng = np.random.default_rng(args.seed)
@@ -128,14 +131,15 @@ def run(args: argparse.Namespace) -> int:
     with tqdm(total=len(jobs) + len(mm_jobs), desc=f"sampling {args.sampler}-{args.steps}", unit="batch") as bar:
         for k, idx in enumerate(jobs):
             outs = sample_captions(trained, text, [captions[i] for i in idx], [lengths[i] for i in idx],
-                                   args.sampler, args.steps, args.guidance, args.seed * 100_003 + k, bank=bank)
+                                   args.sampler, args.steps, args.guidance, args.seed * BATCH_SEED_STRIDE + k,
+                                   bank=bank)
             for i, o in zip(idx, outs):
                 gen[i] = o
             bar.update(1)
         for k, idx in enumerate(mm_jobs):
             mm.append(sample_captions(trained, text, [captions[i] for i in idx], [lengths[i] for i in idx],
-                                      args.sampler, args.steps, args.guidance, args.seed * 100_003 + 50_000 + k,
-                                      bank=bank))
+                                      args.sampler, args.steps, args.guidance,
+                                      args.seed * BATCH_SEED_STRIDE + 50_000 + k, bank=bank))
             bar.update(1)
     sample_s = time.time() - t0
     name = f"TriC {run_name(args.checkpoint)} ({args.sampler}-{args.steps}, g={args.guidance:g}" + (

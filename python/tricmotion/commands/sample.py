@@ -118,10 +118,13 @@ def checked_prompt(text: str) -> str:
 
 
 def check_model_args(args: argparse.Namespace) -> None:
+    """The flags that choose the model and its motion bank, checked against each other."""
     if args.model is not None and args.checkpoint is not None:
         raise ValueError("pass either --model (an exported folder) or --checkpoint, not both")
     if args.data is not None and args.checkpoint is None:
         raise ValueError("--data goes with --checkpoint (an exported model carries its own Mean/Std)")
+    if args.no_retrieval and args.retrieval is not None:
+        raise ValueError("pass either --retrieval DIR (another motion bank) or --no-retrieval (none), not both")
 
 
 def gridded(name: str, value: float, key: str, unit: str = "") -> float:
