@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -240,9 +241,9 @@ SAMPLE: list[Case] = [
     Case("sample-meta-mean-string", sample(), "error", r"normalisation\.mean\[0\] must be a finite number",
          setup=edit_meta(lambda m: m["normalisation"]["mean"].__setitem__(0, "x"))),
     Case("sample-meta-no-fps", sample(), "error", "fps is missing", setup=edit_meta(lambda m: m.pop("fps"))),
-    Case("sample-meta-fps-negative", sample(), "error", "fps must be a positive number",
+    Case("sample-meta-fps-negative", sample(), "error", r"fps must be a number of frames per second in 1\.\.1000, got -20",
          setup=edit_meta(lambda m: m.update(fps=-20))),
-    Case("sample-meta-steps-1", sample(), "error", r"diffusion\.steps must be an integer >= 2",
+    Case("sample-meta-steps-1", sample(), "error", r"diffusion\.steps must be an integer in 2\.\.10000, got 1",
          setup=edit_meta(lambda m: m["diffusion"].update(steps=1))),
     Case("sample-meta-null-text", sample(), "error", r'text\.null must be "zeros-first-token"',
          setup=edit_meta(lambda m: m["text"].update(null="empty-string"))),
@@ -307,7 +308,7 @@ TRAIN: list[Case] = [
     Case("train-config-missing", lambda e: ["train", "--config", str(e["root"] / "none.json")], "error",
          "config file .* does not exist"),
     Case("train-config-malformed", train_cmd(), "error", "is not valid JSON", setup=write("tiny.json", "{model: 1")),
-    Case("train-config-list", train_cmd(), "error", "expected a JSON object", setup=write("tiny.json", "[]")),
+    Case("train-config-list", train_cmd(), "error", "a run config must be an object", setup=write("tiny.json", "[]")),
     Case("train-config-unknown-section", train_cmd(), "error", r"unknown sections \['optimiser'\]",
          setup=edit_config(optimiser__lr=1)),
     Case("train-config-unknown-key", train_cmd(), "error", "learning_rate", setup=edit_config(learning_rate=1e-3)),
@@ -315,10 +316,11 @@ TRAIN: list[Case] = [
          setup=lambda e: e["config"].write_text(json.dumps({k: v for k, v in json.loads(e["config"].read_text()).items()
                                                              if k != "model"}))),
     Case("train-config-steps-0", train_cmd(), "error", "steps", setup=edit_config(steps=0)),
-    Case("train-config-lr-negative", train_cmd(), "error", r"lr must be a finite number >= 0", setup=edit_config(lr=-1e-3)),
+    Case("train-config-lr-negative", train_cmd(), "error", r"train\.lr must be a finite number > 0, got -0\.001", setup=edit_config(lr=-1e-3)),
     Case("train-config-lr-nan", train_cmd(), "error", "lr", setup=edit_config(lr=float("nan"))),
     Case("train-config-batch-0", train_cmd(), "error", "batch_size", setup=edit_config(batch_size=0)),
-    Case("train-config-threads-huge", train_cmd(), "error", r"threads must be in 0\.\.64", setup=edit_config(threads=100000)),
+    Case("train-config-threads-huge", train_cmd(), "error", r"train\.threads must be a non-negative integer \(0\.\.64\)",
+         setup=edit_config(threads=100000)),
     Case("train-config-tau-2", train_cmd(), "error", "group_tau", setup=edit_config(group_tau=2)),
     Case("train-config-precision", train_cmd(), "error", "precision", setup=edit_config(precision="fp8")),
     Case("train-config-ema-1", train_cmd(), "error", "ema_decay", setup=edit_config(ema_decay=1.0)),
@@ -507,13 +509,382 @@ CHECKS: list[Case] = [
                                               "--out", str(e["root"] / "c")], "error", "unreadable or corrupt"),
 ]
 
-CASES = SAMPLE + TRAIN + EXPORT + EVAL + DATA + CHECKS
+# ---- issue 31: config types and one-liners ---------------------------------------------------------
+# Every key of a run config checked by type and range when it is read (a file's, a checkpoint's stored
+# one), the message naming the file and the key's full path; and the one-line answers that named the
+# wrong thing (a range like "2..0", a flag the user never gave, an internal function) or came as
+# `failed:` (exit 1) for bad input.
+
+def _put(cfg: dict, dotted: str, value) -> None:
+    """cfg[section][key] = value ("train.batch_size"), or cfg[section] = value ("model")."""
+    section, _, key = dotted.partition(".")
+    if key:
+        cfg[section][key] = value
+    else:
+        cfg[section] = value
+
+
+def run_config(change: Callable[[dict], None]):
+    """The run's config file (tiny.json) with `change` made to its JSON."""
+    def setup(e):
+        cfg = json.loads(e["config"].read_text())
+        change(cfg)
+        e["config"].write_text(json.dumps(cfg))
+    return setup
+
+
+def config_key(case_id: str, dotted: str, value, expected: str) -> Case:
+    """`tricmotion train` on tiny.json with `dotted` set to `value`: refused, naming the file, the
+    key's path and what it must be (`expected`, a regex)."""
+    return Case(f"train-key-{case_id}", train_cmd(), "error", rf"tiny\.json: {re.escape(dotted)}:? {expected}",
+                setup=run_config(lambda c: _put(c, dotted, value)))
+
+
+def stored_config(rel: str, change: Callable[[dict], None]):
+    """The checkpoint env[...]/rel with `change` made to its stored config (checksum renewed: an intact
+    checkpoint whose config is bad, as an older or hand-made one may be)."""
+    def setup(e):
+        import torch
+
+        from tricmotion.checkpoint import payload_sha256
+
+        path = e["root"] / rel
+        state = torch.load(path, weights_only=True)
+        cfg = json.loads(state["config"])
+        change(cfg)
+        state["config"] = json.dumps(cfg)
+        state["checksum"] = payload_sha256(state)
+        torch.save(state, path)
+    return setup
+
+
+def clip(rel: str, frames: int):
+    """A motion JSON of the fixture clip's first `frames` frames (the page's export schema)."""
+    def setup(e):
+        from tricmotion.bundle import read_meta
+        from tricmotion.motion import features_to_joints
+        from tricmotion.outputs import clip_json
+
+        _, spec = read_meta(e["model"] / "meta.json")
+        joints = features_to_joints(np.load(e["data"] / "new_joint_vecs" / "000000.npy"))[:frames]
+        (e["root"] / rel).write_text(clip_json(joints, spec, "a person walks"))
+    return setup
+
+
+def edit_cmd(*args, src="walk.json", out="edited.json"):
+    def argv(e):
+        return ["edit", str(e["root"] / src), "a person waves", "--model", str(e["model"]), "--out",
+                str(e["root"] / out), "--steps", "2", *map(str, args)]
+    return argv
+
+
+def checks_cmd(*args, out="c"):
+    def argv(e):
+        return ["checks", "run", "--checkpoint", str(e["ckpt"]), "--labels", "bandai/bow", "--seeds", "1",
+                "--out", out if out.startswith("/") or not out else str(e["root"] / out), *map(str, args)]
+    return argv
+
+
+def evaluator_cmd(*args, config="ev.json"):
+    def argv(e):
+        return ["evaluator", "train", "--name", "eval", "--config", str(e["root"] / config), "--data",
+                str(e["data"]), "--out", str(e["root"] / "evaluator"), "--quiet", *map(str, args)]
+    return argv
+
+
+def evaluator_config(change: Callable[[dict], None] = lambda c: None):
+    """configs/evaluator_eval.json as env/ev.json, with `change` made."""
+    def setup(e):
+        cfg = json.loads((REPO_ROOT / "configs" / "evaluator_eval.json").read_text())
+        change(cfg)
+        (e["root"] / "ev.json").write_text(json.dumps(cfg))
+    return setup
+
+
+def written(rel: str, frames: int | None = None):
+    def check(e, err):
+        out = json.loads((e["root"] / rel).read_text())
+        assert frames is None or out["frames"] == frames, (out["frames"], err)
+    return check
+
+
+UNREADABLE = "/proc/sys/vm/compact_memory"     # write-only for every user, root included: open() gives EACCES
+RUN_LATEST = "run/checkpoints/step_000000002.pt"
+CKPT = "untrained/checkpoints/step_000000000.pt"
+INT = r"must be a positive integer \(1\.\.{}\), got {}"
+
+ISSUE_31: list[Case] = [
+    # a section that is not an object
+    *[config_key(f"section-{name}-{label}", name, value, rf"must be an object, got {kind}")
+      for name, value, label, kind in (("model", [1, 2], "list", "a list"), ("model", "tiny", "string", "a string"),
+                                       ("model", None, "null", "null"), ("train", [], "list", "a list"),
+                                       ("diffusion", 50, "number", "a number"), ("data", "data", "string", "a string"))],
+    # a string where a number belongs
+    config_key("batch-size-string", "train.batch_size", "32", INT.format(65536, '"32"')),
+    config_key("steps-string", "train.steps", "4", INT.format(1000000000, '"4"')),
+    config_key("lr-string", "train.lr", "1e-3", r'must be a finite number > 0, got "1e-3"'),
+    config_key("ema-string", "train.ema_decay", "0.9", r'must be a finite number in \[0, 1\), got "0.9"'),
+    config_key("tau-string", "train.group_tau", "1", r'must be a finite number in \[0, 1\], got "1"'),
+    config_key("diffusion-steps-string", "diffusion.steps", "50", r'must be an integer in 2\.\.10000, got "50"'),
+    config_key("guidance-string", "diffusion.guidance", "4", r'must be a finite number in \[0, 10\], got "4"'),
+    config_key("text-drop-string", "diffusion.text_drop", "0.1", r'must be a finite number in \[0, 1\), got "0.1"'),
+    config_key("D-string", "model.D", "64", INT.format(2048, '"64"')),
+    config_key("dropout-string", "model.dropout", "0.1", r'must be a finite number in \[0, 1\), got "0.1"'),
+    config_key("min-frames-string", "data.min_frames", "20", INT.format(10000, '"20"')),
+    # a bool is not a number, a float is not an integer
+    config_key("batch-size-true", "train.batch_size", True, INT.format(65536, "true")),
+    config_key("blocks-true", "model.n_blocks", True, INT.format(64, "true")),
+    config_key("seed-false", "train.seed", False, r"must be a non-negative integer \(0\.\.4294967295\), got false"),
+    config_key("max-clips-true", "data.max_clips", True, r"must be a non-negative integer \(0\.\.1000000000\), got true"),
+    config_key("batch-size-float", "train.batch_size", 32.0, INT.format(65536, r"32\.0")),
+    config_key("heads-float", "model.heads", 4.0, INT.format(64, r"4\.0")),
+    config_key("warmup-1.5", "train.warmup_steps", 1.5, r"must be a non-negative integer \(0\.\.1000000000\), got 1\.5"),
+    # NaN and infinities where a finite number is meant (Python's json reads NaN and Infinity)
+    config_key("root-weight-nan", "train.root_weight", float("nan"), r"must be a finite number > 0, got NaN"),
+    config_key("dropout-nan", "model.dropout", float("nan"), r"must be a finite number in \[0, 1\), got NaN"),
+    config_key("guidance-inf", "diffusion.guidance", float("inf"), r"must be a finite number in \[0, 10\], got Infinity"),
+    config_key("lambda-p-minus-inf", "train.lambda_p", float("-inf"), r"must be a finite number >= 0, got -Infinity"),
+    Case("train-key-betas-nan", train_cmd(), "error", r"tiny\.json: train\.betas\[1\] must be a finite number in "
+         r"\[0, 1\), got NaN", setup=run_config(lambda c: _put(c, "train.betas", [0.9, float("nan")]))),
+    # absurd sizes: refused with the range, before anything is allocated
+    config_key("diffusion-steps-1e12", "diffusion.steps", 1e12, r"must be an integer in 2\.\.10000, got 1000000000000\.0"),
+    config_key("diffusion-steps-10e12", "diffusion.steps", 10**12, r"must be an integer in 2\.\.10000, got 1000000000000$"),
+    config_key("diffusion-steps-1", "diffusion.steps", 1, r"must be an integer in 2\.\.10000, got 1$"),
+    config_key("steps-10e12", "train.steps", 10**12, INT.format(1000000000, "1000000000000")),
+    config_key("batch-size-10e9", "train.batch_size", 10**9, INT.format(65536, "1000000000")),
+    config_key("D-10e9", "model.D", 10**9, INT.format(2048, "1000000000")),
+    config_key("blocks-100000", "model.n_blocks", 100000, INT.format(64, "100000")),
+    config_key("ff-10e9", "model.ff", 10**9, INT.format(16384, "1000000000")),
+    config_key("max-frames-10e9", "model.max_frames", 10**9, INT.format(10000, "1000000000")),
+    config_key("keep-10e9", "train.keep_checkpoints", 10**9, INT.format(1000, "1000000000")),
+    config_key("seed-2-64", "train.seed", 2**64, r"must be a non-negative integer \(0\.\.4294967295\), got 18446744073709551616"),
+    config_key("min-frames-1e12", "data.min_frames", 1e12, INT.format(10000, r"1000000000000\.0")),
+    # null where a value is required
+    config_key("lr-null", "train.lr", None, r"must be a finite number > 0, got null"),
+    config_key("text-drop-null", "diffusion.text_drop", None, r"must be a finite number in \[0, 1\), got null"),
+    config_key("schedule-null", "train.lr_schedule", None, r'must be one of "constant", "cosine", got null'),
+    # lists, paths, names and flags
+    config_key("betas-string", "train.betas", "ab", r'must be a list of 2 numbers, got "ab"'),
+    config_key("betas-number", "train.betas", 5, r"must be a list of 2 numbers, got 5"),
+    config_key("betas-one", "train.betas", [0.9], r"must be a list of 2 numbers, got \[0\.9\]"),
+    Case("train-key-fcf-weights-true", train_cmd(), "error", r"tiny\.json: train\.fcf_weights\[1\] must be a finite "
+         r"number >= 0, got true", setup=run_config(lambda c: _put(c, "train.fcf_weights", [1, True]))),
+    config_key("block-lr-string", "train.block_lr_scale", "x", r'must be a list of 1\.\.64 numbers or null, got "x"'),
+    config_key("guidance-range-object", "train.guidance_range", {"a": 1}, r'must be a list of 2 numbers, got \{"a": 1\}'),
+    config_key("fewstep-string", "train.fewstep", "4", r'must be a list of 2 integers or null, got "4"'),
+    config_key("domains-string", "model.domains", "temp", r'must be a list of 1\.\.3 distinct names, got "temp"'),
+    config_key("domains-empty", "model.domains", [], r"must be a list of 1\.\.3 distinct names, got \[\]"),
+    config_key("domains-twice", "model.domains", ["temp", "temp"], r"must be a list of 1\.\.3 distinct names"),
+    Case("train-key-domains-number", train_cmd(), "error", r'tiny\.json: model\.domains\[0\] must be one of "temp", '
+         r'"spa", "freq", got 1', setup=run_config(lambda c: _put(c, "model.domains", [1]))),
+    config_key("init-number", "train.init", 5, r"must be a path \(a non-empty string\) or null, got 5"),
+    config_key("teacher-list", "train.teacher", [], r"must be a path \(a non-empty string\) or null, got \[\]"),
+    config_key("encoder-number", "train.perceptual_encoder", 3, r"must be a path \(a non-empty string\) or null, got 3"),
+    config_key("data-root-empty", "data.root", "", r'must be a path \(a non-empty string\) or null, got ""'),
+    config_key("precision-number", "train.precision", 3, r'must be one of "fp32", "bf16", "bf16-pure", got 3'),
+    config_key("fusion-number", "model.fusion", 3, r'must be one of "sfus", "concat", got 3'),
+    config_key("split-dev", "data.split", "dev", r'must be one of "train", "val", "test", got "dev"'),
+    config_key("compile-yes", "train.compile", "yes", r'must be true or false, got "yes"'),
+    config_key("hfa-fft-1", "model.hfa_fft", 1, r"must be true or false, got 1"),
+    # an integer where a float belongs is a number: the run trains
+    Case("train-key-ints-for-floats", train_cmd("--until", 1), "handled",
+         setup=run_config(lambda c: (_put(c, "train.lr", 1), _put(c, "diffusion.guidance", 4),
+                                     _put(c, "train.grad_clip", 1))),
+         check=lambda e, err: (e["root"] / "newrun" / "checkpoints" / "step_000000001.pt").is_file()),
+    # the file itself
+    Case("train-config-empty", train_cmd(), "error", r"tiny\.json: the config is empty", setup=write("tiny.json", b"")),
+    Case("train-config-garbage", train_cmd(), "error", r"config file .*tiny\.json is not UTF-8 text",
+         setup=write("tiny.json", bytes(range(128, 256)) * 4)),
+    Case("train-config-utf16", train_cmd(), "error", r"config file .*tiny\.json is not UTF-8 text",
+         setup=lambda e: e["config"].write_bytes(e["config"].read_text().encode("utf-16"))),
+    Case("train-config-deep", train_cmd(), "error", r"tiny\.json: the config is nested too deeply",
+         setup=write("tiny.json", "[" * 100_000 + "]" * 100_000)),
+    Case("train-config-number", train_cmd(), "error", r"tiny\.json: a run config must be an object .*got a number",
+         setup=write("tiny.json", "42")),
+    Case("train-config-huge", train_cmd(), "error", r"config file .*tiny\.json is over 1,048,576 bytes",
+         setup=write("tiny.json", '{"model": {}, "pad": "' + "x" * (1 << 20) + '"}')),
+    Case("train-config-folder", lambda e: ["train", "--config", str(e["root"] / "archives"), "--out",
+                                           str(e["root"] / "newrun")], "error", r"config file .*archives is a folder, not a file"),
+    Case("train-config-unreadable", lambda e: ["train", "--config", UNREADABLE, "--out", str(e["root"] / "newrun")],
+         "error", r"config file /proc/sys/vm/compact_memory cannot be read \(Permission denied\)"),
+    Case("train-config-empty-path", lambda e: ["train", "--config", "", "--out", str(e["root"] / "newrun")], "error",
+         "--config is empty"),
+    # a checkpoint's stored config is checked as a file's is, and named as the checkpoint's
+    Case("train-resume-stored-config-list", train_cmd("--resume", "--until", 3, out="run"), "error",
+         r"--resume .*step_000000002\.pt: its stored config is not a TriC-Motion run config: model: must be an object, got a list",
+         setup=stored_config(RUN_LATEST, lambda c: _put(c, "model", [1, 2]))),
+    Case("train-init-stored-config-string", lambda e: train_cmd("--init", str(e["ckpt"]))(e), "error",
+         r"train\.init .*step_000000000\.pt: its stored config is not a TriC-Motion run config: train\.batch_size must be a positive integer",
+         setup=stored_config(CKPT, lambda c: _put(c, "train.batch_size", "32"))),
+    Case("sample-stored-config-steps-1e12", lambda e: ["sample", "walk", "--checkpoint", str(e["ckpt"]), "--out",
+                                                       str(e["root"] / "out.npy")], "error",
+         r"checkpoint .*step_000000000\.pt: its stored config is not a TriC-Motion run config: diffusion\.steps must be an integer in 2\.\.10000",
+         setup=stored_config(CKPT, lambda c: _put(c, "diffusion.steps", 10**12))),
+    Case("export-stored-config-nan", export_cmd(), "error",
+         r"checkpoint .*: its stored config is not a TriC-Motion run config: train\.lr must be a finite number > 0, got NaN",
+         setup=stored_config(CKPT, lambda c: _put(c, "train.lr", float("nan")))),
+    # flags that override a config key keep to its range; paths that name nothing are refused
+    Case("train-steps-huge", train_cmd("--steps", 10**10), "error", r"--steps must be a positive integer \(1\.\.1000000000\)"),
+    Case("train-until-huge", train_cmd("--until", 10**13), "error", r"--until must be a positive integer \(1\.\.1000000000\)"),
+    Case("train-resume-folder", lambda e: train_cmd("--resume", str(e["archives"]))(e), "error",
+         r"--resume .*archives is a folder, not a file"),
+    Case("train-data-is-file", lambda e: train_cmd("--data", str(e["keep"]))(e), "error",
+         r"the dataset .*keep\.npy is a file: a dataset is a folder"),
+    Case("train-data-std-zero", lambda e: train_cmd("--data", str(e["data"]))(e), "error",
+         r"Std\.npy\[0\] = 0\.0: every entry must be a finite positive number",
+         setup=lambda e: np.save(e["data"] / "Std.npy", np.zeros(263, np.float32))),
+    Case("train-data-mean-garbage", lambda e: train_cmd("--data", str(e["data"]))(e), "error",
+         r"Mean\.npy is not a \.npy array", setup=lambda e: (e["data"] / "Mean.npy").write_bytes(b"\x93NUMPY garbage")),
+    # meta.json: out-of-range sizes are the meta's fault, not a "--seconds in 2..0"
+    Case("sample-meta-fps-1e308", sample(), "error", r"meta\.json: fps must be a number of frames per second in 1\.\.1000, "
+         r"got 1e\+308", setup=edit_meta(lambda m: m.update(fps=1e308))),
+    Case("sample-meta-fps-tiny", sample(), "error", r"fps must be a number of frames per second in 1\.\.1000, got 1e-300",
+         setup=edit_meta(lambda m: m.update(fps=1e-300))),
+    Case("sample-meta-fps-200", sample(), "error", r"model\.max_frames \(196\) at fps 200 is 0\.98 s: a model must make "
+         r"clips of at least 2 s", setup=edit_meta(lambda m: m.update(fps=200))),
+    Case("sample-meta-max-frames-39", sample(), "error", r"model\.max_frames \(39\) at fps 20 is 1\.95 s",
+         setup=edit_meta(lambda m: m["model"].update(max_frames=39))),
+    Case("sample-meta-s-huge", sample(), "error", r"model\.s must be an integer in 1\.\.64, got 1000000000000000",
+         setup=edit_meta(lambda m: m["model"].update(s=10**15))),
+    Case("sample-meta-s-wrong", sample(), "error", r"denoiser\.onnx refused the inputs shaped by meta\.json \(model\.s 8",
+         setup=edit_meta(lambda m: m["model"].update(s=8))),
+    Case("sample-meta-steps-1e12", sample(), "error", r"meta\.json: diffusion\.steps must be an integer in 2\.\.10000",
+         setup=edit_meta(lambda m: m["diffusion"].update(steps=10**12))),
+    Case("sample-meta-guidance-huge", sample(), "error", r"diffusion\.guidance must be a number in 0\.\.10, got 1e\+308",
+         setup=edit_meta(lambda m: m["diffusion"].update(guidance=1e308))),
+    Case("sample-meta-max-tokens-huge", sample(), "error", r"text\.max_tokens must be an integer in 2\.\.512",
+         setup=edit_meta(lambda m: m["text"].update(max_tokens=10**15))),
+    Case("sample-meta-name-empty", sample(), "error", r"model\.name must be a non-empty string, got \"\"",
+         setup=edit_meta(lambda m: m["model"].update(name=""))),
+    Case("sample-meta-folder", sample(), "error", r"meta\.json .*meta\.json is a folder, not a file",
+         setup=lambda e: ((e["model"] / "meta.json").unlink(), (e["model"] / "meta.json").mkdir())),
+    Case("sample-meta-not-utf8", sample(), "error", r"meta\.json .*meta\.json is not UTF-8 text",
+         setup=write("model/meta.json", b"\xff\xfe{}")),
+    Case("sample-meta-deep", sample(), "error", r"meta\.json is not valid JSON", setup=write("model/meta.json", "[" * 100_000)),
+    # the model, the checkpoint, the bank and the output named as what they are
+    Case("sample-model-is-file", lambda e: ["sample", "walk", "--model", str(e["keep"]), "--out", str(e["root"] / "out.npy")],
+         "error", r"the model folder .*keep\.npy is a file"),
+    Case("sample-model-empty-path", sample("--model", "", model=False), "error", "--model is empty"),
+    Case("sample-checkpoint-folder", lambda e: ["sample", "walk", "--checkpoint", str(e["archives"]), "--out",
+                                                str(e["root"] / "out.npy")], "error", r"checkpoint .*archives is a folder"),
+    Case("sample-checkpoint-unreadable", lambda e: ["sample", "walk", "--checkpoint", UNREADABLE, "--out",
+                                                    str(e["root"] / "out.npy")], "error",
+         r"checkpoint /proc/sys/vm/compact_memory cannot be read \(Permission denied\)"),
+    Case("sample-checkpoint-empty-path", lambda e: ["sample", "walk", "--checkpoint", "", "--out", str(e["root"] / "out.npy")],
+         "error", "--checkpoint is empty"),
+    Case("sample-out-empty", lambda e: ["sample", "walk", "--model", str(e["model"]), "--out", ""], "error",
+         "--out is empty"),
+    Case("sample-retrieval-empty", sample("--retrieval", ""), "error", "--retrieval is empty"),
+    Case("sample-retrieval-file", lambda e: sample("--retrieval", str(e["keep"]))(e), "error",
+         r"the motion bank folder .*keep\.npy is a file"),
+    Case("sample-retrieval-and-none", lambda e: sample("--retrieval", str(e["model"]), "--no-retrieval")(e), "error",
+         "either --retrieval DIR .* or --no-retrieval"),
+    # edit: --between in finite seconds, and a clip too short for its edit named as the clip's
+    *[Case(f"edit-between-{v}", edit_cmd(f"--between={v}"), "error", r"--between needs finite numbers of seconds",
+           setup=clip("walk.json", 60)) for v in ("nan:3", "1:nan", "inf:2", "-inf:1")],
+    Case("edit-between-backwards", edit_cmd("--between", "2.5:1"), "error", r"--between 2\.5:1: END must come after START",
+         setup=clip("walk.json", 60)),
+    Case("edit-between-huge-start", edit_cmd("--between", "1e308:"), "error", r"--between 1e308:: the range runs past "
+         r"the clip \(0\.\.3 s\)", setup=clip("walk.json", 60)),
+    Case("edit-between-under-a-frame", edit_cmd("--between", "1:1.01"), "error",
+         r"--between 1:1\.01 holds no whole frame \(one frame is 0\.05 s at 20 fps\)", setup=clip("walk.json", 60)),
+    Case("edit-short-clip-part", edit_cmd("--part", "upper", src="short.json"), "error",
+         r"short\.json is 0\.1 s long \(2 frames\): --part edits a clip of at least 2 s", setup=clip("short.json", 2)),
+    Case("edit-short-clip-between", edit_cmd("--between", "0:0.05", src="short.json"), "error",
+         r"short\.json is 0\.1 s long \(2 frames\): --between edits a clip of at least 2 s", setup=clip("short.json", 2)),
+    Case("edit-short-clip-extend", edit_cmd("--extend", 1, src="short.json"), "error",
+         r"short\.json is 0\.1 s long \(2 frames\); with --extend 1 the motion is 1\.1 s, under the 2 s an edit "
+         r"generates: extend by at least 1\.9 s", setup=clip("short.json", 2)),
+    Case("edit-short-clip-extend-enough", edit_cmd("--extend", 2, src="short.json"), "handled",
+         setup=clip("short.json", 2), check=written("edited.json", 42)),
+    Case("edit-one-frame", edit_cmd("--extend", 4, src="short.json"), "error",
+         r"short\.json.* 1 frame", setup=clip("short.json", 1)),
+    Case("edit-part-empty", edit_cmd("--part", ""), "error", "--part is empty", setup=clip("walk.json", 60)),
+    # checks run: every number checked by name before the model samples
+    *[Case(f"checks-batch-{v or 'empty'}", checks_cmd("--batch", v), "usage", r"argument --batch: must be a positive "
+           r"integer" if v != "" else r"argument --batch: must be a positive integer, got ''") for v in ("0", "-3", "x", "")],
+    Case("checks-steps-0", checks_cmd("--steps", 0), "error", r"--steps must be at least 1, got 0"),
+    Case("checks-steps-99", checks_cmd("--steps", 99), "error", r"--steps must be in 1\.\.50 \(the model's chain\), got 99"),
+    Case("checks-ddpm-10", checks_cmd("--sampler", "ddpm"), "error", r"ddpm walks the whole chain: --steps must be 50"),
+    Case("checks-threads-huge", checks_cmd("--threads", 100000), "error", r"--threads must be in 0\.\.64, got 100000"),
+    Case("checks-first-seed-huge", checks_cmd("--first-seed", 10**20), "error",
+         r"--first-seed \+ --seeds - 1 must be at most 42947"),
+    Case("checks-labels-none", lambda e: checks_cmd()(e) + ["--labels"], "error", "--labels names no label"),
+    Case("checks-labels-absent", checks_cmd(), "error",
+         r"the dataset .* has no training clips of 1 label\(s\) \(bandai/bow\)"),
+    Case("checks-out-empty", checks_cmd(out=""), "error", "--out is empty"),
+    Case("checks-checkpoint-folder", lambda e: ["checks", "run", "--checkpoint", str(e["archives"]), "--out",
+                                                str(e["root"] / "c")], "error", r"checkpoint .*archives is a folder"),
+    # eval
+    *[Case(f"eval-seed-{label}", eval_cmd("--seed", v), "error",
+           r"--seed must be in 0\.\.42947 \(batch k samples with seed \* 100003 \+ k\)") for v, label in
+      (("-1", "negative"), (str(10**23), "huge"), ("42948", "past"))],
+    Case("eval-out-empty", lambda e: ["eval", "--checkpoint", str(e["ckpt"]), "--out", ""], "error", "--out is empty"),
+    Case("eval-out-bare-folder", lambda e: ["eval", "--checkpoint", str(e["ckpt"]), "--out", f"{e['root']}/reports/"],
+         "error", r"--out must name the report \(OUT, for OUT\.json and OUT\.md\), got '.*reports/'"),
+    Case("eval-checkpoint-folder", lambda e: ["eval", "--checkpoint", str(e["archives"]), "--out", str(e["root"] / "o")],
+         "error", r"checkpoint .*archives is a folder, not a file"),
+    Case("eval-evaluator-folder", lambda e: eval_cmd("--evaluator", str(e["archives"]))(e), "error",
+         r"evaluator .*archives is a folder, not a file"),
+    Case("eval-retrieval-file", lambda e: eval_cmd("--retrieval", str(e["keep"]))(e), "error",
+         r"the motion bank folder .*keep\.npy is a file"),
+    # export, data build
+    Case("export-checkpoint-folder", export_cmd("archives"), "error", r"checkpoint .*archives is a folder, not a file"),
+    Case("export-checkpoint-unreadable", export_cmd(lambda e: UNREADABLE), "error",
+         r"checkpoint /proc/sys/vm/compact_memory cannot be read"),
+    Case("data-dir-empty-path", lambda e: ["data", "build", "--data-dir", "", "--out", str(e["root"] / "built")], "error",
+         "--data-dir is empty"),
+    Case("data-out-empty", lambda e: ["data", "build", "--data-dir", str(e["archives"]), "--out", ""], "error",
+         "--out is empty"),
+    # evaluator train: its config typed as a run config's
+    Case("evaluator-config-garbage", evaluator_cmd(), "error", r"config file .*ev\.json is not UTF-8 text",
+         setup=write("ev.json", bytes(range(128, 256)))),
+    Case("evaluator-config-folder", evaluator_cmd(config="archives"), "error", r"config file .*archives is a folder"),
+    Case("evaluator-config-empty", evaluator_cmd(), "error", r"ev\.json: the config is not valid JSON",
+         setup=write("ev.json", b"")),
+    Case("evaluator-config-list", evaluator_cmd(), "error", r"ev\.json: an evaluator config must be an object",
+         setup=write("ev.json", "[]")),
+    Case("evaluator-config-dim-string", evaluator_cmd(), "error",
+         r'ev\.json: model\.text\.dim must be a positive integer \(1\.\.4096\), got "x"',
+         setup=evaluator_config(lambda c: c["model"]["text"].update(dim="x"))),
+    Case("evaluator-config-heads", evaluator_cmd(), "error",
+         r"ev\.json: model\.motion\.dim \(190\) must be divisible by model\.motion\.heads \(4\)",
+         setup=evaluator_config(lambda c: c["model"]["motion"].update(dim=190))),
+    Case("evaluator-config-kind", evaluator_cmd(), "error",
+         r'ev\.json: model\.motion\.kind must be one of "transformer", "conv", got "lstm"',
+         setup=evaluator_config(lambda c: c["model"]["motion"].update(kind="lstm"))),
+    Case("evaluator-config-batch-string", evaluator_cmd(), "error",
+         r'ev\.json: train\.batch_size must be an integer in 2\.\.65536, got "64"',
+         setup=evaluator_config(lambda c: c["train"].update(batch_size="64"))),
+    Case("evaluator-config-seed", evaluator_cmd(), "error", r"ev\.json: seed must be a non-negative integer",
+         setup=evaluator_config(lambda c: c.update(seed=-3))),
+    Case("evaluator-max-epochs-0", evaluator_cmd("--max-epochs", 0), "error",
+         r"--max-epochs must be a positive integer \(1\.\.100000\), got 0", setup=evaluator_config()),
+]
+
+CASES = SAMPLE + TRAIN + EXPORT + EVAL + DATA + CHECKS + ISSUE_31
 
 
 def test_case_ids_are_unique_and_the_suite_is_big_enough():
     ids = [c.id for c in CASES]
     assert len(ids) == len(set(ids))
-    assert len(CASES) >= 130, len(CASES)     # + the page's cases in the browser test: >= 150 in all
+    assert len(CASES) >= 250, len(CASES)     # + the page's cases in the browser test
+
+
+def test_the_bounds_of_a_model_agree_where_they_are_checked():
+    """meta.json's sizes (bundle.py; web/src/core/meta.ts has the same numbers, tests/golden/meta-cases.json
+    holds both to them) keep to the run config's bounds (config_fields), so an exported model reads back."""
+    from tricmotion import bundle
+    from tricmotion.diffusion.schedule import DIFFUSION_FIELDS
+    from tricmotion.model.config import MODEL_FIELDS
+
+    assert bundle.MAX_CHAIN == DIFFUSION_FIELDS["steps"].hi
+    assert bundle.MAX_FRAMES == MODEL_FIELDS["max_frames"].hi
+    assert bundle.MAX_PATCH == MODEL_FIELDS["s"].hi
+    meta_ts = (REPO_ROOT / "web" / "src" / "core" / "meta.ts").read_text()
+    for name in ("MIN_FPS", "MAX_FPS", "MAX_FRAMES", "MAX_PATCH", "MAX_CHAIN", "MAX_TOKENS"):
+        found = re.search(rf"\b{name} = ([\d_]+)", meta_ts)
+        assert found and int(found.group(1).replace("_", "")) == getattr(bundle, name), name
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
