@@ -863,7 +863,7 @@ ISSUE_31: list[Case] = [
     Case("edit-short-clip-extend-enough", edit_cmd("--extend", 2, src="short.json"), "handled",
          setup=clip("short.json", 2), check=written("edited.json", 42)),
     Case("edit-one-frame", edit_cmd("--extend", 4, src="short.json"), "error",
-         r"short\.json.* 1 frame", setup=clip("short.json", 1)),
+         r"short\.json: clip: joints must have at least 2 frames, got 1", setup=clip("short.json", 1)),
     Case("edit-part-empty", edit_cmd("--part", ""), "error", "--part is empty", setup=clip("walk.json", 60)),
     # checks run: every number checked by name before the model samples
     *[Case(f"checks-batch-{v or 'empty'}", checks_cmd("--batch", v), "usage", r"argument --batch: must be a positive "
