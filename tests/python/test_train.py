@@ -320,6 +320,45 @@ def _train_cli(config_path, out, *extra):
             "--no-progress", *extra]
 
 
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_stops_at_the_step_end_with_a_checkpoint_there(env, tmp_path, sig, code):
+    """SIGTERM or Ctrl-C: the step in progress ends, a checkpoint is saved at it (not only at the last
+    multiple of checkpoint_every), the command exits 143 / 130, and --resume ends where an unstopped
+    run ends (train/stop.py)."""
+    from tricmotion.train.loop import train
+    cfg = tiny_config(env["data"], steps=40, batch_size=4, checkpoint_every=100, keep_checkpoints=10)
+    cfg.save(tmp_path / "cfg.json")
+    train(cfg, tmp_path / "straight", progress=False)
+    straight = _final_state(tmp_path / "straight")
+
+    run = tmp_path / "stopped"
+    child_env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    # a terminal's child: SIGINT not ignored (a background job's would be)
+    proc = subprocess.Popen(_train_cli(tmp_path / "cfg.json", run), env=child_env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    log = run / "log.csv"
+    deadline = time.time() + 240
+    while proc.poll() is None and time.time() < deadline:   # two steps logged: the loop is running
+        if log.exists() and len(log.read_text().strip().splitlines()) >= 3:
+            break
+        time.sleep(0.02)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    err = err.decode()
+    assert proc.returncode == code, err[-2000:]
+    assert "Traceback" not in err, err
+    saved = [s for s, _ in ckpt.list_checkpoints(run)]
+    assert saved and 2 <= saved[-1] < 40, (saved, err[-2000:])   # stopped part way, saved where it stopped
+
+    res = subprocess.run(_train_cli(tmp_path / "cfg.json", run, "--resume"), env=child_env,
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    resumed = _final_state(run)
+    assert resumed["step"] == straight["step"] == 40
+    for k, v in straight["model"].items():
+        assert torch.equal(resumed["model"][k], v), k
+
+
 def test_resume_after_sigkill_gives_the_same_weights(env, tmp_path):
     from tricmotion.train.loop import train
     # dropout on, so the model's own RNG use is covered too

@@ -34,6 +34,7 @@ from tricmotion.train.distill import distillation_losses, load_teacher
 from tricmotion.train.fewstep import chains, fewstep_losses
 from tricmotion.train.losses import MotionEncoder, diffusion_losses, drop_text, fcf_layer_weights, freeze
 from tricmotion.train.sampler import batch_indices, crop_rng, label_shares, label_weights
+from tricmotion.train.stop import StopAtStepEnd
 from tricmotion.train.text_cache import CaptionBank, cache_path, load_or_build
 from tricmotion.text import TextEncoder, text_encoder_id
 from tricmotion.data.version import same_data
@@ -448,29 +449,33 @@ def _train(cfg: RunConfig, run_dir: Path, resume: bool | str | Path, progress: b
     model.train(teacher is None)    # a distilled student trains in eval mode (distill.py)
     fwd.train(teacher is None)
     t_start, values = time.perf_counter(), {}
+    stop = StopAtStepEnd(enabled=d.world == 1)   # SIGINT / SIGTERM: the step ends, a checkpoint, then the signal (train/stop.py)
     try:
-        for step in range(start + 1, end + 1):
-            t0 = time.perf_counter()
-            dataset.rng = crop_rng(tc.seed, step, d.rank)
-            idx = batch_indices(len(dataset), tc.batch_size, step - 1, tc.seed, d.rank, d.world,
-                                lengths, tc.length_window, weights)
-            values = step_fn(make_batch(dataset, bank, idx, multiple, d.device), step)
-            values["samples_per_s"] = tc.batch_size / (time.perf_counter() - t0)
-            log.step(step, values)
-            if step % tc.checkpoint_every == 0 or step == end:
-                rngs = dist.gather_objects(d, ckpt.rng_state())
-                if d.main:
-                    path = ckpt.save_checkpoint(run_dir, {
-                        "step": step, "model": model.state_dict(),
-                        "ema": ema.state_dict(model) if ema is not None else None,
-                        "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                        "config": cfg.to_json(), "data_version": version, "text_encoder": text_encoder_id(),
-                        "world_size": d.world, "rng": rngs,
-                        "data_order": {"stateless": "sampler.batch_indices", "seed": tc.seed, "next_step": step,
-                                       "length_window": tc.length_window, "group_tau": tc.group_tau,
-                                       "world_size": d.world},
-                    }, keep=tc.keep_checkpoints)
-                    log.message(f"step {step}: checkpoint {path}")
+        with stop:
+            for step in range(start + 1, end + 1):
+                t0 = time.perf_counter()
+                dataset.rng = crop_rng(tc.seed, step, d.rank)
+                idx = batch_indices(len(dataset), tc.batch_size, step - 1, tc.seed, d.rank, d.world,
+                                    lengths, tc.length_window, weights)
+                values = step_fn(make_batch(dataset, bank, idx, multiple, d.device), step)
+                values["samples_per_s"] = tc.batch_size / (time.perf_counter() - t0)
+                log.step(step, values)
+                if step % tc.checkpoint_every == 0 or step == end or stop.pending:
+                    rngs = dist.gather_objects(d, ckpt.rng_state())
+                    if d.main:
+                        path = ckpt.save_checkpoint(run_dir, {
+                            "step": step, "model": model.state_dict(),
+                            "ema": ema.state_dict(model) if ema is not None else None,
+                            "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                            "config": cfg.to_json(), "data_version": version, "text_encoder": text_encoder_id(),
+                            "world_size": d.world, "rng": rngs,
+                            "data_order": {"stateless": "sampler.batch_indices", "seed": tc.seed, "next_step": step,
+                                           "length_window": tc.length_window, "group_tau": tc.group_tau,
+                                           "world_size": d.world},
+                        }, keep=tc.keep_checkpoints)
+                        log.message(f"step {step}: checkpoint {path}")
+                if stop.pending:
+                    stop.forward()
     finally:
         log.close()
 
