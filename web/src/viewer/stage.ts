@@ -10,8 +10,12 @@ const SOFTWARE_GL = /swiftshader|llvmpipe|softpipe|software|basic render/i;
 export function glRendererName(): string {
   const gl = document.createElement('canvas').getContext('webgl2') ?? document.createElement('canvas').getContext('webgl');
   if (!gl) return '';
-  const info = gl.getExtension('WEBGL_debug_renderer_info');
-  const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER) ?? '');
+  // Firefox gives the real name as RENDERER (and warns on the extension); Chromium and Safari mask it
+  let name = String(gl.getParameter(gl.RENDERER) ?? '');
+  if (!name || /^webkit webgl$/i.test(name)) {
+    const info = gl.getExtension('WEBGL_debug_renderer_info');
+    if (info) name = String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL) ?? '');
+  }
   gl.getExtension('WEBGL_lose_context')?.loseContext();
   return name;
 }
