@@ -43,8 +43,16 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--baseline", default="main", help="git revision of the 'before' BVH exporter (default main)")
     parser.add_argument("--no-blender", action="store_true", help="skip the Blender figures")
+    parser.add_argument("--clip", action="append", metavar="NAME=PROMPT",
+                        help="measure this clip instead of the Blender test's four (repeatable), e.g. "
+                             "roll='a person rolls over on the ground'")
     args = parser.parse_args()
-    clips = generate_clips()
+    chosen = None
+    if args.clip:
+        if not all("=" in c and c.split("=", 1)[0] and c.split("=", 1)[1].strip() for c in args.clip):
+            parser.error("--clip wants NAME=PROMPT, both non-empty")
+        chosen = tuple(tuple(c.split("=", 1)) for c in args.clip)
+    clips = generate_clips() if chosen is None else generate_clips(clips=chosen)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         old = module_at(args.baseline, "python/tricmotion/bvh_export.py", tmp)

@@ -64,8 +64,8 @@ def blender_python() -> Path:
     return Path(os.environ.get("TRICMOTION_BLENDER_PYTHON", DEFAULT_BLENDER_PYTHON))
 
 
-def generate_clips(model_dir: str | Path | None = None) -> list[Clip]:
-    """The four clips, on the shipped ONNX model (public/models), one thread."""
+def generate_clips(model_dir: str | Path | None = None, clips: tuple[tuple[str, str], ...] = CLIPS) -> list[Clip]:
+    """The clips (name, prompt), by default the four of CLIPS, on the shipped ONNX model (public/models), one thread."""
     from tricmotion.pipeline import generate
     from tricmotion.runtime import load_model
 
@@ -76,7 +76,7 @@ def generate_clips(model_dir: str | Path | None = None) -> list[Clip]:
     sampler, steps = spec.sampling or (DEFAULTS["sampler"], DEFAULTS["steps"])
     return [Clip(name, prompt, generate(model, model.tokenize(prompt).ids, SECONDS, sampler, steps, GUIDANCE,
                                         SEED).joints.astype(np.float64),
-                 spec.fps, spec.parents, spec.joint_names, spec.offsets) for name, prompt in CLIPS]
+                 spec.fps, spec.parents, spec.joint_names, spec.offsets) for name, prompt in clips]
 
 
 def write_exports(clip: Clip, folder: Path, bvh_module=None) -> dict:

@@ -315,6 +315,18 @@ def _final_state(run):
     return ckpt.load_checkpoint(last)
 
 
+def _resume_to_the_end(config_path, run, env, straight) -> dict:
+    """`tricmotion train --resume` on a stopped run: it exits 0 and ends at the unstopped run's step
+    with its very weights. -> the resumed run's final checkpoint"""
+    res = subprocess.run(_train_cli(config_path, run, "--resume"), env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    resumed = _final_state(run)
+    assert resumed["step"] == straight["step"]
+    for k, v in straight["model"].items():
+        assert torch.equal(resumed["model"][k], v), k
+    return resumed
+
+
 def _train_cli(config_path, out, *extra):
     return [sys.executable, "-m", "tricmotion", "train", "--config", str(config_path), "--out", str(out),
             "--no-progress", *extra]
@@ -350,13 +362,8 @@ def test_a_signal_stops_at_the_step_end_with_a_checkpoint_there(env, tmp_path, s
     saved = [s for s, _ in ckpt.list_checkpoints(run)]
     assert saved and 2 <= saved[-1] < 40, (saved, err[-2000:])   # stopped part way, saved where it stopped
 
-    res = subprocess.run(_train_cli(tmp_path / "cfg.json", run, "--resume"), env=child_env,
-                         capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stderr[-2000:]
-    resumed = _final_state(run)
-    assert resumed["step"] == straight["step"] == 40
-    for k, v in straight["model"].items():
-        assert torch.equal(resumed["model"][k], v), k
+    resumed = _resume_to_the_end(tmp_path / "cfg.json", run, child_env, straight)
+    assert resumed["step"] == 40
 
 
 def test_resume_after_sigkill_gives_the_same_weights(env, tmp_path):
@@ -382,13 +389,8 @@ def test_resume_after_sigkill_gives_the_same_weights(env, tmp_path):
     steps_done = [s for s, _ in ckpt.list_checkpoints(run)]
     assert max(steps_done) < 12 and not (run / "summary.json").exists(), "killed too late: nothing to resume"
 
-    res = subprocess.run(_train_cli(tmp_path / "cfg.json", run, "--resume"), env=child_env,
-                         capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stderr[-2000:]
-    resumed = _final_state(run)
-    assert resumed["step"] == straight["step"] == 12
-    for k, v in straight["model"].items():
-        assert torch.equal(resumed["model"][k], v), k
+    resumed = _resume_to_the_end(tmp_path / "cfg.json", run, child_env, straight)
+    assert resumed["step"] == 12
     a, b = straight["optimizer"]["state"], resumed["optimizer"]["state"]
     assert all(torch.equal(a[i]["exp_avg_sq"], b[i]["exp_avg_sq"]) for i in a)
     rows = (run / "log.csv").read_text().strip().splitlines()
