@@ -25,13 +25,16 @@ def test_clip_cases_golden_is_what_clip_schema_says():
     assert sum(not c["refused"] for c in golden["cases"]) >= 5
 
 
-@pytest.mark.parametrize("case", [c for c in GOLDEN["cases"] if "edits" in c], ids=lambda c: c["name"])
+# every edited case but those nested past 500 levels, which json.dumps cannot write (the golden's text
+# cases hold 5,000 levels as text, and test_fuzz.py's edit case reads 100,000 levels from a file)
+AS_FILES = [c for c in GOLDEN["cases"] if "edits" in c and all(e.get("nested", 0) <= 500 for e in c["edits"])]
+
+
+@pytest.mark.parametrize("case", AS_FILES, ids=lambda c: c["name"])
 def test_a_case_as_a_file_says_the_same(tmp_path, case):
     """The edited clip written as JSON text and read from a file: the same verdict and message, after
     the path (a case that holds NaN or Infinity is not JSON then: refused as such)."""
     clip = clip_cases.apply(GOLDEN["base"], case["edits"])
-    if any(e.get("nested", 0) > 500 for e in case["edits"]):
-        pytest.skip("json.dumps cannot write it (the text cases hold 5000 levels)")
     path = tmp_path / "clip.json"
     path.write_text(json.dumps(clip))
     non_json = any("number" in e for e in case["edits"])
