@@ -1,5 +1,5 @@
-"""The BVH/GLB export figures of issue 15, before and after: on the four generated clips of
-tricmotion.blender_check (walk, raised arm, turn, lie-down; the shipped model, seed 1, 4 s):
+"""The BVH/GLB export figures of issue 15, before and after: on the six generated clips of
+tricmotion.blender_check (walk, raised arm, turn, lie-down, roll, get-up; the shipped model, seed 1, 4 s):
   - Euler jumps: rotation channels of the BVH that change by more than 90 degrees in one frame step;
   - the fit error (how far forward kinematics of the BVH lands from the clip), max / mean;
   - in real Blender (the .venv-blender bpy), Blender's joints vs the clip at whole frames, and at half
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tricmotion.blender_check import blender_python, compare, generate_clips, run_probe, write_exports
+from tricmotion.blender_check import SEED, blender_python, compare, generate_clips, run_probe, write_exports
 from tricmotion.data.bvh import parse_bvh
 from tricmotion.paths import REPO_ROOT
 
@@ -44,15 +44,16 @@ def main() -> int:
     parser.add_argument("--baseline", default="main", help="git revision of the 'before' BVH exporter (default main)")
     parser.add_argument("--no-blender", action="store_true", help="skip the Blender figures")
     parser.add_argument("--clip", action="append", metavar="NAME=PROMPT",
-                        help="measure this clip instead of the Blender test's four (repeatable), e.g. "
+                        help="measure this clip instead of the Blender test's six (repeatable), e.g. "
                              "roll='a person rolls over on the ground'")
+    parser.add_argument("--seed", type=int, default=SEED, help=f"the clips' seed (default {SEED}, the Blender test's)")
     args = parser.parse_args()
     chosen = None
     if args.clip:
         if not all("=" in c and c.split("=", 1)[0] and c.split("=", 1)[1].strip() for c in args.clip):
             parser.error("--clip wants NAME=PROMPT, both non-empty")
         chosen = tuple(tuple(c.split("=", 1)) for c in args.clip)
-    clips = generate_clips() if chosen is None else generate_clips(clips=chosen)
+    clips = generate_clips(seed=args.seed) if chosen is None else generate_clips(clips=chosen, seed=args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         old = module_at(args.baseline, "python/tricmotion/bvh_export.py", tmp)

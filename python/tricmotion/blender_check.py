@@ -40,6 +40,8 @@ CLIPS = (
     ("raised-arm", "a person raises the right arm above the head"),
     ("turn", "a person turns around"),
     ("lie-down", "a person lies down on the ground"),
+    ("roll", "a person rolls over on the ground"),
+    ("get-up", "a person gets up from the ground"),
 )
 SEED, SECONDS = 1, 4.0
 GUIDANCE = LIMITS["guidance"]["default"]   # the shipped default (the CLI's and the page's)
@@ -64,8 +66,9 @@ def blender_python() -> Path:
     return Path(os.environ.get("TRICMOTION_BLENDER_PYTHON", DEFAULT_BLENDER_PYTHON))
 
 
-def generate_clips(model_dir: str | Path | None = None, clips: tuple[tuple[str, str], ...] = CLIPS) -> list[Clip]:
-    """The clips (name, prompt), by default the four of CLIPS, on the shipped ONNX model (public/models), one thread."""
+def generate_clips(model_dir: str | Path | None = None, clips: tuple[tuple[str, str], ...] = CLIPS,
+                   seed: int = SEED) -> list[Clip]:
+    """The clips (name, prompt), by default the six of CLIPS, on the shipped ONNX model (public/models), one thread."""
     from tricmotion.pipeline import generate
     from tricmotion.runtime import load_model
 
@@ -75,7 +78,7 @@ def generate_clips(model_dir: str | Path | None = None, clips: tuple[tuple[str, 
     spec = model.spec
     sampler, steps = spec.sampling or (DEFAULTS["sampler"], DEFAULTS["steps"])
     return [Clip(name, prompt, generate(model, model.tokenize(prompt).ids, SECONDS, sampler, steps, GUIDANCE,
-                                        SEED).joints.astype(np.float64),
+                                        seed).joints.astype(np.float64),
                  spec.fps, spec.parents, spec.joint_names, spec.offsets) for name, prompt in clips]
 
 
@@ -127,8 +130,8 @@ def smooth_steps(joints: np.ndarray, parents) -> np.ndarray:
 
 def half_frame_fk(glb: bytes) -> np.ndarray:
     """Joint positions at the half frames by the glTF-defined interpolation of a .glb written by
-    glb_export (slerp of the rotation keys at t = 0.5, linear root translation, forward kinematics
-    of the node translations). -> (F-1, J, 3)"""
+    glb_export (slerp of the rotation keys at t = 0.5, linear translations: the root's and a stretched
+    fit's, forward kinematics of the node translations). -> (F-1, J, 3)"""
     from tricmotion.glb_export import read_glb
     from tricmotion.quaternion import quat_to_matrix
 
@@ -149,13 +152,14 @@ def half_frame_fk(glb: bytes) -> np.ndarray:
     anim = doc["animations"][0]
     F = doc["accessors"][anim["samplers"][0]["input"]]["count"]
     rot = np.tile([1.0, 0, 0, 0], (F, J, 1))                                               # (F, J, 4) w x y z
-    root = np.tile(np.array(nodes[0]["translation"], np.float64), (F, 1))
+    move = np.array([np.tile(np.array(n["translation"], np.float64), (F, 1)) for n in nodes]).swapaxes(0, 1)  # (F, J, 3)
     for ch in anim["channels"]:
         values = accessor(anim["samplers"][ch["sampler"]]["output"]).astype(np.float64)
         if ch["target"]["path"] == "rotation":
             rot[:, ch["target"]["node"]] = values[:, [3, 0, 1, 2]]
         else:
-            root = values
+            move[:, ch["target"]["node"]] = values
+    move = (move[:-1] + move[1:]) / 2                                                       # (F-1, J, 3)
     a, b = rot[:-1], rot[1:]
     cos = np.clip((a * b).sum(-1, keepdims=True), -1, 1)
     angle = np.arccos(np.abs(cos))
@@ -170,10 +174,10 @@ def half_frame_fk(glb: bytes) -> np.ndarray:
     for j in range(J):
         p = parents[j]
         if p < 0:
-            world[:, j], pos[:, j] = local[:, j], (root[:-1] + root[1:]) / 2
+            world[:, j], pos[:, j] = local[:, j], move[:, j]
         else:
             world[:, j] = world[:, p] @ local[:, j]
-            pos[:, j] = pos[:, p] + world[:, p] @ np.array(nodes[j]["translation"])
+            pos[:, j] = pos[:, p] + np.einsum("fab,fb->fa", world[:, p], move[:, j])
     return pos
 
 

@@ -6,12 +6,17 @@ then the rest pose). The rotations are fitted by tricmotion.rotation_fit (forwar
 offsets onto the clip: exact for every joint but the children of a joint with several children,
 pelvis and spine3, where the fixed skeleton allows only a least-squares fit), and written as Euler
 angles that are continuous from frame to frame (no 360-degree wraps, no flips to the equivalent
-triple near gimbal lock). `fit.max_error` / `fit.mean_error` say how far FK of the file lands from
-the clip. BVH has no comment syntax that Blender, three's BVHLoader and the project's reader all
+triple near gimbal lock). Where that rigid fit misses a joint by more than
+rotation_fit.STRETCH_TOLERANCE (a generated lie-down's hips move against its pelvis), the file is
+stretched: those children (hips, spine1, neck, collars) get position channels, their offset from
+the parent per frame, and an OFFSET of zero, the one layout that Blender (whose importer reads a
+joint's position channels in place of its OFFSET), three's BVHLoader (which adds them to it) and
+the project's reader all read alike. `fit.max_error` / `fit.mean_error` say how far FK of the file
+lands from the clip. BVH has no comment syntax that Blender, three's BVHLoader and the project's reader all
 accept, so the fit error goes with the file (the CLI's message, the page's notice), not into it.
 
 Format: HIERARCHY / MOTION, root channels "Xposition Yposition Zposition" then its rotation
-channels, every joint "Zrotation Xrotation Yrotation" (R = Rz Rx Ry) unless the clip takes it near
+channels (and so a stretched joint's), every joint "Zrotation Xrotation Yrotation" (R = Rz Rx Ry) unless the clip takes it near
 that order's gimbal lock: then "Xrotation Yrotation Zrotation" or "Yrotation Zrotation Xrotation",
 the one furthest from its lock (rotation_fit.euler_orders; readers interpolate Euler channels between
 frames, and near a lock they flip). Degrees, metres, Y up, an End Site (5 cm along the last bone) on
@@ -23,9 +28,9 @@ from typing import Sequence
 
 import numpy as np
 
-from tricmotion.rotation_fit import (Fit, best_rotation, children_of, depth_first, euler_continuous,  # noqa: F401
-                                     euler_orders, euler_zxy, euler_zxy_continuous, fit_rotations, rest_offsets,
-                                     shortest_arc)
+from tricmotion.rotation_fit import (Fit, best_rotation, blender_bone_frames, children_of, depth_first,  # noqa: F401
+                                     euler_continuous, euler_orders, euler_zxy, euler_zxy_continuous, fit_clip, fit_rotations,
+                                     rest_offsets, shortest_arc)
 
 END_SITE_LENGTH = 0.05  # metres past each leaf joint, along its bone
 
@@ -51,10 +56,25 @@ def _fmt(values) -> str:
     return " ".join("0.000000" if (s := f"{v:.6f}") == "-0.000000" else s for v in values)
 
 
+def end_site(offset: np.ndarray) -> np.ndarray:
+    """A leaf's End Site: END_SITE_LENGTH along its bone (up where the bone has no length)."""
+    n = np.linalg.norm(offset)
+    return offset / n * END_SITE_LENGTH if n > 1e-9 else np.array([0.0, END_SITE_LENGTH, 0.0])
+
+
+def file_offsets(offsets: np.ndarray, stretched: Sequence[int]) -> np.ndarray:
+    """The OFFSETs the file writes (J, 3): the rest offsets, zero for the stretched joints."""
+    out = np.array(offsets, np.float64)
+    out[list(stretched)] = 0.0
+    return out
+
+
 def hierarchy(parents: Sequence[int], names: Sequence[str], offsets: np.ndarray,
-              orders: Sequence[str] | None = None) -> list[str]:
-    """The HIERARCHY section's lines; orders[j]: joint j's rotation channel order (default ZXY)."""
+              orders: Sequence[str] | None = None, stretched: Sequence[int] = ()) -> list[str]:
+    """The HIERARCHY section's lines: offsets as written (file_offsets), orders[j]: joint j's
+    rotation channel order (default ZXY); stretched: the joints with position channels."""
     orders = orders or ["ZXY"] * len(parents)
+    moves = lambda j: j == 0 or j in stretched  # noqa: E731
     children = children_of(parents)
     lines = ["HIERARCHY"]
 
@@ -62,13 +82,12 @@ def hierarchy(parents: Sequence[int], names: Sequence[str], offsets: np.ndarray,
         pad = "\t" * depth
         lines.extend([f"{pad}{'ROOT' if j == 0 else 'JOINT'} {names[j]}", f"{pad}{{",
                       f"{pad}\tOFFSET {_fmt(offsets[j])}",
-                      f"{pad}\tCHANNELS {6 if j == 0 else 3} " + ("Xposition Yposition Zposition " if j == 0 else "")
+                      f"{pad}\tCHANNELS {6 if moves(j) else 3} " + ("Xposition Yposition Zposition " if moves(j) else "")
                       + " ".join(f"{axis}rotation" for axis in orders[j])])
         for c in children[j]:
             write_joint(c, depth + 1)
         if not children[j]:
-            n = np.linalg.norm(offsets[j])
-            end = offsets[j] / n * END_SITE_LENGTH if n > 1e-9 else np.array([0.0, END_SITE_LENGTH, 0.0])
+            end = end_site(offsets[j])
             lines.extend([f"{pad}\tEnd Site", f"{pad}\t{{", f"{pad}\t\tOFFSET {_fmt(end)}", f"{pad}\t}}"])
         lines.append(f"{pad}}}")
 
@@ -87,7 +106,7 @@ def checked_fit(joints: np.ndarray, parents: Sequence[int], names: Sequence[str]
     if offsets is not None and np.shape(offsets) != (len(parents), 3):
         raise ValueError(f"{what}: offsets must be ({len(parents)}, 3), got {np.shape(offsets)}")
     offsets = rest_offsets(joints, parents, offsets)
-    return parents, joints, offsets, fit_rotations(joints, parents, offsets)
+    return parents, joints, offsets, fit_clip(joints, parents, offsets)
 
 
 def bvh_with_fit(joints: np.ndarray, parents: Sequence[int], names: Sequence[str], fps: float,
@@ -96,10 +115,17 @@ def bvh_with_fit(joints: np.ndarray, parents: Sequence[int], names: Sequence[str
     0's bones), and the rotation fit (its error: how far the file's FK lands from the clip)."""
     parents, joints, offsets, fit = checked_fit(joints, parents, names, fps, offsets, "BVH export")
     order = depth_first(children_of(parents))
-    orders = euler_orders(fit.local)
-    degrees = euler_continuous(fit.local, orders)[:, order]                    # (F, J, 3) file order
-    rows = np.concatenate([joints[:, 0], degrees.reshape(len(joints), -1)], axis=1)   # (F, 3 + 3J)
-    lines = hierarchy(parents, names, offsets, orders)
+    written = file_offsets(offsets, fit.stretched)
+    ends = np.array([end_site(o) for o in offsets])
+    orders = euler_orders(fit.local, blender_bone_frames(parents, written, ends))
+    degrees = euler_continuous(fit.local, orders)                              # (F, J, 3)
+    columns = [joints[:, 0]]
+    for j in order:                                                             # file order
+        if j in fit.stretched:
+            columns.append(fit.placed[:, j])
+        columns.append(degrees[:, j])
+    rows = np.concatenate(columns, axis=1)                                      # (F, 3 + 3J [+ 3 per stretched joint])
+    lines = hierarchy(parents, names, written, orders, fit.stretched)
     lines.extend(["MOTION", f"Frames: {len(joints)}", f"Frame Time: {1.0 / fps:.6f}"])
     lines.extend(_fmt(row) for row in rows)
     return "\n".join(lines) + "\n", fit

@@ -9,8 +9,9 @@ Content (glTF is Y up, metres, like the clip):
   - a skin over all the joints (inverse bind matrices of that rest pose), so that importers make an
     armature of them (Blender does); no mesh;
   - one animation: a rotation channel for every joint with children (the fitted local rotations as
-    unit quaternions with continuous signs) and a translation channel for the root (its position),
-    keys at t / fps, LINEAR (slerp for rotations);
+    unit quaternions with continuous signs) and a translation channel for the root (its position)
+    and, where the fit is stretched (rotation_fit.fit_clip), for each stretched joint (its offset
+    from the parent, per frame), keys at t / fps, LINEAR (slerp for rotations);
   - asset.extras: title, fps, frames and the fit error (metres: how far forward kinematics of the
     file lands from the clip, max and mean over frames and joints).
 Container: 12-byte header, a JSON chunk (padded with spaces) and a BIN chunk (padded with zeros),
@@ -98,6 +99,8 @@ def glb_with_fit(joints: np.ndarray, parents: Sequence[int], names: Sequence[str
         channels.append({"sampler": len(samplers) - 1, "target": {"node": node, "path": path}})
 
     animate(0, "translation", joints[:, 0], "VEC3")
+    for j in fit.stretched:
+        animate(j, "translation", fit.placed[:, j], "VEC3")
     for j in range(J):
         if children[j]:
             animate(j, "rotation", quats[:, j], "VEC4")

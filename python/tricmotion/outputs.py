@@ -49,5 +49,9 @@ def encode_output(kind: str, joints: np.ndarray, spec: ModelSpec, title: str,
 
 def _fit_note(fit) -> str:
     """The exports' rotation fit error: how far the file's skeleton lands from the generated joints."""
-    return (f"on the skeleton the joints are within {fit.max_error * 1000:.1f} mm of the motion "
+    note = (f"on the skeleton the joints are within {fit.max_error * 1000:.1f} mm of the motion "
             f"({fit.mean_error * 1000:.1f} mm on average)")
+    if fit.stretched:
+        note += ("; the motion moves the hips, spine and collars against the pelvis and chest, which no rigid "
+                 "skeleton shows, so those joints carry position keys")
+    return note

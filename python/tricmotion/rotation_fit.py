@@ -22,6 +22,11 @@ parent's frame) is chosen so that forward kinematics of the rest offsets lands o
     leaves exact fits exact (docs/blender.md);
   - targets are measured from the joint's forward-kinematics position, so errors do not pile up
     down a chain; leaves keep the identity (their twist is not seen in positions).
+`fit_clip`, what the exports use: that rigid fit where it lands within STRETCH_TOLERANCE of the clip
+everywhere, else the same fit `stretched`: the child joints of the several-children joints (hips
+and spine1, neck and collars) are placed where the clip has them, their offset from the parent
+moving from frame to frame (`Fit.placed`), so that every joint lands (a generated lie-down moves
+its hips against its pelvis by up to 20 cm, which no rigid skeleton shows; docs/blender.md).
 `euler_zxy_continuous`: BVH channels (R = Rz Rx Ry) that change least from frame to frame: of the
 two equivalent triples (z, x, y) and (z + 180, 180 - x, y + 180), each wrapped by 360 degrees to
 the previous frame's, the nearer; at gimbal lock (|x| = 90 degrees) y keeps the previous value.
@@ -40,6 +45,7 @@ ROTATION_PRIOR = 0.1   # metres: the pseudo-bones holding a several-children joi
 PRIOR_GAIN = 30.0      # degrees: the held rotation is taken where it turns less than the least-squares one by this
 PRIOR_SLACK = 0.05     # metres, RMS over the child bones: a least-squares fit this close is never held
 LOCK = 1e-6   # |cos x| below this counts as gimbal lock: y keeps the previous frame's value
+STRETCH_TOLERANCE = 0.02   # metres: a rigid fit that misses a joint by more than this is stretched (fit_clip)
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,8 @@ class Fit:
     fk: np.ndarray           # (F, J, 3) forward kinematics of the offsets with them, metres
     max_error: float         # max over frames and joints of |fk - clip|, metres
     mean_error: float        # mean of the same
+    stretched: tuple[int, ...] = ()    # the joints whose offset moves (stretch=True): children of several-children joints
+    placed: np.ndarray | None = None   # (F, J, 3) their offsets from the parent, parent frame, per frame (None: rigid)
 
 
 def children_of(parents: Sequence[int]) -> list[list[int]]:
@@ -144,22 +152,32 @@ def held(best: np.ndarray, previous: np.ndarray, rest: np.ndarray, targets: np.n
     return prior if turn_angle(previous, prior) < turn_angle(previous, best) - PRIOR_GAIN else best
 
 
-def fit_rotations(joints: np.ndarray, parents: Sequence[int], offsets: np.ndarray) -> Fit:
+def stretchable(parents: Sequence[int]) -> tuple[int, ...]:
+    """The joints a stretched fit places (Fit.stretched): the children of every joint with several."""
+    return tuple(c for kids in children_of(parents) if len(kids) > 1 for c in kids)
+
+
+def fit_rotations(joints: np.ndarray, parents: Sequence[int], offsets: np.ndarray, stretch: bool = False) -> Fit:
     """Local rotations that put the skeleton (rest offsets (J, 3), parent to joint; the root's is
-    ignored) onto the clip (F, J, 3); see the module docstring."""
+    ignored) onto the clip (F, J, 3); see the module docstring. stretch: the joints of
+    stretchable(parents) land where the clip has them, their offsets per frame in Fit.placed."""
     joints = np.asarray(joints, np.float64)
     offsets = np.asarray(offsets, np.float64)
     F, J = joints.shape[:2]
     children = children_of(parents)
     order = depth_first(children)
+    moving = stretchable(parents) if stretch else ()
     local = np.broadcast_to(np.eye(3), (F, J, 3, 3)).copy()
+    placed = np.broadcast_to(offsets, (F, J, 3)).copy()
     fk = np.empty((F, J, 3))
     world = np.empty((J, 3, 3))                                                  # this frame's
     for t in range(F):
         for j in order:
             p = parents[j]
             parent_world = np.eye(3) if p < 0 else world[p]
-            fk[t, j] = joints[t, 0] if p < 0 else fk[t, p] + parent_world @ offsets[j]
+            if j in moving:
+                placed[t, j] = (joints[t, j] - fk[t, p]) @ parent_world           # parent_world^T (clip - parent)
+            fk[t, j] = joints[t, 0] if p < 0 else fk[t, p] + parent_world @ placed[t, j]
             kids = children[j]
             # the child joints, seen from this joint's solved position, in the parent's frame (C, 3)
             targets = (joints[t, kids] - fk[t, j]) @ parent_world
@@ -172,7 +190,13 @@ def fit_rotations(joints: np.ndarray, parents: Sequence[int], offsets: np.ndarra
                     local[t, j] = held(local[t, j], local[t - 1, j], offsets[kids], targets)
             world[j] = parent_world @ local[t, j]
     error = np.linalg.norm(fk - joints, axis=-1)                                 # (F, J)
-    return Fit(local, fk, float(error.max()), float(error.mean()))
+    return Fit(local, fk, float(error.max()), float(error.mean()), moving, placed if stretch else None)
+
+
+def fit_clip(joints: np.ndarray, parents: Sequence[int], offsets: np.ndarray) -> Fit:
+    """The exports' fit: rigid where it lands every joint within STRETCH_TOLERANCE, else stretched."""
+    rigid = fit_rotations(joints, parents, offsets)
+    return rigid if rigid.max_error <= STRETCH_TOLERANCE else fit_rotations(joints, parents, offsets, stretch=True)
 
 
 def euler_zxy(m: np.ndarray) -> np.ndarray:
@@ -205,11 +229,15 @@ def nearest_euler(m: np.ndarray, previous: np.ndarray) -> np.ndarray:
     return np.where(pick_b[:, None], b, a)
 
 
-# BVH rotation channel orders a joint may take: Z X Y and its cyclic relabellings. A relabelling is a
-# proper rotation of the axes, so one Euler routine (euler_zxy, nearest_euler) serves all three: the
-# angles about (A, B, C) of m are the (z, x, y) of m with its rows and columns permuted to (B, C, A).
-EULER_ORDERS = ("ZXY", "XYZ", "YZX")
-EULER_GAIN = 10.0    # degrees: another order must shorten a joint's largest Euler step by this much to be taken
+# BVH rotation channel orders a joint may take: all six. ZXY's cyclic relabellings (XYZ, YZX) are a
+# proper rotation of the axes, so one Euler routine (euler_zxy, nearest_euler) serves them: the angles
+# about (A, B, C) of m are the (z, x, y) of m with its rows and columns permuted to (B, C, A). The
+# other three (ODD_ORDERS) are an odd permutation: the same permuted matrix is the rotation about the
+# permuted axes by the negated angles, so their angles are the negated (z, x, y) of it.
+EULER_ORDERS = ("ZXY", "XYZ", "YZX", "ZYX", "YXZ", "XZY")
+ODD_ORDERS = ("ZYX", "YXZ", "XZY")
+EULER_GAIN = 30.0    # degrees: another order must shorten a joint's Euler travel by this much to be taken
+TIE = 1e-6           # degrees: travels this close count as equal (orders often tie exactly; both languages must agree)
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 
 
@@ -221,21 +249,54 @@ def relabelled(m: np.ndarray, order: str) -> np.ndarray:
     return m[..., p, :][..., :, p]
 
 
-def euler_orders(local: np.ndarray) -> list[str]:
+def euler_orders(local: np.ndarray, bone_frames: np.ndarray | None = None) -> list[str]:
     """Each joint's channel order for a clip's local rotations (F, J, 3, 3): the one whose angles
-    change least from one frame to the next (the largest step of its three channels over the clip),
-    ZXY unless another's is smaller by EULER_GAIN. A BVH reader interpolates each channel linearly
-    between frames; near an order's gimbal lock (ZXY's is 90 degrees about X: a body lying down)
-    its angles swing far in one step and the in-between pose flips."""
-    steps = {o: _largest_step(euler_zxy_continuous(relabelled(local, o))) for o in EULER_ORDERS}   # (J,) each
+    travel least over the clip (`travel`: per frame step the largest change of its three channels,
+    summed), ZXY unless another's is shorter by EULER_GAIN. A BVH reader interpolates each channel
+    linearly between frames; near an order's gimbal lock (ZXY's is 90 degrees about X: a body lying
+    down) its angles swing far for a small turn and the in-between pose leaves the chord. Blender
+    does not interpolate the file's angles: its importer writes each joint's rotation in its bone's
+    rest frame B (the bone along the Y axis) as B^T R B, in the reversed order, and interpolates
+    those; with bone_frames (blender_bone_frames, (J, 3, 3)) an order's travel is the larger of the
+    two. Travel rather than the largest single step: the model's clips jerk every few frames, and
+    those steps, large in every order, hide the lock (docs/blender.md has the comparison)."""
+    cost = {o: travel(euler_zxy_continuous(relabelled(local, o))) for o in EULER_ORDERS}      # (J,) each
+    if bone_frames is not None:
+        seen = np.einsum("jba,fjbc,jcd->fjad", bone_frames, local, bone_frames)  # B^T R B (F, J, 3, 3)
+        cost = {o: np.maximum(cost[o], travel(euler_zxy_continuous(relabelled(seen, o[::-1])))) for o in EULER_ORDERS}
     out = []
     for j in range(local.shape[1]):
-        best = min(EULER_ORDERS, key=lambda o: (steps[o][j], EULER_ORDERS.index(o)))
-        out.append(best if steps[best][j] < steps[EULER_ORDERS[0]][j] - EULER_GAIN else EULER_ORDERS[0])
+        least = min(cost[o][j] for o in EULER_ORDERS)
+        best = next(o for o in EULER_ORDERS if cost[o][j] <= least + TIE)   # ties (to rounding) by list order
+        out.append(best if cost[best][j] < cost[EULER_ORDERS[0]][j] - EULER_GAIN else EULER_ORDERS[0])
     return out
 
 
-def _largest_step(angles: np.ndarray) -> np.ndarray:
+def blender_bone_frames(parents: Sequence[int], offsets: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """The rest frames (J, 3, 3) of the bones Blender's BVH importer makes of a file's joints: a bone
+    runs from the joint (the file's OFFSETs summed, `offsets` (J, 3)) to its child, the mean of its
+    children or its End Site (`ends` (J, 3), leaves' rows used), lengthened along Y by 0.1 where that
+    is under 1 mm; its frame is the shortest turn of the Y axis onto it (roll 0, Blender's
+    vec_roll_to_mat3)."""
+    children = children_of(parents)
+    head = np.zeros((len(parents), 3))
+    for j, p in enumerate(parents):
+        head[j] = 0.0 if p < 0 else head[p] + offsets[j]
+    frames = np.empty((len(parents), 3, 3))
+    for j, kids in enumerate(children):
+        bone = head[kids].mean(0) - head[j] if kids else np.asarray(ends[j], np.float64)
+        if np.linalg.norm(bone) <= 1e-3:
+            bone = bone + np.array([0.0, 0.1, 0.0])
+        frames[j] = shortest_arc(np.array([0.0, 1.0, 0.0]), bone)
+    return frames
+
+
+def travel(angles: np.ndarray) -> np.ndarray:
+    """(F, J, 3) degrees -> (J,): per frame step the largest change of a joint's three channels, summed."""
+    return np.abs(np.diff(angles, axis=0)).max(axis=2).sum(axis=0) if len(angles) > 1 else np.zeros(angles.shape[1])
+
+
+def largest_step(angles: np.ndarray) -> np.ndarray:
     """(F, J, 3) degrees -> (J,): the largest change of one channel in one frame step (0 for one frame)."""
     return np.abs(np.diff(angles, axis=0)).max(axis=(0, 2)) if len(angles) > 1 else np.zeros(angles.shape[1])
 
@@ -244,7 +305,8 @@ def euler_continuous(local: np.ndarray, orders: list[str]) -> np.ndarray:
     """BVH angles in degrees of local rotations (F, J, 3, 3), joint j's in orders[j] (its channels'
     order), each frame the equivalent triple nearest the previous frame's. -> (F, J, 3)"""
     m = np.stack([relabelled(local[:, j], o) for j, o in enumerate(orders)], axis=1)
-    return euler_zxy_continuous(m)
+    sign = np.array([-1.0 if o in ODD_ORDERS else 1.0 for o in orders])[:, None]
+    return euler_zxy_continuous(m) * sign
 
 
 def euler_zxy_continuous(local: np.ndarray) -> np.ndarray:

@@ -1,6 +1,6 @@
 """The BVH and GLB exports in real Blender (tricmotion.blender_check has the checks and their why).
 
-Four generated clips (walk, raised arm, turn, lie-down; the shipped ONNX model, seed 1, 4 s) are
+Six generated clips (walk, raised arm, turn, lie-down, roll, get-up; the shipped ONNX model, seed 1, 4 s) are
 exported and imported into Blender (the PyPI `bpy`, Python 3.13, in .venv-blender or
 $TRICMOTION_BLENDER_PYTHON) the way the README says; Blender's joints must be the project's within the
 fit error at whole frames, near the neighbouring frames' midpoint at half frames (no flips), at the

@@ -87,9 +87,11 @@ def test_a_clip_that_turns_round_has_no_euler_jumps():
     joints = np.einsum("fab,jb->fja", R, base - base[0]) + base[0]
     text, max_error = to_bvh(joints, PARENTS, JOINT_NAMES, FPS)
     assert max_error < TOL and np.abs(read_back(text) - joints).max() < TOL
-    motion = parse_bvh(text).motion[:, 3:]                                     # all rotation channels, degrees
+    bvh = parse_bvh(text)
+    motion = bvh.motion[:, 3:]                                                 # all rotation channels, degrees
     assert np.abs(np.diff(motion, axis=0)).max() < 90                          # no 360-degree jumps
-    assert motion[-1, 2] - motion[0, 2] == pytest.approx(3 * 360, abs=1e-3)    # the root's Yrotation winds on
+    yaw = bvh.skeleton.channels[0].index("Yrotation")                           # the root's, in its order
+    assert abs(bvh.motion[-1, yaw] - bvh.motion[0, yaw]) == pytest.approx(3 * 360, abs=1e-3)   # winds on
 
 
 def test_single_frame_clip():
@@ -197,17 +199,81 @@ def test_a_model_skeleton_gives_the_offsets_and_the_error_is_reported():
 
 
 def test_a_root_pitching_through_90_degrees_takes_another_channel_order_and_stays_smooth():
-    """ZXY locks at 90 degrees about X (a body lying down); the exporter gives such a joint the
-    order furthest from its lock (rotation_fit.euler_orders) and the file still reads back exactly."""
+    """ZXY locks at 90 degrees about X (a body lying down); the exporter gives such a joint an order
+    away from its lock (rotation_fit.euler_orders) and the file still reads back exactly."""
     from tricmotion.goldens.bvh import SKELETON, synthetic
-    from tricmotion.rotation_fit import euler_continuous, euler_orders, euler_zxy_continuous
+    from tricmotion.rotation_fit import euler_continuous, euler_zxy_continuous
 
     joints = synthetic()                       # root pitch 0 -> 160 degrees about X, yaw 0 -> 90
     text, fit = bvh_with_fit(joints, PARENTS, JOINT_NAMES, 20, SKELETON)
-    orders = euler_orders(fit.local)
-    assert orders[0] != "ZXY" and orders.count("ZXY") >= 20
-    root_line = next(line for line in text.splitlines() if "CHANNELS 6" in line)
-    assert root_line.strip() == f"CHANNELS 6 Xposition Yposition Zposition {' '.join(a + 'rotation' for a in orders[0])}"
+    skel = parse_bvh(text).skeleton
+    orders = ["".join(c[0] for c in skel.channels[skel.index(n)][-3:]) for n in JOINT_NAMES]
+    assert orders[0] != "ZXY" and orders.count("ZXY") >= 18
     step = lambda e: np.abs(np.diff(e[:, 0], axis=0)).max()                                    # noqa: E731
     assert step(euler_zxy_continuous(fit.local)) > 80 > 30 > step(euler_continuous(fit.local, orders))
     assert np.abs(read_back(text) - fit.fk).max() < 1e-5
+
+
+def moved_hip_clip() -> np.ndarray:
+    """HumanML3D 000000 with the left leg (hip, knee, ankle, foot) 8 cm further from the pelvis over
+    the second half: no rigid skeleton has that, as a generated lie-down's hips."""
+    joints = np.load(FIXTURES / "humanml3d" / "new_joints" / "000000.npy")[:40].astype(np.float64)
+    joints[20:, [1, 4, 7, 10], 0] += 0.08
+    return joints
+
+
+def test_a_clip_no_rigid_skeleton_fits_is_stretched_and_reads_back_exactly():
+    """Where the rigid fit misses by more than STRETCH_TOLERANCE, the children of the pelvis and
+    spine3 get position channels at a zero OFFSET (Blender replaces a joint's OFFSET by them, three's
+    BVHLoader adds them to it: with a zero OFFSET both read the same, and so does the project's reader)."""
+    from tricmotion.rotation_fit import STRETCH_TOLERANCE, fit_rotations, rest_offsets, stretchable
+
+    joints = moved_hip_clip()
+    rigid = fit_rotations(joints, PARENTS, rest_offsets(joints, PARENTS))
+    assert rigid.max_error > STRETCH_TOLERANCE
+    text, fit = bvh_with_fit(joints, PARENTS, JOINT_NAMES, FPS)
+    assert fit.stretched == stretchable(PARENTS) and sorted(fit.stretched) == [1, 2, 3, 12, 13, 14]
+    assert fit.max_error < 1e-6
+    skel = parse_bvh(text).skeleton
+    for j in fit.stretched:
+        name = JOINT_NAMES[j]
+        assert skel.channels[skel.index(name)][:3] == ("Xposition", "Yposition", "Zposition")
+        assert np.all(skel.offsets[skel.index(name)] == 0)
+    assert sum(len(c) == 6 for c in skel.channels) == 7
+    assert np.abs(read_back(text) - joints).max() < 1e-5
+    # a clip the rigid skeleton fits keeps the standard file: position channels on the root only
+    plain, fit = bvh_with_fit(joints[:20], PARENTS, JOINT_NAMES, FPS)
+    assert fit.stretched == () and sum(len(c) == 6 for c in parse_bvh(plain).skeleton.channels) == 1
+
+
+def test_blender_bone_frames_turn_y_onto_each_bone():
+    from tricmotion.rotation_fit import blender_bone_frames
+
+    parents = [-1, 0, 1, 0]
+    offsets = np.array([[0, 0, 0], [0, 0.3, 0], [0.0, 0.0, 0.0], [-0.2, 0, 0]], dtype=np.float64)
+    ends = np.array([[0, 0, 0], [0, 0, 0], [0, -0.05, 0], [-0.05, 0, 0]], dtype=np.float64)
+    B = blender_bone_frames(parents, offsets, ends)
+    bone = lambda j: B[j] @ np.array([0.0, 1.0, 0.0])                                          # noqa: E731
+    np.testing.assert_allclose(bone(0), np.array([-0.1, 0.15, 0]) / np.hypot(0.1, 0.15), atol=1e-12)  # to the mean of two children
+    np.testing.assert_allclose(B[1], np.eye(3), atol=1e-12)                                 # up to a zero-length child: lengthened along Y
+    np.testing.assert_allclose(bone(2), [0, -1, 0], atol=1e-12)                             # an End Site straight down
+    np.testing.assert_allclose(bone(3), [-1, 0, 0], atol=1e-12)
+    assert all(np.linalg.det(b) == pytest.approx(1) for b in B)
+
+
+def test_the_channel_order_also_keeps_away_from_the_lock_of_the_angles_blender_interpolates():
+    """Blender rewrites a joint's rotation R in its bone's rest frame B (B^T R B, in the reversed
+    order) and interpolates those angles. On the golden synthetic root (pitching through 90 degrees
+    while it turns) and a bone frame an eighth of a turn about Y, the order chosen from the file's
+    angles alone swings Blender's by 90 degrees in one step; the one chosen from both keeps both small."""
+    from tricmotion.goldens.bvh import SKELETON, rot, synthetic
+    from tricmotion.rotation_fit import euler_orders, euler_zxy_continuous, largest_step, relabelled
+
+    _, fit = bvh_with_fit(synthetic(), PARENTS, JOINT_NAMES, 20, SKELETON)
+    local = fit.local[:, :1]                                                                     # the root (F, 1, 3, 3)
+    B = rot(1, np.radians(np.array([45.0])))
+    seen = np.einsum("jba,fjbc,jcd->fjad", B, local, B)
+    step = lambda m, order: largest_step(euler_zxy_continuous(relabelled(m, order)))[0]      # noqa: E731
+    alone, both = euler_orders(local)[0], euler_orders(local, B)[0]
+    assert step(local, alone) < 30 and step(seen, alone[::-1]) > 80
+    assert step(local, both) < 40 and step(seen, both[::-1]) < 40

@@ -62,3 +62,18 @@ def test_bad_input(clip):
         glb_with_fit(clip, PARENTS, JOINT_NAMES, FPS, offsets=SKELETON[:3])
     with pytest.raises(ValueError, match="not a glTF 2 binary"):
         read_glb(b"glTF" + bytes(20))
+
+
+def test_a_stretched_fit_animates_the_translations_of_the_pelvis_and_spine3_children():
+    """A clip no rigid skeleton fits (the left leg 8 cm off the pelvis over its second half): the six
+    children of pelvis and spine3 get translation channels, and glTF's interpolation stays on the chord."""
+    joints = np.load(FIXTURES / "humanml3d" / "new_joints" / "000000.npy")[:40].astype(np.float64)
+    joints[20:, [1, 4, 7, 10], 0] += 0.08
+    data, fit = glb_with_fit(joints, PARENTS, JOINT_NAMES, FPS)
+    assert sorted(fit.stretched) == [1, 2, 3, 12, 13, 14] and fit.max_error < 1e-6
+    doc, _ = read_glb(data)
+    targets = {(c["target"]["node"], c["target"]["path"]) for c in doc["animations"][0]["channels"]}
+    assert {j for j, path in targets if path == "translation"} == {0, 1, 2, 3, 12, 13, 14}
+    half = half_frame_fk(data)
+    smooth = smooth_steps(joints, PARENTS)
+    assert np.linalg.norm(half - (fit.fk[1:] + fit.fk[:-1]) / 2, axis=-1)[smooth].max() < 0.02

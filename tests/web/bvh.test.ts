@@ -3,6 +3,7 @@ import { Quaternion, Vector3 } from 'three';
 import { BVHLoader } from 'three/examples/jsm/loaders/BVHLoader.js';
 import { clipFromJson, type Clip } from '../../web/src/core/clip';
 import { toBvh } from '../../web/src/core/bvh';
+import { EULER_ORDERS } from '../../web/src/core/fit';
 import { bestRotation, qrot, rotationBetween, toEulerZXY, type Quat, type Vec3 } from '../../web/src/core/quat';
 import { FIXTURE } from './fixtures';
 
@@ -53,8 +54,8 @@ describe('BVH export', () => {
     const lines = text.split('\n');
     expect(lines[0]).toBe('HIERARCHY');
     expect(lines[1]).toBe('ROOT pelvis');
-    // ZXY for every joint that stays away from that order's gimbal lock, else XYZ or YZX
-    const orders = '(Zrotation Xrotation Yrotation|Xrotation Yrotation Zrotation|Yrotation Zrotation Xrotation)';
+    // ZXY for every joint that stays away from that order's gimbal lock, else another of the six
+    const orders = `(${EULER_ORDERS.map((o) => [...o].map((a) => `${a}rotation`).join(' ')).join('|')})`;
     expect(text).toMatch(new RegExp(`CHANNELS 6 Xposition Yposition Zposition ${orders}\n`));
     expect(text.match(new RegExp(`CHANNELS 3 ${orders}\n`, 'g'))).toHaveLength(21);
     expect(text.match(/CHANNELS 3 Zrotation Xrotation Yrotation/g)!.length).toBeGreaterThanOrEqual(15);
@@ -81,6 +82,23 @@ describe('BVH export', () => {
     const { maxError } = toBvh(stretched);
     expect(maxError).toBeGreaterThan(0.049);
     expect(maxError).toBeLessThan(0.051);
+  });
+
+  it("moves the hips against the pelvis where a rigid skeleton cannot: position channels at a zero OFFSET, read back exactly by three's BVHLoader", () => {
+    const moved = { ...clip, joints: clip.joints.slice() };
+    const J = 22;
+    // the left hip (joint 1) 8 cm further from the pelvis over the second half: no rigid skeleton has that
+    for (let t = Math.floor(clip.frames / 2); t < clip.frames; t++) {
+      for (const j of [1, 4, 7, 10]) moved.joints[(t * J + j) * 3] += 0.08;   // l_hip and the leg below it
+    }
+    const { text, maxError } = toBvh(moved);
+    expect(maxError).toBeLessThan(1e-5);
+    expect(text).toMatch(/JOINT l_hip\n\t+\{\n\t+OFFSET 0.000000 0.000000 0.000000\n\t+CHANNELS 6 Xposition Yposition Zposition /);
+    expect(text.match(/CHANNELS 6 /g)).toHaveLength(7);                     // the root and the six children of pelvis and spine3
+    const back = loadPositions(text, clip.skeleton.jointNames);
+    expect(maxDiff(back, moved.joints)).toBeLessThan(1e-4);
+    // the rigid clip keeps the standard file
+    expect(toBvh(clip).text.match(/CHANNELS 6 /g)).toHaveLength(1);
   });
 
   it('refuses non-finite positions', () => {

@@ -9,15 +9,15 @@ import { AnimationMixer, Bone, LoopOnce, Vector3, type Object3D } from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
 import type { Clip } from '../../web/src/core/clip';
 import { toBvh } from '../../web/src/core/bvh';
-import { EULER_GAIN, LOCK, PRIOR_GAIN, PRIOR_SLACK, PROCRUSTES_ITERATIONS, ROTATION_PRIOR, continuousQuaternions, fitRotations, restOffsets } from '../../web/src/core/fit';
+import { EULER_GAIN, EULER_ORDERS, LOCK, TIE, ODD_ORDERS, PRIOR_GAIN, PRIOR_SLACK, PROCRUSTES_ITERATIONS, ROTATION_PRIOR, STRETCH_TOLERANCE, continuousQuaternions, fitClip, restOffsets } from '../../web/src/core/fit';
 import { toGlb } from '../../web/src/core/gltf';
 import { readJson } from './fixtures';
 
 interface Case {
   name: string; frames: number; fps: number; joint_names: string[]; parents: number[]; offsets: number[] | null;
-  joints: number[]; rest: number[]; quaternions: number[]; max_error: number; mean_error: number; bvh: string; glb: string;
+  joints: number[]; rest: number[]; quaternions: number[]; max_error: number; mean_error: number; stretched: number[]; bvh: string; glb: string;
 }
-const golden: { format: string; constants: Record<string, number>; cases: Case[] } = readJson('golden/bvh.json');
+const golden: { format: string; constants: Record<string, number | string[]>; cases: Case[] } = readJson('golden/bvh.json');
 
 // GLTFExporter reads its blobs with FileReader, which Node does not have
 class NodeFileReader {
@@ -87,7 +87,13 @@ describe('BVH and GLB exports against tests/golden/bvh.json (Python)', () => {
     expect(golden.format).toBe('tricmotion-golden-bvh/1');
     expect(golden.cases.map((c) => c.name)).toEqual(['fixture', 'synthetic', 'generated', 'lie-down']);
     expect(golden.constants).toEqual({ procrustes_iterations: PROCRUSTES_ITERATIONS, rotation_prior: ROTATION_PRIOR, prior_gain: PRIOR_GAIN, prior_slack: PRIOR_SLACK,
-      euler_gain: EULER_GAIN, lock: LOCK });
+      euler_gain: EULER_GAIN, tie: TIE, lock: LOCK, stretch_tolerance: STRETCH_TOLERANCE, euler_orders: [...EULER_ORDERS], odd_orders: [...ODD_ORDERS] });
+  });
+
+  it('holds a rigid fit and stretched ones, and BVH channels in an odd order', () => {
+    expect(golden.cases.filter((c) => c.stretched.length === 0).length).toBeGreaterThan(0);
+    expect(golden.cases.filter((c) => c.stretched.length > 0).length).toBeGreaterThan(0);
+    expect(golden.cases.some((c) => /CHANNELS \d (\w+position )*(Zrotation Yrotation Xrotation|Yrotation Xrotation Zrotation|Xrotation Zrotation Yrotation)/.test(c.bvh))).toBe(true);
   });
 
   for (const c of golden.cases) {
@@ -97,7 +103,8 @@ describe('BVH and GLB exports against tests/golden/bvh.json (Python)', () => {
       it('fits the same rest offsets and rotations', () => {
         const rest = restOffsets(clip);
         expect(maxDistance(rest.flat(), c.rest)).toBeLessThan(1e-9);
-        const fit = fitRotations(clip, rest);
+        const fit = fitClip(clip, rest);
+        expect(fit.stretched).toEqual(c.stretched);
         expect(fit.maxError).toBeCloseTo(c.max_error, 8);
         expect(fit.meanError).toBeCloseTo(c.mean_error, 8);
         const q = continuousQuaternions(fit.local).flat(2);

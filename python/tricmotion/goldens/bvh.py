@@ -9,7 +9,8 @@
             "joints": [F*J*3],             the clip, metres, Y up (float32 values, as the page holds them)
             "rest": [J*3],                 rotation_fit.rest_offsets: the offsets the file is fitted on
             "quaternions": [F*J*4],        continuous_quaternions (w, x, y, z), 9 significant digits
-            "max_error", "mean_error",     the fit error, metres
+            "max_error", "mean_error",     the fit error, metres (rotation_fit.fit_clip's)
+            "stretched": [joints],         fit_clip's stretched joints ([] where the rigid fit is kept)
             "bvh": "...",                  bvh_export.bvh_with_fit's text (its Euler channels:
                                            euler_zxy_continuous, six decimals)
             "glb": "base64"}]}             glb_export.glb_with_fit's file (the page loads it with GLTFLoader)
@@ -20,7 +21,8 @@ direction, with noise on every joint then fit_bones (so the pelvis and spine3 fi
 "generated": the shipped model's "a person turns around" (seed 1, DPM-10), first 30 frames;
 "lie-down": the Blender check's lie-down (blender_check.CLIPS: the shipped model at its own sampler,
 seed 1, the default guidance), first 16 frames, where its pelvis fit swung 154 degrees in one step
-before rotation_fit.ROTATION_PRIOR. "constants": the fit's numbers both languages use.
+before rotation_fit.ROTATION_PRIOR (its rigid fit misses by more than STRETCH_TOLERANCE, so it is stretched).
+"constants": the fit's numbers both languages use.
 Joints are written with 9 significant digits: exactly their float32 values.
 """
 import base64
@@ -97,12 +99,13 @@ def lie_down(frames: int = 16) -> np.ndarray:
 
 def case(name: str, joints: np.ndarray, offsets: np.ndarray | None) -> dict:
     joints = np.asarray(joints, np.float32).astype(np.float64)                 # what the page holds
-    text, fit = bvh_with_fit(joints, PARENTS, JOINT_NAMES, FPS, offsets)
+    text, fit = bvh_with_fit(joints, PARENTS, JOINT_NAMES, FPS, offsets)                # fit_clip's
     glb, _ = glb_with_fit(joints, PARENTS, JOINT_NAMES, FPS, name, offsets)
     return {"name": name, "frames": len(joints), "fps": FPS, "joint_names": list(JOINT_NAMES),
             "parents": [int(p) for p in PARENTS], "offsets": None if offsets is None else _floats(offsets),
             "joints": _floats(joints, 9), "rest": _floats(rest_offsets(joints, PARENTS, offsets)),
             "quaternions": _floats(continuous_quaternions(fit.local), 9), "max_error": fit.max_error, "mean_error": fit.mean_error,
+            "stretched": [int(j) for j in fit.stretched],
             "bvh": text, "glb": base64.b64encode(glb).decode()}
 
 
@@ -110,7 +113,8 @@ def main(argv: list[str]) -> None:
     fixture = np.load(FIXTURES / "humanml3d" / "new_joints" / "000000.npy")[:20]
     golden = {"format": "tricmotion-golden-bvh/1",
               "constants": {"procrustes_iterations": rf.PROCRUSTES_ITERATIONS, "rotation_prior": rf.ROTATION_PRIOR, "prior_gain": rf.PRIOR_GAIN, "prior_slack": rf.PRIOR_SLACK,
-                            "euler_gain": rf.EULER_GAIN, "lock": rf.LOCK},
+                            "euler_gain": rf.EULER_GAIN, "tie": rf.TIE, "lock": rf.LOCK, "stretch_tolerance": rf.STRETCH_TOLERANCE,
+                            "euler_orders": list(rf.EULER_ORDERS), "odd_orders": list(rf.ODD_ORDERS)},
               "cases": [case("fixture", fixture, None), case("synthetic", synthetic(), SKELETON),
                         case("generated", generated(), SKELETON), case("lie-down", lie_down(), SKELETON)]}
     OUT.write_text(json.dumps(golden, separators=(",", ":")) + "\n")

@@ -4,7 +4,9 @@
  *
  * Offsets are the skeleton's rest offsets when the clip has them (a model's skeleton.offsets), else
  * frame 0's bone vectors; the rotations are fitted by ./fit (forward kinematics of the offsets onto
- * the clip) and written as Euler angles continuous from frame to frame. `maxError` / `meanError`:
+ * the clip) and written as Euler angles continuous from frame to frame; where that rigid fit misses a
+ * joint by more than STRETCH_TOLERANCE, the children of the pelvis and spine3 get position channels
+ * (their offset per frame) and an OFFSET of zero (bvh_export.py says why). `maxError` / `meanError`:
  * how far the file's forward kinematics lands from the clip (BVH has no comment line that every
  * reader accepts, so the fit error is told to the user, not written into the file).
  *
@@ -15,7 +17,7 @@
  * leaf, joints written depth-first in index order.
  */
 import { childrenOf, type Clip } from './clip';
-import { depthFirst, eulerContinuous, eulerOrders, fitRotations, position, restOffsets, type EulerOrder } from './fit';
+import { blenderBoneFrames, depthFirst, eulerContinuous, eulerOrders, fitClip, position, restOffsets, type EulerOrder } from './fit';
 import { norm, type Vec3 } from './quat';
 
 /** End Site length (metres) past each leaf joint, along its bone. */
@@ -27,6 +29,8 @@ export interface BvhResult {
   maxError: number;
   /** mean of the same over frames and joints */
   meanError: number;
+  /** whether the fit is stretched (position channels on the children of the pelvis and spine3) */
+  stretched: boolean;
 }
 
 function fmt(x: number): string {
@@ -34,20 +38,26 @@ function fmt(x: number): string {
   return s === '-0.000000' ? '0.000000' : s;
 }
 
-function hierarchy(clip: Clip, offsets: Vec3[], children: number[][], orders: readonly EulerOrder[]): string[] {
+/** A leaf's End Site: END_SITE_LENGTH along its bone (up where the bone has no length). */
+function endSite(o: Vec3): Vec3 {
+  const n = norm(o);
+  return n > 1e-9 ? [o[0] / n * END_SITE_LENGTH, o[1] / n * END_SITE_LENGTH, o[2] / n * END_SITE_LENGTH] : [0, END_SITE_LENGTH, 0];
+}
+
+/** offsets: as the file writes them (zero for the stretched joints). */
+function hierarchy(clip: Clip, offsets: Vec3[], children: number[][], orders: readonly EulerOrder[], stretched: number[]): string[] {
   const { jointNames } = clip.skeleton;
   const lines: string[] = ['HIERARCHY'];
   const writeJoint = (j: number, depth: number) => {
     const pad = '\t'.repeat(depth);
     lines.push(`${pad}${j === 0 ? 'ROOT' : 'JOINT'} ${jointNames[j]}`, `${pad}{`);
+    const moves = j === 0 || stretched.includes(j);
     lines.push(`${pad}\tOFFSET ${offsets[j].map(fmt).join(' ')}`);
     const rotations = [...orders[j]].map((axis) => `${axis}rotation`).join(' ');
-    lines.push(j === 0 ? `${pad}\tCHANNELS 6 Xposition Yposition Zposition ${rotations}` : `${pad}\tCHANNELS 3 ${rotations}`);
+    lines.push(moves ? `${pad}\tCHANNELS 6 Xposition Yposition Zposition ${rotations}` : `${pad}\tCHANNELS 3 ${rotations}`);
     for (const c of children[j]) writeJoint(c, depth + 1);
     if (children[j].length === 0) {
-      const o = offsets[j];
-      const n = norm(o);
-      const end: Vec3 = n > 1e-9 ? [o[0] / n * END_SITE_LENGTH, o[1] / n * END_SITE_LENGTH, o[2] / n * END_SITE_LENGTH] : [0, END_SITE_LENGTH, 0];
+      const end = endSite(offsets[j]);
       lines.push(`${pad}\tEnd Site`, `${pad}\t{`, `${pad}\t\tOFFSET ${end.map(fmt).join(' ')}`, `${pad}\t}`);
     }
     lines.push(`${pad}}`);
@@ -62,15 +72,19 @@ export function toBvh(clip: Clip): BvhResult {
   const children = childrenOf(clip.skeleton);
   const order = depthFirst(children);
   const offsets = restOffsets(clip);
-  const fit = fitRotations(clip, offsets);
-  const orders = eulerOrders(fit.local);
+  const fit = fitClip(clip, offsets);
+  const written = offsets.map((o, j): Vec3 => (fit.stretched.includes(j) ? [0, 0, 0] : o));
+  const orders = eulerOrders(fit.local, blenderBoneFrames(clip.skeleton.parents, children, written, offsets.map(endSite)));
   const angles = eulerContinuous(fit.local, orders);
-  const lines = hierarchy(clip, offsets, children, orders);
+  const lines = hierarchy(clip, written, children, orders, fit.stretched);
   lines.push('MOTION', `Frames: ${clip.frames}`, `Frame Time: ${(1 / clip.fps).toFixed(6)}`);
   for (let t = 0; t < clip.frames; t++) {
     const values: number[] = [...position(clip, t, 0)];
-    for (const j of order) values.push(...angles[t][j]);
+    for (const j of order) {
+      if (fit.placed && fit.stretched.includes(j)) values.push(...fit.placed[t][j]);
+      values.push(...angles[t][j]);
+    }
     lines.push(values.map(fmt).join(' '));
   }
-  return { text: lines.join('\n') + '\n', maxError: fit.maxError, meanError: fit.meanError };
+  return { text: lines.join('\n') + '\n', maxError: fit.maxError, meanError: fit.meanError, stretched: fit.stretched.length > 0 };
 }

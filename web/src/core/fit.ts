@@ -9,7 +9,9 @@
  * fitRotations: frame by frame, depth-first; one child: the previous frame's rotation turned the
  *   shortest way onto the child's new direction; several: least-squares rotation of the child bones
  *   (Horn), or, where it misses by PRIOR_SLACK, held toward the previous frame's (`held`);
- *   targets from the joint's forward-kinematics position; leaves: identity.
+ *   targets from the joint's forward-kinematics position; leaves: identity. With `stretch`, the
+ *   children of the several-children joints land where the clip has them (offsets per frame).
+ * fitClip: the rigid fit where it lands within STRETCH_TOLERANCE, else the stretched one.
  * eulerZxyNear: the (z, x, y) (R = Rz Rx Ry) nearest the previous frame's, of the two equivalent
  *   triples and their 360-degree wraps; at gimbal lock y keeps the previous value.
  */
@@ -26,6 +28,8 @@ export const PRIOR_SLACK = 0.05;
 const AXES: Vec3[] = [[1, 0, 0], [0, 1, 0], [0, 0, 1]];
 /** |cos x| below this counts as gimbal lock */
 export const LOCK = 1e-6;
+/** metres: a rigid fit that misses a joint by more than this is stretched (fitClip) */
+export const STRETCH_TOLERANCE = 0.02;
 
 export interface Fit {
   /** local rotations [frame][joint], parent frame */
@@ -35,6 +39,10 @@ export interface Fit {
   /** max and mean over frames and joints of |fk - clip|, metres */
   maxError: number;
   meanError: number;
+  /** the joints whose offset moves (a stretched fit): children of several-children joints; [] when rigid */
+  stretched: number[];
+  /** their offsets from the parent [frame][joint], parent frame (null when rigid) */
+  placed: Vec3[][] | null;
 }
 
 export function position(clip: Clip, t: number, j: number): Vec3 {
@@ -107,25 +115,34 @@ export function held(best: Quat, previous: Quat, rest: Vec3[], targets: Vec3[]):
   return turnAngle(previous, prior) < turnAngle(previous, best) - PRIOR_GAIN ? prior : best;
 }
 
-export function fitRotations(clip: Clip, offsets: Vec3[]): Fit {
+/** The joints a stretched fit places: the children of every joint with several. */
+export function stretchable(children: number[][]): number[] {
+  return children.filter((kids) => kids.length > 1).flat();
+}
+
+export function fitRotations(clip: Clip, offsets: Vec3[], stretch = false): Fit {
   const { parents } = clip.skeleton;
   const J = parents.length;
   const children = childrenOf(clip.skeleton);
   const order = depthFirst(children);
+  const moving = stretch ? stretchable(children) : [];
   const local: Quat[][] = [];
   const fk: Vec3[][] = [];
+  const placed: Vec3[][] = [];
   let maxError = 0, sumError = 0;
   for (let t = 0; t < clip.frames; t++) {
     const l: Quat[] = new Array(J).fill(IDENTITY);
     const world: Quat[] = new Array(J).fill(IDENTITY);
     const f: Vec3[] = new Array(J);
+    const o: Vec3[] = offsets.slice();
     for (const j of order) {
       const p = parents[j];
       const parentWorld = p < 0 ? IDENTITY : world[p];
-      f[j] = p < 0 ? position(clip, t, 0) : add(f[p], qrot(parentWorld, offsets[j]));
-      const kids = children[j];
       // the child joints, seen from this joint's solved position, in the parent's frame
       const toParent = qinv(parentWorld);
+      if (moving.includes(j)) o[j] = qrot(toParent, sub(position(clip, t, j), f[p]));
+      f[j] = p < 0 ? position(clip, t, 0) : add(f[p], qrot(parentWorld, o[j]));
+      const kids = children[j];
       const targets = kids.map((c) => qrot(toParent, sub(position(clip, t, c), f[j])));
       if (kids.length === 1) {
         const previous = t > 0 ? local[t - 1][j] : IDENTITY;
@@ -144,8 +161,15 @@ export function fitRotations(clip: Clip, offsets: Vec3[]): Fit {
     }
     local.push(l);
     fk.push(f);
+    placed.push(o);
   }
-  return { local, fk, maxError, meanError: sumError / (clip.frames * J) };
+  return { local, fk, maxError, meanError: sumError / (clip.frames * J), stretched: moving, placed: stretch ? placed : null };
+}
+
+/** The exports' fit: rigid where it lands every joint within STRETCH_TOLERANCE, else stretched. */
+export function fitClip(clip: Clip, offsets: Vec3[]): Fit {
+  const rigid = fitRotations(clip, offsets);
+  return rigid.maxError <= STRETCH_TOLERANCE ? rigid : fitRotations(clip, offsets, true);
 }
 
 const near = (a: number, b: number) => a + 2 * Math.PI * Math.round((b - a) / (2 * Math.PI));
@@ -169,44 +193,83 @@ export function eulerZxyNear(q: Quat, previous: Vec3): Vec3 {
   return dist2(b, previous) < dist2(a, previous) ? b : a;
 }
 
-/** BVH rotation channel orders a joint may take (python/tricmotion/rotation_fit.py EULER_ORDERS):
- * Z X Y and its cyclic relabellings, so one Euler routine (eulerZxyNear) serves all three. */
-export const EULER_ORDERS = ['ZXY', 'XYZ', 'YZX'] as const;
+/** BVH rotation channel orders a joint may take (python/tricmotion/rotation_fit.py EULER_ORDERS): all
+ * six. One Euler routine (eulerZxyNear) serves them: the rotation relabelled so that the order reads
+ * as Z X Y; for the three odd ones (ODD_ORDERS) the relabelled rotation turns by the negated angles. */
+export const EULER_ORDERS = ['ZXY', 'XYZ', 'YZX', 'ZYX', 'YXZ', 'XZY'] as const;
 export type EulerOrder = (typeof EULER_ORDERS)[number];
-/** degrees: another order must shorten a joint's largest Euler step by this much to be taken */
-export const EULER_GAIN = 10;
+export const ODD_ORDERS: readonly EulerOrder[] = ['ZYX', 'YXZ', 'XZY'];
+/** degrees: another order must shorten a joint's Euler travel by this much to be taken */
+export const EULER_GAIN = 30;
+/** degrees: travels this close count as equal (orders often tie exactly; both languages must agree) */
+export const TIE = 1e-6;
 const AXIS = { X: 0, Y: 1, Z: 2 } as const;
 
-/** q written in the axes where `order` reads as Z X Y (rotation_fit.relabelled): its vector part in the order (B, C, A) of "ABC". */
+/** q written in the axes where `order` reads as Z X Y (rotation_fit.relabelled): its vector part in
+ * the order (B, C, A) of "ABC", negated for an odd order (the permutation is then a reflection). */
 export function relabelled(q: Quat, order: EulerOrder): Quat {
   const [a, b, c] = [...order].map((k) => AXIS[k as keyof typeof AXIS]);
   const v = [q[1], q[2], q[3]];
-  return [q[0], v[b], v[c], v[a]];
+  const s = ODD_ORDERS.includes(order) ? -1 : 1;
+  return [q[0], s * v[b], s * v[c], s * v[a]];
+}
+
+/** Per joint, the travel of its angles in `order` (rotation_fit.travel): per frame step the largest
+ * change of its three channels, summed. */
+function travel(local: Quat[][], order: EulerOrder): number[] {
+  const J = local[0]?.length ?? 0;
+  const angles = eulerZxyContinuous(local.map((frame) => frame.map((q) => relabelled(q, order))));
+  const sum = new Array<number>(J).fill(0);
+  for (let t = 1; t < angles.length; t++)
+    for (let j = 0; j < J; j++)
+      sum[j] += Math.max(...[0, 1, 2].map((k) => Math.abs(angles[t][j][k] - angles[t - 1][j][k])));
+  return sum;
 }
 
 /** Each joint's channel order for a clip's local rotations [frame][joint] (rotation_fit.euler_orders):
- * the one whose angles change least from one frame to the next (the largest step of its three
- * channels over the clip), ZXY unless another's is smaller by EULER_GAIN. */
-export function eulerOrders(local: Quat[][]): EulerOrder[] {
+ * the one whose angles travel least, ZXY unless another's is shorter by EULER_GAIN; with boneFrames
+ * (blenderBoneFrames) the larger of the file's travel and that of the angles Blender interpolates
+ * (B^-1 R B in the reversed order). */
+export function eulerOrders(local: Quat[][], boneFrames?: Quat[]): EulerOrder[] {
   const J = local[0]?.length ?? 0;
+  const reversed = (o: EulerOrder) => [...o].reverse().join('') as EulerOrder;
+  const seen = boneFrames && local.map((frame) => frame.map((q, j) => qmul(qinv(boneFrames[j]), qmul(q, boneFrames[j]))));
   const steps = EULER_ORDERS.map((o) => {
-    const angles = eulerZxyContinuous(local.map((frame) => frame.map((q) => relabelled(q, o))));
-    const largest = new Array<number>(J).fill(0);
-    for (let t = 1; t < angles.length; t++)
-      for (let j = 0; j < J; j++)
-        for (let k = 0; k < 3; k++) largest[j] = Math.max(largest[j], Math.abs(angles[t][j][k] - angles[t - 1][j][k]));
-    return largest;
+    const file = travel(local, o);
+    if (!seen) return file;
+    const blender = travel(seen, reversed(o));
+    return file.map((s, j) => Math.max(s, blender[j]));
   });
   return Array.from({ length: J }, (_, j) => {
-    let best = 0;
-    for (let k = 1; k < EULER_ORDERS.length; k++) if (steps[k][j] < steps[best][j]) best = k;
+    const least = Math.min(...steps.map((c) => c[j]));
+    const best = steps.findIndex((c) => c[j] <= least + TIE);   // ties (to rounding) by list order
     return steps[best][j] < steps[0][j] - EULER_GAIN ? EULER_ORDERS[best] : EULER_ORDERS[0];
+  });
+}
+
+/** The rest frames of the bones Blender's BVH importer makes of a file's joints
+ * (rotation_fit.blender_bone_frames): from the joint (the file's OFFSETs summed) to its child, the
+ * mean of its children or its End Site (`ends`, leaves' entries used), lengthened along Y by 0.1
+ * where under 1 mm; the shortest turn of the Y axis onto it. */
+export function blenderBoneFrames(parents: number[], children: number[][], offsets: Vec3[], ends: Vec3[]): Quat[] {
+  const head: Vec3[] = [];
+  parents.forEach((p, j) => { head[j] = p < 0 ? [0, 0, 0] : add(head[p], offsets[j]); });
+  return children.map((kids, j) => {
+    let bone: Vec3 = ends[j];
+    if (kids.length) {
+      const mean = kids.reduce((m, c) => add(m, head[c]), [0, 0, 0] as Vec3);
+      bone = sub(scale(mean, 1 / kids.length), head[j]);
+    }
+    if (norm(bone) <= 1e-3) bone = add(bone, [0, 0.1, 0]);
+    return rotationBetween([0, 1, 0], bone);
   });
 }
 
 /** BVH angles [frame][joint] in degrees, joint j's in orders[j] (its channels' order), each frame nearest the previous. */
 export function eulerContinuous(local: Quat[][], orders: readonly EulerOrder[]): Vec3[][] {
-  return eulerZxyContinuous(local.map((frame) => frame.map((q, j) => relabelled(q, orders[j]))));
+  const sign = orders.map((o) => (ODD_ORDERS.includes(o) ? -1 : 1));
+  return eulerZxyContinuous(local.map((frame) => frame.map((q, j) => relabelled(q, orders[j]))))
+    .map((frame) => frame.map((e, j) => scale(e, sign[j])));
 }
 
 /** BVH angles [frame][joint] = (z, x, y) in degrees, each frame nearest the previous (frame 0: zero). */

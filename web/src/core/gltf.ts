@@ -4,27 +4,30 @@
  * skeleton's rest offsets (the root at its frame-0 position), a skin over them (added by a small
  * exporter plugin: GLTFExporter writes skins only for skinned meshes, and importers such as
  * Blender make an armature only of a skin's joints), one animation with the fitted rotations
- * (continuous quaternions) of every joint with children and the root's translation, keys at t / fps,
+ * (continuous quaternions) of every joint with children, the root's translation and a stretched fit's
+ * offsets (./fit fitClip), keys at t / fps,
  * LINEAR; asset.extras carry the title, fps, frames and fit error.
  */
 import { AnimationClip, Bone, BufferAttribute, Matrix4, QuaternionKeyframeTrack, Scene, VectorKeyframeTrack } from 'three';
 import { GLTFExporter } from 'three/examples/jsm/exporters/GLTFExporter.js';
 import { childrenOf, type Clip } from './clip';
-import { continuousQuaternions, fitRotations, position, restOffsets } from './fit';
+import { continuousQuaternions, fitClip, position, restOffsets } from './fit';
 
 export interface GlbResult {
   data: ArrayBuffer;
   maxError: number;
   meanError: number;
+  /** whether the fit is stretched (translation keys on the children of the pelvis and spine3) */
+  stretched: boolean;
 }
 
 /** The scene of bones (rest pose) and the animation clip the exporter writes. */
-export function skeletonAnimation(clip: Clip): { scene: Scene; bones: Bone[]; animation: AnimationClip; maxError: number; meanError: number } {
+export function skeletonAnimation(clip: Clip): { scene: Scene; bones: Bone[]; animation: AnimationClip; maxError: number; meanError: number; stretched: boolean } {
   if (clip.frames < 1) throw new Error('glTF export: the clip has no frames');
   if (!clip.joints.every(Number.isFinite)) throw new Error('glTF export: the clip has non-finite joint positions');
   const { parents, jointNames } = clip.skeleton;
   const offsets = restOffsets(clip);
-  const fit = fitRotations(clip, offsets);
+  const fit = fitClip(clip, offsets);
   const quats = continuousQuaternions(fit.local);
   const children = childrenOf(clip.skeleton);
   const bones = jointNames.map((name, j) => {
@@ -41,6 +44,7 @@ export function skeletonAnimation(clip: Clip): { scene: Scene; bones: Bone[]; an
   const root: number[] = [];
   for (let t = 0; t < clip.frames; t++) root.push(...position(clip, t, 0));
   const tracks = [new VectorKeyframeTrack(`${jointNames[0]}.position`, times, root)];
+  for (const j of fit.stretched) tracks.push(new VectorKeyframeTrack(`${jointNames[j]}.position`, times, fit.placed!.flatMap((frame) => frame[j])));
   children.forEach((kids, j) => {
     if (kids.length === 0) return;
     const values: number[] = [];
@@ -48,11 +52,11 @@ export function skeletonAnimation(clip: Clip): { scene: Scene; bones: Bone[]; an
     tracks.push(new QuaternionKeyframeTrack(`${jointNames[j]}.quaternion`, times, values));
   });
   const animation = new AnimationClip(clip.title || 'motion', (clip.frames - 1) / clip.fps, tracks);
-  return { scene, bones, animation, maxError: fit.maxError, meanError: fit.meanError };
+  return { scene, bones, animation, maxError: fit.maxError, meanError: fit.meanError, stretched: fit.stretched.length > 0 };
 }
 
 export async function toGlb(clip: Clip): Promise<GlbResult> {
-  const { scene, bones, animation, maxError, meanError } = skeletonAnimation(clip);
+  const { scene, bones, animation, maxError, meanError, stretched } = skeletonAnimation(clip);
   const exporter = new GLTFExporter();
   exporter.register((w) => {
     const writer = w as unknown as {
@@ -76,5 +80,5 @@ export async function toGlb(clip: Clip): Promise<GlbResult> {
   });
   const data = await exporter.parseAsync(scene, { binary: true, animations: [animation] });
   if (!(data instanceof ArrayBuffer)) throw new Error('glTF export: the exporter did not return binary data');
-  return { data, maxError, meanError };
+  return { data, maxError, meanError, stretched };
 }

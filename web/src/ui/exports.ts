@@ -18,8 +18,9 @@ function download(blob: Blob, name: string): void {
 }
 
 /** How far the file's skeleton lands from the motion: the rotation fit's error. */
-function fitNote(maxError: number, meanError: number): string {
-  return `on the skeleton the joints are within ${(maxError * 1000).toFixed(1)} mm of the motion, ${(meanError * 1000).toFixed(1)} mm on average`;
+function fitNote(maxError: number, meanError: number, stretched: boolean): string {
+  const note = `on the skeleton the joints are within ${(maxError * 1000).toFixed(1)} mm of the motion, ${(meanError * 1000).toFixed(1)} mm on average`;
+  return stretched ? `${note}; the motion moves the hips, spine and collars against the pelvis and chest, which no rigid skeleton shows, so those joints carry position keys` : note;
 }
 
 /** The stem of the clip's export files: the one the page gave it, else its title's first words and length. */
@@ -51,16 +52,16 @@ export class Exports {
 
   bvh(): void {
     const clip = this.clip();
-    const { text, maxError, meanError } = toBvh(clip);
+    const { text, maxError, meanError, stretched } = toBvh(clip);
     download(new Blob([text], { type: 'text/plain' }), `${stem(clip)}.bvh`);
-    this.notices.show('info', `BVH saved (${fitNote(maxError, meanError)}). In Blender: File > Import > Motion Capture (.bvh), Forward -Z, Up Y, Scale FPS off, Update Scene FPS on.`, 'export');
+    this.notices.show('info', `BVH saved (${fitNote(maxError, meanError, stretched)}). In Blender: File > Import > Motion Capture (.bvh), Forward -Z, Up Y, Scale FPS off, Update Scene FPS on.`, 'export');
   }
 
   async glb(): Promise<void> {
     const clip = this.clip();
-    const { data, maxError, meanError } = await toGlb(clip);
+    const { data, maxError, meanError, stretched } = await toGlb(clip);
     download(new Blob([data], { type: 'model/gltf-binary' }), `${stem(clip)}.glb`);
-    this.notices.show('info', `GLB saved (${fitNote(maxError, meanError)}). In Blender: set the scene to ${clip.fps} fps, then File > Import > glTF 2.0.`, 'export');
+    this.notices.show('info', `GLB saved (${fitNote(maxError, meanError, stretched)}). In Blender: set the scene to ${clip.fps} fps, then File > Import > glTF 2.0.`, 'export');
   }
 
   json(): void {
