@@ -6,10 +6,13 @@
 
 What goes in (docs/design.md, "Retrieval"): every unique training caption with its embedding (int8,
 per row) and action, so that any prompt finds the action it is nearest to; and the clips of the
-actions with fewer than RARE_BELOW training clips, at most PER_LABEL of each (the first in the split's
-order after sorting by clip id), cut to the model's max_frames, in the normalised 2D layout (int8 per
-channel). The well-covered actions keep no clips: the model makes them well from noise
-(tricmotion checks: every label with 400+ clips passes), so their prompts are sampled as before.
+actions with fewer than RARE_BELOW training clips, at most PER_LABEL of each, evenly spaced over the
+action's clips in clip-id order (ids name the performer and style: Bandai's "active", "tired", ...,
+HDM05's five actors; the first PER_LABEL by id would be one or two of them), cut to the model's
+max_frames, in the normalised 2D layout (int8 per channel). The well-covered actions keep no clips:
+the model makes them well from noise (tricmotion checks: every label with 400+ clips passes), so
+their prompts are sampled as before (giving one of them clips anyway was measured: docs/retrieval.md,
+"The bank").
 """
 from __future__ import annotations
 
@@ -61,11 +64,15 @@ def build_bank(data, embed: Callable[[list[str]], np.ndarray], weights: np.ndarr
         for c in clip.captions:
             caption_label[index[c]] = label_of[clip.action]
     names = label_names(data)
-    kept, per = [], Counter()
+    kept = []
+    by_label: dict[str, list] = {}
     for clip in sorted(data.clips, key=lambda c: c.clip_id):
-        if sizes[clip.action] < rare_below and per[clip.action] < per_label:
-            kept.append(clip)
-            per[clip.action] += 1
+        if sizes[clip.action] < rare_below:
+            by_label.setdefault(clip.action, []).append(clip)
+    for label in sorted(by_label):                 # evenly spaced in id order: the action's styles and performers
+        mine = by_label[label]
+        picks = sorted({int(round(i)) for i in np.linspace(0, len(mine) - 1, min(per_label, len(mine)))})
+        kept.extend(mine[i] for i in picks)
     clips = [features_to_2d(data.normalize(c.features[:max_frames]).astype(np.float32)).astype(np.float64)
              for c in kept]
     emb = np.asarray(embed(captions), np.float64)
