@@ -53,7 +53,10 @@ def main() -> int:
         if not all("=" in c and c.split("=", 1)[0] and c.split("=", 1)[1].strip() for c in args.clip):
             parser.error("--clip wants NAME=PROMPT, both non-empty")
         chosen = tuple(tuple(c.split("=", 1)) for c in args.clip)
-    clips = generate_clips(seed=args.seed) if chosen is None else generate_clips(clips=chosen, seed=args.seed)
+    try:
+        clips = generate_clips(seed=args.seed) if chosen is None else generate_clips(clips=chosen, seed=args.seed)
+    except ValueError as e:                                   # a seed or prompt the sampler refuses
+        parser.error(str(e))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         old = module_at(args.baseline, "python/tricmotion/bvh_export.py", tmp)
